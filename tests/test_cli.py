@@ -168,7 +168,17 @@ def test_reproduce_writes_complete_report(tmp_path: Path) -> None:
     assert html.count("<b>Paper:</b>") == 9
     data = json.loads((out / "metrics.json").read_text())
     assert METRIC_NAMES <= set(data["runs"]["step_lam0.0005"]["metrics"])
-    assert len(list((out / "runs").glob("*.csv"))) == 13
+    assert len(list((out / "runs").glob("fig*.csv")) + list((out / "runs").glob("s*.csv"))) == 13
+    # The two-stage part: the timeline, the grid and every fault case.
+    assert "Full engagement: RELEASED -> 4 kN -> RELEASED" in html
+    for name in ("engage_timeline", "engage_grid", "engage_fault"):
+        assert (out / "figures" / f"{name}.png").stat().st_size > 1000
+    engagement = data["engagement"]
+    assert engagement["timeline"]["final_phase"] == "RELEASED"
+    assert len(engagement["grid"]) == 9 and engagement["grid_check"]["agrees"]
+    assert {k: v["fault"] for k, v in engagement["faults"].items()} == {
+        k: k for k in engagement["faults"]}
+    assert all(v["safe_state"] for v in engagement["faults"].values())
     assert not list(out.rglob("*.part"))
 
 

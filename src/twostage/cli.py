@@ -19,9 +19,13 @@ from .errors import ParameterError, TwostageError
 from .linear import ForceModel
 from .params import RigParams, dumps_toml, load_toml, to_dict
 from .sim import simulate
+from .sim.engage import INJECTIONS
 from .sim.references import Ramp, Reference, Sine, Square, Step
 
-SCENARIOS = ("step", "square", "sine", "ramp", "csv")
+SCENARIOS = ("step", "square", "sine", "ramp", "csv", "engage")
+
+#: Exit status of a run that ended in a fault (bad input exits with 2).
+FAULT_EXIT = 3
 
 
 def _rig_from_args(args: argparse.Namespace) -> RigParams:
@@ -98,11 +102,85 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _engage_plant(args: argparse.Namespace, rig: RigParams) -> tuple[RigParams, tuple[Any, ...]]:
+    """The true rig of ``--scenario engage`` (``--gap-mm``, ``--stiffness-scale``,
+    ``--inject``) and the injected sensor faults."""
+    from .sim.engage import inject
+
+    overrides: dict[str, Any] = {}
+    if args.gap_mm is not None:
+        overrides["load.gap"] = args.gap_mm * 1e-3
+    if args.stiffness_scale is not None:
+        if not (args.stiffness_scale > 0 and args.stiffness_scale < float("inf")):
+            raise ParameterError(f"--stiffness-scale = {args.stiffness_scale!r} is out of range: "
+                                 "accepted (0, inf)")
+        overrides["load.contact_k1"] = rig.load.contact_k1 * args.stiffness_scale
+        overrides["load.contact_k3"] = rig.load.contact_k3 * args.stiffness_scale
+    try:
+        plant_rig = rig.replace_dotted(overrides) if overrides else rig
+    except ParameterError as exc:
+        raise ParameterError(f"--gap-mm: {exc}" if args.gap_mm is not None else str(exc)) \
+            from None
+    if args.inject is None:
+        return plant_rig, ()
+    return inject(args.inject, plant_rig)
+
+
+def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
+    """``twostage simulate --scenario engage``: a whole engagement, RELEASED to RELEASED."""
+    from . import io
+    from .sim.engage import simulate_engagement
+
+    if args.target_force_kN is None:
+        raise ParameterError("--scenario engage needs --target-force-kN F (the clamp force, kN)")
+    target = args.target_force_kN
+    if not (target > 0 and target < float("inf")):
+        raise ParameterError(f"--target-force-kN = {target!r} is out of range: accepted (0, inf) "
+                             "kN")
+    if not (args.hold_s >= 0 and args.hold_s < float("inf")):
+        raise ParameterError(f"--hold-s = {args.hold_s!r} is out of range: accepted [0, inf) s")
+    plant_rig, faults = _engage_plant(args, rig)
+    result = simulate_engagement(rig, target * 1e3, plant_rig=plant_rig, hold_time=args.hold_s,
+                                 release=args.release, faults=faults,
+                                 max_duration=args.duration if args.duration else 5.0)
+    metrics = result.metrics()
+    if args.csv:
+        io.write_csv(args.csv, result.columns())
+    if args.json:
+        io.write_json(args.json, {
+            "twostage_version": __version__,
+            "scenario": {"name": "engage", "target_force_kN": target, "hold_s": args.hold_s,
+                         "release": args.release, "inject": args.inject,
+                         "true_gap_mm": plant_rig.load.gap * 1e3,
+                         "stiffness_scale": args.stiffness_scale or 1.0,
+                         "seed": rig.simulation.seed},
+            "metrics": metrics,
+            "transitions": [{"time_s": tr.time, "from": tr.source, "to": tr.target,
+                             "cause": tr.cause} for tr in result.transitions],
+            "model": _model_block(rig),
+            "rig": to_dict(rig),
+            "true_rig": to_dict(plant_rig),
+        })
+    if args.plot:
+        from .plotting import to_png
+
+        io.atomic_write_bytes(args.plot, to_png(result.plot()))
+    summary = {k: metrics[k] for k in ("contact_time_s", "detection_delay_s", "preload_kN",
+                                       "engagement_time_s", "release_time_s", "fault")}
+    print(json.dumps({"metrics": summary}, indent=2))
+    if result.fault is not None:
+        print(f"twostage: fault: {result.fault.name}: {result.fault.message}", file=sys.stderr)
+        return FAULT_EXIT
+    return 0
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``twostage simulate``: one run; writes --csv, --json, --plot and prints the metrics."""
     from . import io
 
     rig = _rig_from_args(args)
+    if args.scenario == "engage":
+        return cmd_engage(args, rig)
     ref, duration = _reference(args, rig)
     if args.controller == "mpc":
         ctl: MPC | OpenLoop = MPC.from_rig(rig)
@@ -136,7 +214,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
     from . import io
     from .experiments.paper import run_all
-    from .report import build_report
+    from .report import build_report, run_engagements
 
     rig = load_toml(args.config) if args.config else RigParams()
     out = Path(args.out)
@@ -147,9 +225,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
               flush=True)
 
     results = run_all(rig, progress)
+
+    def say(text: str) -> None:
+        print(f"[engage] {text}", file=sys.stderr, flush=True)
+
+    engagements = run_engagements(rig, say)
     print(f"simulated in {time.perf_counter() - start:.1f} s; writing the report",
           file=sys.stderr, flush=True)
-    files = build_report(rig, results)
+    files = build_report(rig, results, engagements)
     # report.html last: its presence means the report is complete.
     for name in sorted(files, key=lambda n: n == "report.html"):
         io.atomic_write_bytes(out / name, files[name])
@@ -204,6 +287,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="load-cell noise standard deviation [N]")
     for flag, dest, default, text in _SCENARIO_OPTIONS:
         p.add_argument(flag, type=float, dest=dest, default=default, help=text)
+    g = p.add_argument_group("engage scenario (the whole two-stage engagement)")
+    g.add_argument("--target-force-kN", type=float, dest="target_force_kN", metavar="F",
+                   help="clamp force to reach [kN]")
+    g.add_argument("--gap-mm", type=float, dest="gap_mm", metavar="G",
+                   help="the rig's true pad-rotor gap [mm] (the supervisor is not told; "
+                        "default: load.gap)")
+    g.add_argument("--stiffness-scale", type=float, metavar="X",
+                   help="scale the true contact stiffness (k1 and k3) by X (default 1)")
+    g.add_argument("--hold-s", type=float, dest="hold_s", default=0.3, metavar="S",
+                   help="time to hold the clamp before releasing [s] (default 0.3)")
+    g.add_argument("--release", action="store_true",
+                   help="release after the hold and back off to the home gap")
+    g.add_argument("--inject", choices=tuple(INJECTIONS),
+                   help="simulate a fault: " + "; ".join(f"{k}: {v}"
+                                                         for k, v in INJECTIONS.items()))
     p.add_argument("--reference", metavar="FILE.csv",
                    help="reference for --scenario csv (columns t_s, reference_kN)")
     p.add_argument("--csv", metavar="OUT.csv", help="write the time series")

@@ -50,7 +50,7 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 def _json_default(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
-    if isinstance(value, (np.floating, np.integer)):
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
         return value.item()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
@@ -72,13 +72,22 @@ def json_text(data: dict[str, Any]) -> str:
 
 
 def csv_text(columns: dict[str, np.ndarray]) -> str:
-    """Named columns (units in the names) as CSV text, numbers as %.10g."""
+    """Named columns (units in the names) as CSV text: numbers as %.10g, text as is.
+
+    Text columns (``phase``) must not contain commas, quotes or newlines.
+    """
     names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    buf = _io.StringIO()
-    buf.write(",".join(names) + "\n")
-    np.savetxt(buf, data, delimiter=",", fmt="%.10g")
-    return buf.getvalue()
+    if not names:
+        return "\n"
+    cells: list[list[str]] = []
+    for name in names:
+        col = np.asarray(columns[name])
+        if col.dtype.kind in "USO":
+            cells.append([str(v) for v in col])
+        else:
+            cells.append([f"{v:.10g}" for v in col.astype(float)])
+    lines = [",".join(names)] + [",".join(row) for row in zip(*cells)]
+    return "\n".join(lines) + "\n"
 
 
 def write_json(path: str | Path, data: dict[str, Any]) -> Path:

@@ -131,6 +131,51 @@ class LoadParams(_Section):
                             "force per displacement: 'series' (eq. 3, stack against the pad) "
                             "or 'blocked' (1000 V <-> blocked force)",
                             choices=("series", "blocked"))
+    gap: float = _spec(2.5e-3, "m", 0.0, 0.1,
+                       "gap between pad and rotor at the home position (2-3 mm, grows with wear)",
+                       lo_open=True)
+    contact_k1: float = _spec(5e6, "N/m", 0.0, 1e12,
+                              "linear term of the contact law F = k1 d + k3 d^3", lo_open=True)
+    contact_k3: float = _spec(5e14, "N/m^3", 0.0, 1e22,
+                              "cubic (stiffening) term of the contact law")
+    return_spring_force: float = _spec(50.0, "N", 0.0, 1e5,
+                                       "return-spring force on the nut at the home position")
+    return_spring_rate: float = _spec(2.0e3, "N/m", 0.0, 1e9, "return-spring rate")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotorParams(_Section):
+    """DC motor of eq. (1)-(2), a 30 V maxon RE 35 class motor (docs/parameters.md)."""
+
+    section: ClassVar[str] = "motor"
+    resistance: float = _spec(1.2, "Ohm", 0.0, 1e3, "armature resistance R of eq. (2)",
+                              lo_open=True)
+    inductance: float = _spec(0.34e-3, "H", 0.0, 1.0, "armature inductance L_m of eq. (2)",
+                              lo_open=True)
+    torque_constant: float = _spec(0.0389, "N m/A", 0.0, 10.0,
+                                   "motor constant K of eq. (1)-(2) (torque and back-EMF)",
+                                   lo_open=True)
+    inertia: float = _spec(8.8e-6, "kg m^2", 0.0, 1.0,
+                           "J_total of eq. (1): rotor with gear, screw, nut and stack reflected",
+                           lo_open=True)
+    friction: float = _spec(6.3e-6, "N m s", 0.0, 1.0, "viscous friction f_r of eq. (1)")
+    supply_voltage: float = _spec(24.0, "V", 0.0, 1e3,
+                                  "largest motor voltage the driver applies", lo_open=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScrewParams(_Section):
+    """Gear and trapezoidal lead screw between the motor and the nut carrying the stack."""
+
+    section: ClassVar[str] = "screw"
+    gear_ratio: float = _spec(5.0, "", 0.0, 1e3, "motor turns per screw turn", lo_open=True)
+    gear_efficiency: float = _spec(0.85, "", 0.0, 1.0, "gear efficiency", lo_open=True)
+    lead: float = _spec(2e-3, "m", 0.0, 0.1, "nut travel per screw turn (Tr10x2)",
+                        lo_open=True)
+    mean_diameter: float = _spec(9e-3, "m", 0.0, 1.0, "thread mean diameter", lo_open=True)
+    friction_coefficient: float = _spec(0.15, "", 0.0, 2.0, "thread friction coefficient mu")
+    thread_angle: float = _spec(math.radians(30.0), "rad", 0.0, 2.0,
+                                "included thread angle (trapezoidal: \"30 deg\")")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -194,6 +239,8 @@ class SensorParams(_Section):
                                 "'difference': x from the load cell, x' by backward difference; "
                                 "'full': the true state with the load-cell noise on x",
                                 choices=("difference", "full"))
+    current_noise_std: float = _spec(0.02, "A", 0.0, 100.0,
+                                     "motor-current sensor noise, standard deviation per sample")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -208,6 +255,80 @@ class ControllerParams(_Section):
 
 
 @dataclass(frozen=True, kw_only=True)
+class SupervisorParams(_Section):
+    """The engagement supervisor: approach, contact detection, preload trip, faults."""
+
+    section: ClassVar[str] = "supervisor"
+    fast_voltage: float = _spec(24.0, "V", 0.0, 1e3, "motor voltage of the fast approach",
+                                lo_open=True)
+    fast_travel: float = _spec(1.0e-3, "m", 0.0, 0.1,
+                               "estimated nut travel after which the approach slows down")
+    approach_voltage: float = _spec(9.0, "V", 0.0, 1e3, "motor voltage of the slow approach",
+                                    lo_open=True)
+    contact_rise: float = _spec(0.1, "A", 0.0, 1e3,
+                                "contact: filtered current this far above the running current "
+                                "of the slow approach", lo_open=True)
+    contact_current: float = _spec(2.0, "A", 0.0, 1e3,
+                                   "contact: filtered current above this at any point of the "
+                                   "approach (backstop, also in the fast approach)",
+                                   lo_open=True)
+    current_filter_hz: float = _spec(500.0, "Hz", 0.0, 1e5,
+                                     "cut-off of the first-order current filter", lo_open=True)
+    blanking: float = _spec(0.03, "s", 0.0, 10.0,
+                            "current checks ignored this long after the motor starts (inrush)")
+    trip_samples: int = _spec(2, "", 1, 100,
+                              "consecutive samples above a limit before it trips")
+    brake_time: float = _spec(0.01, "s", 0.0, 10.0, "motor shorted after contact detection")
+    squeeze_margin: float = _spec(0.05, "", 0.0, 1.0,
+                                  "squeeze voltage = (1 + margin) R I_lim: the stall current "
+                                  "alone cannot exceed the trip current by more", lo_open=True)
+    squeeze_time: float = _spec(0.015, "s", 0.0, 10.0,
+                                "time constant of the squeeze-voltage ramp", lo_open=True)
+    settle_time: float = _spec(0.02, "s", 0.0, 10.0,
+                               "wait after the trip; the preload is measured over its end")
+    max_travel: float = _spec(3.5e-3, "m", 0.0, 0.1,
+                              "estimated travel without contact that is a fault", lo_open=True)
+    stroke_timeout: float = _spec(1.0, "s", 0.0, 100.0,
+                                  "stroke phase longer than this is a fault", lo_open=True)
+    stall_fraction: float = _spec(0.5, "", 0.0, 10.0,
+                                  "current above this fraction of I_lim counts as stalling",
+                                  lo_open=True)
+    stall_time: float = _spec(0.1, "s", 0.0, 100.0,
+                              "longest stall the motor may bear", lo_open=True)
+    current_range: float = _spec(30.0, "A", 0.0, 1e4,
+                                 "current-sensor range: readings beyond are a fault",
+                                 lo_open=True)
+    force_min: float = _spec(-1000.0, "N", -1e6, 1e6,
+                             "load-cell readings below this are a fault")
+    force_max: float = _spec(15000.0, "N", -1e6, 1e7,
+                             "load-cell readings above this are a fault")
+    force_rate: float = _spec(100e3, "N/s", 0.0, 1e9,
+                              "the force reference moves to a new target at this rate",
+                              lo_open=True)
+    engaged_band: float = _spec(0.02, "", 0.0, 1.0,
+                                "engaged when the force is within this fraction of the target",
+                                lo_open=True)
+    engaged_samples: int = _spec(10, "", 1, 10000,
+                                 "consecutive samples in the band before HOLD")
+    piezo_rest_voltage: float = _spec(0.0, "V", -1e4, 1e4, "stack voltage at rest")
+    release_voltage: float = _spec(24.0, "V", 0.0, 1e3, "motor voltage backing off",
+                                   lo_open=True)
+    home_gap: float = _spec(2.5e-3, "m", 0.0, 0.1,
+                            "release backs the nut off this far from the contact point",
+                            lo_open=True)
+
+    def _check_consistency(self) -> None:
+        if not self.force_min < self.force_max:
+            raise ParameterError(
+                f"supervisor.force_min = {self.force_min!r} must be below "
+                f"supervisor.force_max = {self.force_max!r}")
+        if not self.fast_travel < self.max_travel:
+            raise ParameterError(
+                f"supervisor.fast_travel = {self.fast_travel!r} must be below "
+                f"supervisor.max_travel = {self.max_travel!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
 class SimulationParams(_Section):
     """How the plant is simulated."""
 
@@ -217,7 +338,9 @@ class SimulationParams(_Section):
                        "'linear' (exact ZOH of eq. 8)",
                        choices=("hysteretic", "linear"))
     substeps: int = _spec(10, "", 1, 10000, "integration substeps per control sample")
-    seed: int = _spec(0, "", 0, 2**63 - 1, "seed of the load-cell noise generator")
+    motor_substeps: int = _spec(20, "", 1, 10000,
+                                "motor integration substeps per control sample")
+    seed: int = _spec(0, "", 0, 2**63 - 1, "seed of the sensor noise generators")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -226,10 +349,13 @@ class RigParams:
 
     piezo: PiezoParams = field(default_factory=PiezoParams)
     load: LoadParams = field(default_factory=LoadParams)
+    motor: MotorParams = field(default_factory=MotorParams)
+    screw: ScrewParams = field(default_factory=ScrewParams)
     hysteresis: HysteresisParams = field(default_factory=HysteresisParams)
     amplifier: AmplifierParams = field(default_factory=AmplifierParams)
     sensor: SensorParams = field(default_factory=SensorParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
+    supervisor: SupervisorParams = field(default_factory=SupervisorParams)
     simulation: SimulationParams = field(default_factory=SimulationParams)
 
     # --- derived quantities -------------------------------------------------
@@ -286,10 +412,13 @@ class RigParams:
 _SECTIONS: dict[str, type] = {
     "piezo": PiezoParams,
     "load": LoadParams,
+    "motor": MotorParams,
+    "screw": ScrewParams,
     "hysteresis": HysteresisParams,
     "amplifier": AmplifierParams,
     "sensor": SensorParams,
     "controller": ControllerParams,
+    "supervisor": SupervisorParams,
     "simulation": SimulationParams,
 }
 

@@ -10,14 +10,18 @@ from __future__ import annotations
 
 import base64
 import html
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from . import __version__, plotting
+from .experiments import engage
 from .experiments.paper import FIGURES, Figure, extra_metrics, paper_runs
 from .io import csv_text, json_text
 from .linear import ForceModel
 from .params import RigParams, to_dict
 from .sim import SimResult
+from .sim.engage import EngagementResult
 from .sim.metrics import METRIC_NAMES
 
 _CSS = """
@@ -50,9 +54,127 @@ def _figure_png(fig: Figure, results: dict[str, SimResult], labels: dict[str, st
     return plotting.to_png(mpl_fig)
 
 
-def build_report(rig: RigParams, results: dict[str, SimResult]) -> dict[str, bytes]:
+@dataclass(frozen=True, kw_only=True)
+class EngagementRuns:
+    """The two-stage experiments of :mod:`twostage.experiments.engage`, simulated."""
+
+    timeline: EngagementResult
+    grid: list[dict[str, Any]]
+    faults: dict[str, EngagementResult]
+
+
+def run_engagements(rig: RigParams, progress: Callable[[str], None] | None = None
+                    ) -> EngagementRuns:
+    """Simulate the timeline, the gap x stiffness grid and the fault cases."""
+    say = progress or (lambda text: None)
+    say("engagement timeline (4 kN, hold, release)")
+    timeline = engage.timeline_run(rig)
+    say(f"gap x stiffness grid ({len(engage.GAPS) * len(engage.STIFFNESS)} engagements)")
+    grid = engage.grid_runs(rig)
+    say(f"fault cases ({len(engage.FAULT_CASES)})")
+    return EngagementRuns(timeline=timeline, grid=grid, faults=engage.fault_runs(rig))
+
+
+def _img(png: bytes, alt: str) -> str:
+    b64 = base64.b64encode(png).decode("ascii")
+    return f"<img alt='{html.escape(alt)}' src='data:image/png;base64,{b64}'>"
+
+
+def _engagement_section(runs: EngagementRuns) -> tuple[str, dict[str, bytes], dict[str, Any]]:
+    """The report's two-stage section: HTML, its files and its metrics.json block."""
+    files: dict[str, bytes] = {}
+    tl = runs.timeline
+    m = tl.metrics()
+    png = plotting.to_png(plotting.engagement_timeline(
+        tl, title=f"Full engagement to {tl.target / 1e3:g} kN and release (default rig)"))
+    files["figures/engage_timeline.png"] = png
+    files["runs/engage_timeline.csv"] = csv_text(tl.columns()).encode("utf-8")
+    keys = ("contact_time_s", "detection_delay_s", "preload_kN", "engagement_time_s",
+            "release_time_s", "fault", "trip_current_A", "final_gap_mm")
+    tl_rows = "".join(
+        f"<tr><td class='l'>{k}</td>"
+        f"<td>{html.escape(m[k] if isinstance(m[k], str) else _fmt(m[k]))}</td></tr>"
+        for k in keys)
+    tr_rows = "".join(
+        f"<tr><td>{tr.time:.3f}</td><td class='l'>{html.escape(tr.source)}</td>"
+        f"<td class='l'>{html.escape(tr.target)}</td>"
+        f"<td class='l'>{html.escape(tr.cause)}</td></tr>"
+        for tr in tl.transitions)
+    check = engage.check_grid(runs.grid)
+    grid_png = plotting.to_png(plotting.engagement_grid(
+        runs.grid, title="Preload, detection delay and engagement time across the true gap and "
+                         "contact stiffness (supervisor tuned for the nominal rig)"))
+    files["figures/engage_grid.png"] = grid_png
+    grid_rows = "".join(
+        f"<tr><td>{r['gap_mm']:.1f}</td><td>{100 * (r['stiffness_scale'] - 1):+.0f} %</td>"
+        f"<td>{_fmt(r['preload_kN'])}</td><td>{_fmt(r['preload_error_pct'], 3)}</td>"
+        f"<td>{_fmt(None if r['detection_delay_s'] is None else 1e3 * r['detection_delay_s'], 3)}"
+        f"</td><td>{_fmt(r['engagement_time_s'], 3)}</td><td>{_fmt(r['release_time_s'], 3)}</td>"
+        f"<td>{_fmt(r['final_gap_mm'], 3)}</td></tr>" for r in runs.grid)
+    fault_rows = []
+    fault_summary = {}
+    for name, res in runs.faults.items():
+        fm = res.metrics()
+        safe = res.safe_state()
+        fault_summary[name] = {"fault": fm["fault"], "fault_time_s": fm["fault_time_s"],
+                               "message": fm["fault_message"], "safe_state": safe}
+        files[f"runs/engage_fault_{name}.csv"] = csv_text(res.columns()).encode("utf-8")
+        ok = fm["fault"] == name and safe
+        fault_rows.append(
+            f"<tr><td class='l'>{name}</td><td class='l'>{html.escape(engage.describe_case(name))}"
+            f"</td><td class='l {'ok' if ok else 'no'}'>{html.escape(str(fm['fault']))}</td>"
+            f"<td>{_fmt(fm['fault_time_s'], 3)}</td><td class='l'>{'yes' if safe else 'no'}</td>"
+            f"<td class='l'>{html.escape(str(fm['fault_message']))}</td></tr>")
+    shown = runs.faults[engage.REPORT_FAULT]
+    fault_png = plotting.to_png(plotting.engagement_timeline(
+        shown, title=f"Fault case: {engage.describe_case(engage.REPORT_FAULT)}"))
+    files["figures/engage_fault.png"] = fault_png
+    verdict = (f"<p class='{'ok' if check.ok else 'no'}'>"
+               f"{'Agrees' if check.ok else 'Differs'}: {html.escape(check.text)}</p>")
+    page = (
+        "<h1 id='engage'>The two-stage engagement: stroke phase, supervisor, force phase</h1>"
+        "<p>The DC motor of eq. (1)-(2) drives the nut through a 5:1 gear and a self-locking "
+        "Tr10x2 screw; only its current is measured. The supervisor approaches fast, then slowly, "
+        "detects contact by the current spike, brakes, squeezes slowly until the current reaches "
+        "the trip current that the wanted preload implies, cuts the voltage and lets the screw "
+        "latch; then the paper's MPC drives the stack so that the total force tracks the target. "
+        "<code>docs/engagement.md</code> derives every step and value.</p>"
+        "<div class='fig'><h2>Full engagement: RELEASED -> 4 kN -> RELEASED</h2>"
+        f"{_img(png, 'engagement timeline')}"
+        f"<p><code>twostage simulate --scenario engage --target-force-kN {tl.target / 1e3:g} "
+        "--release</code></p>"
+        f"<table><tr><th class='l'>metric</th><th>value</th></tr>{tl_rows}</table>"
+        "<table class='small'><tr><th>t [s]</th><th class='l'>from</th><th class='l'>to</th>"
+        f"<th class='l'>cause</th></tr>{tr_rows}</table></div>"
+        "<div class='fig'><h2>Preload and engagement time across gaps and contact stiffness</h2>"
+        f"{_img(grid_png, 'engagement grid')}"
+        "<p class='claim'><b>Issue:</b> across gaps 2.0-3.0 mm and contact stiffness +-30 %, the "
+        "preload stays within +-10 % of its target and contact is detected within 5 ms of true "
+        f"contact.</p>{verdict}"
+        "<table><tr><th>gap [mm]</th><th>stiffness</th><th>preload [kN]</th>"
+        "<th>preload error [%]</th><th>detection delay [ms]</th><th>engagement [s]</th>"
+        f"<th>release [s]</th><th>final gap [mm]</th></tr>{grid_rows}</table></div>"
+        "<div class='fig'><h2>Faults</h2>"
+        f"{_img(fault_png, 'fault case')}"
+        "<p>Every fault is detected, named and driven to the safe state (motor voltage off, "
+        "stack at its rest voltage):</p>"
+        "<table><tr><th class='l'>case</th><th class='l'>what is simulated</th>"
+        "<th class='l'>fault detected</th><th>at [s]</th><th class='l'>safe state</th>"
+        "<th class='l'>message</th></tr>" + "".join(fault_rows) + "</table></div>")
+    summary = {
+        "timeline": {**m, "transitions": [{"time_s": tr.time, "from": tr.source, "to": tr.target,
+                                           "cause": tr.cause} for tr in tl.transitions]},
+        "grid": runs.grid,
+        "grid_check": {"agrees": check.ok, "check": check.text},
+        "faults": fault_summary,
+    }
+    return page, files, summary
+
+
+def build_report(rig: RigParams, results: dict[str, SimResult],
+                 engagements: EngagementRuns | None = None) -> dict[str, bytes]:
     """All files of the report: ``report.html``, ``metrics.json``, ``figures/*.png``,
-    ``runs/*.csv``."""
+    ``runs/*.csv``; with ``engagements``, the two-stage section too."""
     files: dict[str, bytes] = {}
     labels = {run.key: run.label for run in paper_runs(rig)}
     metrics = {k: {**r.metrics(), **extra_metrics(k, r)} for k, r in results.items()}
@@ -91,6 +213,10 @@ def build_report(rig: RigParams, results: dict[str, SimResult]) -> dict[str, byt
                   "output_offset_kN": model.y_offset, "sample_time_s": model.dt},
         "rig": to_dict(rig),
     }
+    engage_html = ""
+    if engagements is not None:
+        engage_html, engage_files, summary["engagement"] = _engagement_section(engagements)
+        files.update(engage_files)
     files["metrics.json"] = json_text(summary).encode("utf-8")
     all_rows = "".join(
         f"<tr><td class='l'>{k}</td>"
@@ -122,6 +248,9 @@ def build_report(rig: RigParams, results: dict[str, SimResult]) -> dict[str, byt
         "<!doctype html><html><head><meta charset='utf-8'><title>twostage: reproduction of "
         f"the paper's force phase</title><style>{_CSS}</style></head><body>"
         "<h1>Force phase of the two-stage actuator: the paper's MPC on the simulated rig</h1>"
+        + ("<p>The whole engagement (stroke phase, supervisor, faults) is in "
+           "<a href='#engage'>the second part</a>.</p>" if engagements is not None else "")
+        +
         f"<p>twostage {__version__}. Every figure below is a simulation of the rig described "
         "in <code>docs/parameters.md</code>; beside each is the paper's claim and, where it "
         f"can be checked, whether the simulation agrees ({agree} of {checked} checked claims "
@@ -136,9 +265,9 @@ def build_report(rig: RigParams, results: dict[str, SimResult]) -> dict[str, byt
         "<p>Controllers: <code>*_lamX</code> runs use the paper's MPC with lambda = X and "
         "N = 10; <code>fig08</code>/<code>fig09</code> are open loop (static inverse of the "
         "nominal gain); <code>*_linear</code> runs use the exact linear plant.</p>"
-        "</body></html>\n")
+        + engage_html + "</body></html>\n")
     files["report.html"] = page.encode("utf-8")
     return files
 
 
-__all__ = ["build_report"]
+__all__ = ["EngagementRuns", "build_report", "run_engagements"]

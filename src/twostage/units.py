@@ -26,6 +26,14 @@ UNITS: dict[str, dict[str, float]] = {
     "1/V": {"1/V": 1.0},
     "V/s": {"V/s": 1.0, "kV/s": 1e3, "V/ms": 1e3},
     "Hz": {"Hz": 1.0, "kHz": 1e3},
+    "Ohm": {"Ohm": 1.0, "mOhm": 1e-3},
+    "H": {"H": 1.0, "mH": 1e-3, "uH": 1e-6, "µH": 1e-6},
+    "rad": {"rad": 1.0, "deg": math.pi / 180.0},
+    "N m/A": {"N m/A": 1.0, "mN m/A": 1e-3},
+    "kg m^2": {"kg m^2": 1.0, "g cm^2": 1e-7},
+    "N m s": {"N m s": 1.0},
+    "N/m^3": {"N/m^3": 1.0},
+    "N/s": {"N/s": 1.0, "kN/s": 1e3, "N/ms": 1e3},
 }
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S.*?)?\s*$")

@@ -1,0 +1,519 @@
+"""The engagement supervisor: a small explicit state machine over the two stages.
+
+Phases (the paper's operating strategy, section "DC motor and lead screw and
+nut assembly"; ``docs/engagement.md`` explains every step and value)::
+
+    RELEASED --engage--> STROKE --preload latched--> FORCE --within band--> HOLD
+    HOLD --release--> RELEASE --home gap reached--> RELEASED
+    any active phase --fault--> FAULT (motor voltage off, stack to rest)
+
+STROKE runs through five steps, each logged as a transition:
+
+1. ``fast``: ``fast_voltage`` until the estimated travel reaches ``fast_travel``;
+2. ``approach``: ``approach_voltage`` until *contact* is detected -- the current,
+   low-pass filtered and blanked during the start-up inrush, stays above
+   ``contact_current`` for ``trip_samples`` samples (the current spike);
+3. ``brake``: the motor is shorted (0 V) for ``brake_time``; the self-locking
+   screw keeps whatever force the approach left, below the preload;
+4. ``squeeze``: the voltage rises towards ``(1 + squeeze_margin) R I_lim`` with time
+   constant ``squeeze_time`` until the filtered current stays above the trip
+   current ``I_lim`` for ``trip_samples`` samples; then the voltage is cut and the
+   screw latches the preload. ``I_lim`` follows from the wanted preload:
+   ``I_lim = (F_pre + F_spring) lead / (2 pi eta_s eta_g n K)``
+   (:meth:`~twostage.plant.stroke.ScrewModel.trip_current`). The squeeze is slow
+   (quasi-static), so the preload is set by the motor torque, not by the rotor's
+   kinetic energy;
+5. ``settle``: 0 V for ``settle_time``; the load cell's mean over its last 5 samples
+   is the preload, the operating point handed to the force-phase controller.
+
+Only the motor current is measured in the stroke phase; the nut travel is
+estimated from it through eq. (2), ``omega = (U - R i - L_m di/dt) / K``.
+In FORCE and HOLD the force-phase controller (the paper's MPC by default)
+drives the stack so that the total force -- preload plus piezo force -- tracks
+the target.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ..errors import ScenarioError
+from ..params import RigParams
+from ..plant.sensor import StateSensor
+from ..plant.stroke import ContactLoad, MotorModel, ScrewModel
+from .mpc import MPC
+
+PHASES = ("RELEASED", "STROKE", "FORCE", "HOLD", "RELEASE", "FAULT")
+#: Fault names, as reported in the JSON ``fault`` key.
+FAULTS = ("no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Transition:
+    """One logged change of phase or step: when, from, to and why."""
+
+    time: float
+    source: str
+    target: str
+    cause: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class Fault:
+    """A detected fault: its name (one of :data:`FAULTS`), when, and a one-line message."""
+
+    name: str
+    time: float
+    message: str
+
+
+class ForceController:
+    """What the supervisor needs of a force-phase controller (the paper's MPC)."""
+
+    horizon: int
+
+    def reset(self, *, u_prev: float | None = None,
+              x_prev: tuple[float, float] | None = None) -> None:
+        """Start afresh with the stack at ``u_prev`` [V]."""
+
+    def step(self, x_meas: tuple[float, float], r_preview: list[float]) -> float:
+        """The stack voltage for the next sample [V]."""
+        raise NotImplementedError
+
+
+class Supervisor:
+    """The state machine of one actuator; call :meth:`step` once per sample.
+
+    Parameters
+    ----------
+    rig : the nominal rig the supervisor believes in (its thresholds and models)
+    controller : the force-phase controller (default: the paper's MPC for ``rig``)
+
+    Attributes
+    ----------
+    phase : the current phase, one of :data:`PHASES`
+    step_name : the step within STROKE or RELEASE ("" otherwise)
+    transitions : every change of phase or step, in order
+    fault : the fault that stopped the actuator, or None
+    trip_current : I_lim [A] for the wanted preload ``rig.load.preload``
+    contact_time : when contact was detected [s], or None
+    latch_time : when the preload was latched (voltage cut) [s], or None
+    preload : the measured preload handed to the force phase [N], or None
+    travel : the estimated nut travel from home [m]
+    """
+
+    def __init__(self, rig: RigParams, controller: ForceController | None = None) -> None:
+        self.rig = rig
+        self.dt = rig.controller.dt
+        self.sp = rig.supervisor
+        self.motor = MotorModel.from_rig(rig)
+        self.screw = ScrewModel.from_rig(rig)
+        load = ContactLoad.from_rig(rig)
+        self.trip_current = self.screw.trip_current(
+            rig.load.preload + load.spring(rig.load.gap), self.motor.K)
+        self.squeeze_voltage = (1.0 + self.sp.squeeze_margin) * self.motor.R * self.trip_current
+        supply = rig.motor.supply_voltage
+        for key, value in (("fast_voltage", self.sp.fast_voltage),
+                           ("approach_voltage", self.sp.approach_voltage),
+                           ("release_voltage", self.sp.release_voltage)):
+            if value > supply:
+                raise ScenarioError(
+                    f"supervisor.{key} = {value:g} V is out of range: accepted (0, "
+                    f"{supply:g}] V (motor.supply_voltage)")
+        if self.squeeze_voltage > supply:
+            needed = supply / ((1.0 + self.sp.squeeze_margin) * self.motor.R)
+            f_max = rig.load.preload * needed / self.trip_current
+            raise ScenarioError(
+                f"load.preload = {rig.load.preload:g} N needs a trip current of "
+                f"{self.trip_current:.3g} A and a squeeze voltage of {self.squeeze_voltage:.3g} V, "
+                f"above motor.supply_voltage = {supply:g} V: accepted preload up to "
+                f"about {f_max:.4g} N")
+        self.controller: ForceController | MPC = controller if controller is not None \
+            else MPC.from_rig(rig)
+        spring = self.screw.motor_torques(load.spring(rig.load.gap))[0]
+        speed = self.motor.steady_speed(self.sp.approach_voltage, spring)
+        #: free-running current at the approach voltage, nominal model [A]
+        self.running_current = (self.sp.approach_voltage - self.motor.K * speed) / self.motor.R
+        self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.sp.current_filter_hz * self.dt)
+        self._stall_level = self.sp.stall_fraction * self.trip_current
+        self.reset()
+
+    # --- commands -------------------------------------------------------------
+    def reset(self) -> None:
+        """RELEASED at home, no history."""
+        self.phase = "RELEASED"
+        self.step_name = ""
+        self.transitions: list[Transition] = []
+        self.fault: Fault | None = None
+        self.target: float | None = None
+        self.contact_time: float | None = None
+        self.latch_time: float | None = None
+        self.preload: float | None = None
+        self.travel = 0.0
+        self._back_off_to = 0.0
+        self._unload_time = 0.0
+        self._baseline: float | None = None
+        self._speed_estimate = 0.0
+        self._reference = 0.0
+        self._i_filt = 0.0
+        self._i_prev: float | None = None
+        self._u_motor = 0.0
+        self._u_piezo = self.sp.piezo_rest_voltage
+        self._t = 0.0
+        self._step_start = 0.0
+        self._motor_start = 0.0
+        self._count = 0
+        self._stall_since: float | None = None
+        self._preload_samples: list[float] = []
+        self._sensor: StateSensor | None = None
+        self._pending: str | None = None
+
+    def engage(self, target: float) -> None:
+        """Command a clamp of ``target`` newtons (acted on at the next :meth:`step`)."""
+        if not (isinstance(target, (int, float)) and math.isfinite(target) and target > 0):
+            raise ScenarioError(f"target force = {target!r} is out of range: accepted (0, inf) N")
+        self.target = float(target)
+        self._pending = "engage"
+
+    def release(self) -> None:
+        """Command the release (acted on at the next :meth:`step`)."""
+        self._pending = "release"
+
+    @property
+    def reachable_range(self) -> tuple[float, float]:
+        """The total force the stack can produce above the wanted preload [N]."""
+        return self.force_range(self.rig.load.preload)
+
+    def force_range(self, preload: float) -> tuple[float, float]:
+        """(lowest, highest) total force with ``preload`` over the voltage range [N]."""
+        kv = self.rig.force_per_volt
+        rest = self.sp.piezo_rest_voltage
+        return (preload + kv * (self.rig.piezo.u_min - rest),
+                preload + kv * (self.rig.piezo.u_max - rest))
+
+    # --- the state machine ----------------------------------------------------
+    def _go(self, phase: str, step_name: str, cause: str) -> None:
+        src = self.phase + (f"/{self.step_name}" if self.step_name else "")
+        dst = phase + (f"/{step_name}" if step_name else "")
+        self.transitions.append(Transition(time=self._t, source=src, target=dst, cause=cause))
+        self.phase, self.step_name = phase, step_name
+        self._step_start = self._t
+        self._count = 0
+
+    def _trip_fault(self, name: str, message: str) -> None:
+        self.fault = Fault(name=name, time=self._t, message=message)
+        self._go("FAULT", "", f"{name}: {message}")
+        self._u_motor = 0.0
+        self._u_piezo = self.sp.piezo_rest_voltage
+
+    def _start_motor(self, voltage: float, *, inrush: bool = True) -> None:
+        """Apply ``voltage``; with ``inrush`` the current checks are blanked for a while."""
+        self._u_motor = voltage
+        self._motor_start = self._t if inrush else self._t - self.sp.blanking
+        self._stall_since = None
+
+    def _unreachable(self, preload: float, when: str) -> bool:
+        assert self.target is not None
+        lo, hi = self.force_range(preload)
+        if lo <= self.target <= hi:
+            return False
+        kv = self.rig.force_per_volt
+        rest = self.sp.piezo_rest_voltage
+        if self.target > hi:
+            need = self.target - kv * (self.rig.piezo.u_max - rest)
+            text = (f"target {self.target / 1e3:.4g} kN is above the {hi / 1e3:.4g} kN the stack "
+                    f"can reach from the {preload / 1e3:.4g} kN preload ({when}); a preload of "
+                    f"at least {need / 1e3:.4g} kN would be needed")
+        else:
+            need = self.target - kv * (self.rig.piezo.u_min - rest)
+            text = (f"target {self.target / 1e3:.4g} kN is below the {lo / 1e3:.4g} kN the stack "
+                    f"can reach from the {preload / 1e3:.4g} kN preload ({when}); a preload of "
+                    f"at most {need / 1e3:.4g} kN would be needed")
+        self._trip_fault("unreachable_reference", text)
+        return True
+
+    def _update_current(self, i_meas: float) -> bool:
+        """Filter the current and integrate the travel estimate; False on a sensor fault."""
+        if not math.isfinite(i_meas) or abs(i_meas) > self.sp.current_range:
+            self._trip_fault("current_sensor",
+                             f"motor-current reading {i_meas!r} A is outside the sensor range "
+                             f"[-{self.sp.current_range:g}, {self.sp.current_range:g}] A")
+            return False
+        self._i_filt += self._alpha * (i_meas - self._i_filt)
+        if self._i_prev is not None:
+            # eq. (2) over the last sample: K omega = U - R i - L di/dt (L term telescopes)
+            m = self.motor
+            i_mean = 0.5 * (i_meas + self._i_prev)
+            dtheta = (self._u_motor * self.dt - m.R * i_mean * self.dt
+                      - m.L * (i_meas - self._i_prev)) / m.K
+            self.travel += dtheta * self.screw.travel_per_rad
+            self._speed_estimate = dtheta / self.dt
+        self._i_prev = i_meas
+        return True
+
+    def _above(self, value: float, limit: float) -> bool:
+        """``trip_samples`` consecutive samples of ``value`` above ``limit``."""
+        self._count = self._count + 1 if value > limit else 0
+        return self._count >= self.sp.trip_samples
+
+    def _contact(self, blanked: bool, elapsed: float) -> bool:
+        """The current spike: ``trip_samples`` samples above the contact threshold.
+
+        In the fast approach the threshold is the backstop ``contact_current``. In
+        the slow approach it is ``contact_rise`` above the running current: the
+        larger of the nominal model's free-running current at the approach
+        voltage (:attr:`running_current`) and the current learned while running
+        (a 20 ms average, frozen while the current is above it by more than half
+        the rise). The learned value only ever raises the threshold, so the
+        approach's start-up transient, which rises from below, cannot trip it.
+        """
+        sp, i = self.sp, self._i_filt
+        if blanked:
+            return False
+        spike = i > sp.contact_current
+        if self.step_name == "approach":
+            if self._baseline is None:
+                self._baseline = i
+            level = max(self.running_current, self._baseline)
+            spike = spike or i - level > sp.contact_rise
+            if i - self._baseline < 0.5 * sp.contact_rise:
+                self._baseline += (1.0 - math.exp(-self.dt / 0.02)) * (i - self._baseline)
+        self._count = self._count + 1 if spike else 0
+        return self._count >= sp.trip_samples
+
+    def _check_stall(self) -> bool:
+        """True (and FAULT) when the motor has been driven into a stall for too long."""
+        blanked = self._t - self._motor_start < self.sp.blanking
+        driven = self._u_motor != 0.0 or self.step_name == "squeeze"
+        loaded = driven and not blanked and self._i_filt * math.copysign(
+            1.0, self._u_motor) > self._stall_level
+        if not loaded:
+            self._stall_since = None
+            return False
+        if self._stall_since is None:
+            self._stall_since = self._t
+        if self._t - self._stall_since >= self.sp.stall_time:
+            self._trip_fault("stall", (
+                f"motor current above {self._stall_level:.3g} A for {self.sp.stall_time:g} s "
+                f"at {self._u_motor:.3g} V (motor stalled: trip current "
+                f"{self.trip_current:.3g} A not reached)"))
+            return True
+        return False
+
+    def _check_force(self, f_meas: float) -> bool:
+        if not math.isfinite(f_meas) or not self.sp.force_min <= f_meas <= self.sp.force_max:
+            self._trip_fault("force_sensor",
+                             f"load-cell reading {f_meas!r} N is outside "
+                             f"[{self.sp.force_min:g}, {self.sp.force_max:g}] N")
+            return False
+        return True
+
+    def step(self, t: float, current_meas: float, force_meas: float) -> tuple[float, float]:
+        """One sample: read the sensors, maybe change phase, and return the voltages.
+
+        Parameters
+        ----------
+        t : time [s]
+        current_meas : motor-current reading [A]
+        force_meas : load-cell reading [N]
+
+        Returns
+        -------
+        (motor voltage [V], stack voltage command [V]) for the next sample
+        """
+        self._t = t
+        pending, self._pending = self._pending, None
+        if self.phase == "FAULT":
+            return 0.0, self.sp.piezo_rest_voltage
+        if self.phase != "RELEASED" and not self._update_current(current_meas):
+            return self._u_motor, self._u_piezo
+        handler = _HANDLERS[self.phase]
+        handler(self, pending, current_meas, force_meas)
+        return self._u_motor, self._u_piezo
+
+    # --- phases ---------------------------------------------------------------
+    def _released(self, pending: str | None, i_meas: float, f_meas: float) -> None:
+        if pending != "engage":
+            return
+        if self._unreachable(self.rig.load.preload, "planned preload"):
+            return
+        self.travel = 0.0
+        self._i_prev = None
+        self._i_filt = 0.0
+        if not self._update_current(i_meas):
+            return
+        self._go("STROKE", "fast", f"engage to {self.target / 1e3:.4g} kN commanded")  # type: ignore[operator]
+        self._start_motor(self.sp.fast_voltage)
+
+    def _stroke(self, pending: str | None, i_meas: float, f_meas: float) -> None:
+        sp, elapsed = self.sp, self._t - self._step_start
+        if pending == "release" and self.step_name in ("fast", "approach"):
+            self._go("RELEASE", "back_off", "release commanded during the stroke; back home")
+            self._start_motor(-sp.release_voltage)
+            self._back_off_to = 0.0
+            return
+        if self._check_stall():
+            return
+        blanked = self._t - self._motor_start < sp.blanking
+        stroke_time = self._t - next(tr.time for tr in reversed(self.transitions)
+                                     if tr.source == "RELEASED")
+        if self.step_name in ("fast", "approach"):
+            if self._contact(blanked, elapsed):
+                self.contact_time = self._t
+                self._back_off_to = self.travel - sp.home_gap
+                level = "" if self._baseline is None else (
+                    f", running current "
+                    f"{max(self.running_current, self._baseline):.3g} A")
+                self._go("STROKE", "brake",
+                         f"contact: filtered current {self._i_filt:.3g} A{level} for "
+                         f"{sp.trip_samples} samples")
+                self._u_motor = 0.0
+                return
+            if self.travel > sp.max_travel or stroke_time > sp.stroke_timeout:
+                what = (f"{self.travel * 1e3:.3g} mm of estimated travel"
+                        if self.travel > sp.max_travel else f"{stroke_time:.3g} s")
+                self._trip_fault("no_contact", (
+                    f"no contact after {what} (limits {sp.max_travel * 1e3:g} mm, "
+                    f"{sp.stroke_timeout:g} s): pad missing or gap too large"))
+                return
+            if self.step_name == "fast" and self.travel >= sp.fast_travel:
+                self._go("STROKE", "approach",
+                         f"estimated travel {self.travel * 1e3:.3g} mm >= "
+                         f"{sp.fast_travel * 1e3:g} mm")
+                self._u_motor = sp.approach_voltage
+                self._baseline = None
+        elif self.step_name == "brake":
+            if elapsed >= sp.brake_time - 1e-12:
+                self._go("STROKE", "squeeze",
+                         f"braked {sp.brake_time:g} s; squeeze towards "
+                         f"{self.squeeze_voltage:.3g} V, trip at {self.trip_current:.3g} A")
+                self._start_motor(0.0, inrush=False)  # a ramp from 0 V: no inrush
+        elif self.step_name == "squeeze":
+            if elapsed > 5.0 * sp.squeeze_time and self._i_filt < self._stall_level:
+                # The ramp is done but the current stays low: the motor runs free.
+                self._go("STROKE", "approach",
+                         f"false contact: filtered current {self._i_filt:.3g} A after "
+                         f"{elapsed:.3g} s of squeeze (below {self._stall_level:.3g} A)")
+                self.contact_time = None
+                self._u_motor = sp.approach_voltage
+                self._baseline = None
+                return
+            if self._above(self._i_filt, self.trip_current):
+                self.latch_time = self._t
+                self._go("STROKE", "settle",
+                         f"trip: filtered current {self._i_filt:.3g} A > {self.trip_current:.3g} A"
+                         f" for {sp.trip_samples} samples; voltage cut, screw latched")
+                self._u_motor = 0.0
+                self._preload_samples = []
+                return
+            self._u_motor = self.squeeze_voltage * (1.0 - math.exp(-elapsed / sp.squeeze_time))
+        elif self.step_name == "settle":
+            if not self._check_force(f_meas):
+                return
+            self._preload_samples = (self._preload_samples + [f_meas])[-5:]
+            if elapsed >= sp.settle_time - 1e-12:
+                self._hand_over()
+
+    def _hand_over(self) -> None:
+        preload = sum(self._preload_samples) / len(self._preload_samples)
+        self.preload = preload
+        if self._unreachable(preload, "measured preload"):
+            return
+        rig = self.rig
+        self._sensor = StateSensor(mode=rig.sensor.state_estimate,
+                                   force_per_displacement=rig.force_per_displacement,
+                                   preload=preload, dt=self.dt)
+        self.controller.reset(u_prev=self.sp.piezo_rest_voltage)
+        self._reference = preload
+        self._go("FORCE", "", f"preload {preload / 1e3:.4g} kN measured; force control "
+                              f"to {self.target / 1e3:.4g} kN")  # type: ignore[operator]
+
+    def _force_step(self, f_meas: float) -> None:
+        """One force-phase sample: the reference moves towards the target at
+        ``force_rate``; the controller sees its next ``horizon`` values (preview)."""
+        assert self._sensor is not None and self.target is not None
+        x = self._sensor.measure(f_meas, (0.0, 0.0))
+        r0, target = self._reference, self.target
+        rate = self.sp.force_rate * self.dt
+        preview = [r0 + max(-rate * j, min(rate * j, target - r0))
+                   for j in range(1, self.controller.horizon + 1)]
+        self._u_piezo = self.controller.step(x, preview)
+        self._reference = preview[0]
+
+    def _new_target(self, pending: str | None) -> bool:
+        """A new engage command in FORCE or HOLD changes the target; True if FAULT."""
+        if pending != "engage":
+            return False
+        assert self.preload is not None
+        if self._unreachable(self.preload, "measured preload"):
+            return True
+        self._go("FORCE", "", f"new target {self.target / 1e3:.4g} kN")  # type: ignore[operator]
+        return False
+
+    def _force(self, pending: str | None, i_meas: float, f_meas: float) -> None:
+        if pending == "release":
+            self._begin_release("release commanded before the target was reached")
+            return
+        if self._new_target(pending):
+            return
+        if not self._check_force(f_meas):
+            return
+        self._force_step(f_meas)
+        assert self.target is not None
+        band = self.sp.engaged_band * self.target
+        self._count = self._count + 1 if abs(f_meas - self.target) <= band else 0
+        if self._count >= self.sp.engaged_samples:
+            self._go("HOLD", "", f"force within {self.sp.engaged_band:.0%} of the target for "
+                                 f"{self.sp.engaged_samples} samples")
+
+    def _hold(self, pending: str | None, i_meas: float, f_meas: float) -> None:
+        if pending == "release":
+            self._begin_release("release commanded")
+            return
+        if self._new_target(pending):
+            return
+        if self.phase == "FORCE":  # a new target was set: track it in FORCE
+            self._force(None, i_meas, f_meas)
+            return
+        if not self._check_force(f_meas):
+            return
+        self._force_step(f_meas)
+
+    def _begin_release(self, cause: str) -> None:
+        self._go("RELEASE", "unload", cause + "; stack to rest")
+        swing = abs(self._u_piezo - self.sp.piezo_rest_voltage)
+        self._unload_time = swing / self.rig.slew_rate + 0.01
+        self._u_piezo = self.sp.piezo_rest_voltage
+
+    def _release(self, pending: str | None, i_meas: float, f_meas: float) -> None:
+        sp, elapsed = self.sp, self._t - self._step_start
+        if self.step_name == "unload":
+            if elapsed >= self._unload_time - 1e-12:
+                self._go("RELEASE", "back_off",
+                         f"stack at rest; backing off {sp.home_gap * 1e3:g} mm")
+                self._start_motor(-sp.release_voltage)
+            return
+        if self._check_stall():
+            return
+        # Cut early by the coast of a shorted motor, omega * tau_m, so the nut stops there.
+        coast = self._speed_estimate * self.motor.mechanical_time_constant \
+            * self.screw.travel_per_rad
+        if self.travel + coast <= self._back_off_to:
+            self._u_motor = 0.0
+            self._go("RELEASED", "", f"home gap reached (estimated travel "
+                                     f"{self.travel * 1e3:.3g} mm)")
+
+    def _fault(self, pending: str | None, i_meas: float, f_meas: float) -> None:
+        """FAULT is absorbing: handled in :meth:`step`."""
+
+
+_HANDLERS: dict[str, Callable[[Supervisor, str | None, float, float], None]] = {
+    "RELEASED": Supervisor._released,
+    "STROKE": Supervisor._stroke,
+    "FORCE": Supervisor._force,
+    "HOLD": Supervisor._hold,
+    "RELEASE": Supervisor._release,
+    "FAULT": Supervisor._fault,
+}

@@ -1,0 +1,103 @@
+"""The two-stage experiments of the report: a full engagement, a robustness grid, faults.
+
+- :func:`timeline_run` -- RELEASED -> 4 kN clamp -> RELEASED on the default rig;
+- :func:`grid_runs` -- the true gap (2.0, 2.5, 3.0 mm) against the contact stiffness
+  (-30 %, 0, +30 %), the supervisor designed for the nominal rig; with
+  :func:`check_grid`: preload within +-10 % of its target, contact detected
+  within 5 ms of the true contact;
+- :func:`fault_runs` -- every fault the supervisor detects, each driven to its
+  safe state.
+
+Nothing here writes files or plots (see :mod:`twostage.report`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any
+
+from ..params import RigParams
+from ..sim.engage import INJECTIONS, EngagementResult, inject, simulate_engagement
+
+TARGET = 4000.0  #: the clamp force of the engagement experiments [N] ("4 kN" for a clutch)
+GAPS = (2.0e-3, 2.5e-3, 3.0e-3)  #: true gaps of the grid [m] (the paper's 2-3 mm)
+STIFFNESS = (0.7, 1.0, 1.3)  #: contact-stiffness scales of the grid
+PRELOAD_TOL = 0.10  #: the issue's preload tolerance, a fraction of the target preload
+DELAY_MAX = 5e-3  #: the issue's bound on the contact-detection delay [s]
+#: The fault cases: name -> (injection or None, target [N]).
+FAULT_CASES: dict[str, tuple[str | None, float]] = {
+    "no_contact": ("pad-missing", TARGET),
+    "stall": ("hot-winding", TARGET),
+    "current_sensor": ("current-sensor", TARGET),
+    "force_sensor": ("force-sensor", TARGET),
+    "unreachable_reference": (None, 5000.0),
+}
+REPORT_FAULT = "stall"  #: the fault case drawn in the report
+
+
+def timeline_run(rig: RigParams) -> EngagementResult:
+    """A full engagement to 4 kN, 0.3 s hold, release, on ``rig``."""
+    return simulate_engagement(rig, TARGET, hold_time=0.3, release=True)
+
+
+def grid_runs(rig: RigParams) -> list[dict[str, Any]]:
+    """One engagement per (true gap, stiffness scale): its metrics, with the grid point."""
+    rows = []
+    for gap, scale in itertools.product(GAPS, STIFFNESS):
+        true = rig.replace_dotted({"load.gap": gap,
+                                   "load.contact_k1": rig.load.contact_k1 * scale,
+                                   "load.contact_k3": rig.load.contact_k3 * scale})
+        res = simulate_engagement(rig, TARGET, plant_rig=true, hold_time=0.1, release=True)
+        rows.append({"gap_mm": gap * 1e3, "stiffness_scale": scale, **res.metrics()})
+    return rows
+
+
+@dataclass(frozen=True, kw_only=True)
+class GridCheck:
+    """The grid against the issue's bounds."""
+
+    ok: bool
+    preload_error_pct: tuple[float, float]  #: (min, max) over the grid
+    detection_delay_ms: tuple[float, float]  #: (min, max) over the grid
+    text: str
+
+
+def check_grid(rows: list[dict[str, Any]]) -> GridCheck:
+    """Preload within +-10 % of target and detection within 5 ms, in every grid case."""
+    errors = [r["preload_error_pct"] for r in rows]
+    delays = [r["detection_delay_s"] for r in rows]
+    complete = all(e is not None for e in errors) and all(d is not None for d in delays) \
+        and all(r["fault"] is None for r in rows)
+    if not complete:
+        return GridCheck(ok=False, preload_error_pct=(float("nan"),) * 2,
+                         detection_delay_ms=(float("nan"),) * 2,
+                         text="some grid runs did not complete: " + ", ".join(
+                             f"{r['gap_mm']:g} mm x {r['stiffness_scale']:g}: {r['fault']}"
+                             for r in rows if r["fault"] is not None))
+    pe = (min(errors), max(errors))
+    dd = (1e3 * min(delays), 1e3 * max(delays))
+    ok = max(abs(pe[0]), abs(pe[1])) <= 100 * PRELOAD_TOL and 0.0 <= dd[0] and \
+        dd[1] <= 1e3 * DELAY_MAX
+    text = (f"preload error {pe[0]:+.1f} to {pe[1]:+.1f} % (bound +-{100 * PRELOAD_TOL:g} %); "
+            f"detection delay {dd[0]:.2f} to {dd[1]:.2f} ms (bound {1e3 * DELAY_MAX:g} ms), "
+            f"over {len(rows)} cases")
+    return GridCheck(ok=ok, preload_error_pct=pe, detection_delay_ms=dd, text=text)
+
+
+def fault_runs(rig: RigParams) -> dict[str, EngagementResult]:
+    """One run per fault case, keyed by the fault it should end in."""
+    out = {}
+    for name, (injection, target) in FAULT_CASES.items():
+        plant_rig, faults = inject(injection, rig) if injection else (rig, ())
+        out[name] = simulate_engagement(rig, target, plant_rig=plant_rig, faults=faults,
+                                        hold_time=0.3, release=True)
+    return out
+
+
+def describe_case(name: str) -> str:
+    """What the fault case ``name`` simulates, for the report."""
+    injection, target = FAULT_CASES[name]
+    if injection is None:
+        return f"target {target / 1e3:g} kN, above what the stack adds to the preload"
+    return INJECTIONS[injection]

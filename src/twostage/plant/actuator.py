@@ -1,0 +1,191 @@
+"""The whole two-stage actuator: motor, gear, lead screw, nut, stack, pad and rotor.
+
+:class:`TwoStagePlant` is the simulated rig of an engagement. Each control
+sample it takes a motor voltage and a stack voltage command and integrates
+
+- the DC motor of eq. (1)-(2) exactly over ``simulation.motor_substeps``
+  substeps (zero-order hold of the voltage and of the load torque ``T_L`` over
+  a substep), with the lead screw's friction as a stick-slip law: the screw
+  holds (``omega = 0``) while the motor torque ``K i`` lies between the
+  backward and forward load torques of :meth:`ScrewModel.motor_torques`, so a
+  self-locking screw holds any load with the motor off;
+- the force phase of eq. (8) (:class:`~twostage.plant.HystereticPlant`:
+  amplifier, hysteresis, dynamics), whose state ``x`` is the stack's free
+  extension scaled so that ``u_max`` gives the free stroke;
+- the clamp force from the series law of :class:`ContactLoad` at the nut
+  position and the stack extension.
+
+It measures what the rig measures: the motor current and the load cell
+(noise is added by the caller). It also keeps the truth a test needs: the
+first-touch time, the energy flows and the nut position.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from ..params import RigParams
+from .piezo import HystereticPlant
+from .stroke import ContactLoad, MotorModel, ScrewModel
+
+
+class TwoStagePlant:
+    """Motor, self-locking screw, stack and pad contact, at rest at home.
+
+    Parameters
+    ----------
+    rig : the true rig (its values, including ``load.gap``, are the truth)
+
+    Attributes
+    ----------
+    current : motor current i [A]
+    speed : motor speed omega [rad/s]
+    angle : motor angle theta from home [rad]
+    stuck : True while the screw's static friction holds the rotor
+    touch_time : time of first pad-rotor contact [s], or None
+    energy : accumulated energy flows [J]: ``supply`` (int U i), ``copper``
+        (int R i^2), ``viscous`` (int f_r omega^2), ``screw`` (int T_L omega,
+        the work into gear and screw)
+    """
+
+    def __init__(self, rig: RigParams) -> None:
+        self.rig = rig
+        self.dt = rig.controller.dt
+        self.motor = MotorModel.from_rig(rig)
+        self.screw = ScrewModel.from_rig(rig)
+        self.load = ContactLoad.from_rig(rig)
+        self.piezo = HystereticPlant(rig)
+        self.substeps = rig.simulation.motor_substeps
+        h = self.dt / self.substeps
+        self.h = h
+        Ac, Bc = self.motor.matrices()
+        # Exact ZOH of [i, omega, theta] for inputs [U, T_L] over one substep.
+        M = np.zeros((5, 5))
+        M[:3, :3], M[:3, 3:] = Ac, Bc
+        E = scipy.linalg.expm(M * h)
+        self._phi = E[:3, :3].tolist()
+        self._gam = E[:3, 3:].tolist()
+        # Rotor held: L i' = U - R i.
+        self._stuck_a = math.exp(-h * self.motor.R / self.motor.L)
+        # x of eq. (8) -> stack free extension: u_max gives the free stroke.
+        self._x_to_free = rig.piezo.free_stroke / (rig.static_gain * rig.piezo.u_max)
+        self.reset()
+
+    def reset(self) -> None:
+        """At home, at rest, no current, stack at 0 V."""
+        self.current = 0.0
+        self.speed = 0.0
+        self.angle = 0.0
+        self.stuck = True
+        self.time = 0.0
+        self.touch_time: float | None = None
+        self.piezo.reset()
+        self._d = 0.0
+        self.energy = {"supply": 0.0, "copper": 0.0, "viscous": 0.0, "screw": 0.0}
+        self._update_force()
+
+    # --- what the rig measures and what a test may look at --------------------
+    @property
+    def position(self) -> float:
+        """Nut position from home [m]."""
+        return self.angle * self.screw.travel_per_rad
+
+    @property
+    def gap(self) -> float:
+        """Pad-rotor clearance [m] (negative: the pad is compressed by that much)."""
+        return self.load.gap - self.position - self.x_free
+
+    @property
+    def x_free(self) -> float:
+        """Free extension of the stack [m]."""
+        return self.piezo.state[0] * self._x_to_free
+
+    @property
+    def force(self) -> float:
+        """Clamp force on the rotor, what the load cell reads [N]."""
+        return self._force
+
+    @property
+    def piezo_voltage(self) -> float:
+        """Voltage on the stack [V]."""
+        return self.piezo.voltage
+
+    @property
+    def kinetic_energy(self) -> float:
+        """Rotor kinetic energy 1/2 J omega^2 [J]."""
+        return 0.5 * self.motor.J * self.speed**2
+
+    @property
+    def magnetic_energy(self) -> float:
+        """Armature magnetic energy 1/2 L i^2 [J]."""
+        return 0.5 * self.motor.L * self.current**2
+
+    @property
+    def elastic_energy(self) -> float:
+        """Energy in the return spring, stack and pad, from home [J]."""
+        return self.load.potential(self.position, self.x_free)
+
+    def _update_force(self) -> None:
+        e = self.position + self.x_free - self.load.gap
+        self._d = self.load.compression(e, self._d)
+        self._force = self.load.pad_force_of_compression(self._d)
+
+    # --- integration ---------------------------------------------------------
+    def advance(self, motor_voltage: float, piezo_voltage: float) -> None:
+        """Hold both voltages for one control sample [V]."""
+        U = float(motor_voltage)
+        self.piezo.advance(piezo_voltage)
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self._phi
+        (gu0, gt0), (gu1, gt1), (gu2, gt2) = self._gam
+        R, K, f_r = self.motor.R, self.motor.K, self.motor.f_r
+        h, travel = self.h, self.screw.travel_per_rad
+        x_free, gap = self.x_free, self.load.gap
+        a = self._stuck_a
+        for j in range(self.substeps):
+            i0, w0, th0 = self.current, self.speed, self.angle
+            if self.stuck and U == 0.0 and abs(i0) < 1e-9:
+                self.current = 0.0  # held and de-energised: nothing moves
+                continue
+            f_ax = self._force + self.load.spring(th0 * travel)
+            t_fwd, t_bwd = self.screw.motor_torques(f_ax)
+            if self.stuck:
+                torque = K * i0
+                if t_bwd <= torque <= t_fwd:  # static friction holds the rotor
+                    i1 = a * i0 + (1.0 - a) * U / R
+                    self.energy["supply"] += h * U * 0.5 * (i0 + i1)
+                    self.energy["copper"] += h * R * 0.5 * (i0 * i0 + i1 * i1)
+                    self.current = i1
+                    continue
+                self.stuck = False
+                forward = torque > t_fwd
+            else:
+                forward = w0 > 0.0
+            t_l = t_fwd if forward else t_bwd
+            i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
+            w1 = p10 * i0 + p11 * w0 + p12 * th0 + gu1 * U + gt1 * t_l
+            th1 = p20 * i0 + p21 * w0 + p22 * th0 + gu2 * U + gt2 * t_l
+            if (w1 < 0.0) if forward else (w1 > 0.0):
+                # The speed crossed zero: friction stops the rotor within the substep.
+                frac = w0 / (w0 - w1) if w0 != w1 else 0.0
+                th1 = th0 + (th1 - th0) * frac if frac > 0.0 else th0
+                w1 = 0.0
+                self.stuck = True
+            self.energy["supply"] += h * U * 0.5 * (i0 + i1)
+            self.energy["copper"] += h * R * 0.5 * (i0 * i0 + i1 * i1)
+            self.energy["viscous"] += h * f_r * 0.5 * (w0 * w0 + w1 * w1)
+            self.energy["screw"] += t_l * (th1 - th0)
+            if self.touch_time is None:
+                e0 = th0 * travel + x_free - gap
+                e1 = th1 * travel + x_free - gap
+                if e1 > 0.0:
+                    frac = -e0 / (e1 - e0) if e1 != e0 else 0.0
+                    self.touch_time = self.time + (j + min(max(frac, 0.0), 1.0)) * h
+            self.current, self.speed, self.angle = i1, w1, th1
+            self._update_force()
+        self.time += self.dt
+        if self.touch_time is None and self.position + self.x_free > gap:
+            self.touch_time = self.time  # touched by the stack's extension alone
+        self._update_force()

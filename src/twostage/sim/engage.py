@@ -1,0 +1,309 @@
+"""A whole engagement: RELEASED -> STROKE -> FORCE -> HOLD -> RELEASE -> RELEASED.
+
+:func:`simulate_engagement` runs the :class:`~twostage.control.supervisor.Supervisor`
+(which believes the nominal rig) against a :class:`~twostage.plant.actuator.TwoStagePlant`
+(the true rig, which may differ: another gap, a stiffer pad, a hot winding) and
+returns an :class:`EngagementResult` with the time series, the transitions and
+the metrics of the issue: ``contact_time_s``, ``detection_delay_s``,
+``preload_kN``, ``engagement_time_s``, ``release_time_s`` and ``fault``.
+
+Sensor faults are injected with :class:`SensorFault`: from ``delay`` seconds
+after the supervisor enters ``phase``, the named sensor reads ``value``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..control.supervisor import Fault, Supervisor, Transition
+from ..errors import ScenarioError
+from ..linear import Array
+from ..params import RigParams
+from ..plant.actuator import TwoStagePlant
+
+#: Metric keys of an engagement, in the order the JSON and the report list them.
+ENGAGE_METRICS = ("contact_time_s", "detection_delay_s", "preload_kN", "engagement_time_s",
+                  "release_time_s", "fault")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorFault:
+    """From ``delay`` [s] after the supervisor enters ``phase``, ``sensor`` reads ``value``.
+
+    ``sensor`` is ``"current"`` (the motor-current sensor) or ``"force"`` (the load cell).
+    """
+
+    sensor: str
+    phase: str
+    delay: float = 0.0
+    value: float = math.nan
+
+    def __post_init__(self) -> None:
+        if self.sensor not in ("current", "force"):
+            raise ScenarioError(f"sensor = {self.sensor!r}: accepted 'current', 'force'")
+        if not (math.isfinite(self.delay) and self.delay >= 0.0):
+            raise ScenarioError(f"delay = {self.delay!r} is out of range: accepted [0, inf) s")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class EngagementResult:
+    """Time series of one engagement, logged at the control samples (time-first arrays).
+
+    Attributes
+    ----------
+    t : (n,) time [s]
+    phase : (n,) the supervisor's phase at each sample (``"STROKE"`` ...)
+    step : (n,) the step within the phase (``"approach"`` ...; ``""`` when none)
+    motor_voltage, motor_current, motor_current_measured : (n,) [V], [A], [A]
+    position : (n,) nut position from home [m];  gap : (n,) pad-rotor clearance [m]
+    force, force_measured, reference : (n,) clamp force, load-cell reading, target [N]
+    voltage, voltage_applied : (n,) stack voltage command and on the stack [V]
+    transitions : every change of phase or step, with its time and cause
+    fault : the fault, or None
+    target : the commanded clamp force [N]
+    command_time, release_command_time : when engage / release were commanded [s]
+    truth : facts only the simulation knows (first touch, latch force ...)
+    supervisor : facts the supervisor logged (trip current, measured preload ...)
+    """
+
+    t: Array
+    phase: Array
+    step: Array
+    motor_voltage: Array
+    motor_current: Array
+    motor_current_measured: Array
+    position: Array
+    gap: Array
+    force: Array
+    force_measured: Array
+    reference: Array
+    voltage: Array
+    voltage_applied: Array
+    transitions: tuple[Transition, ...]
+    fault: Fault | None
+    target: float
+    command_time: float
+    release_command_time: float | None
+    truth: dict[str, Any] = field(default_factory=dict)
+    supervisor: dict[str, Any] = field(default_factory=dict)
+
+    def _time_of(self, target: str) -> float | None:
+        for tr in self.transitions:
+            if tr.target == target:
+                return tr.time
+        return None
+
+    def metrics(self) -> dict[str, Any]:
+        """The engagement's figures; times are seconds, forces kN, ``fault`` a name or None.
+
+        ``contact_time_s``: first pad-rotor touch (truth); ``detection_delay_s``:
+        touch to contact detection; ``preload_kN``: the clamp force the stroke
+        phase left (truth, at the hand-over); ``engagement_time_s``: engage command
+        to the force entering, for good, the +-2 % band around the target;
+        ``release_time_s``: release command to RELEASED.
+        """
+        touch = self.truth.get("touch_time")
+        detected = self.supervisor.get("contact_time")
+        handover = self._time_of("FORCE")
+        preload = None
+        if handover is not None:
+            preload = float(np.interp(handover, self.t, self.force))
+        engaged = None
+        band = 0.02 * self.target
+        window = self.t >= self.command_time
+        if self.release_command_time is not None:
+            window &= self.t < self.release_command_time
+        if handover is not None and np.any(window):
+            inside = np.abs(self.force[window] - self.target) <= band
+            if inside[-1]:
+                outside = np.flatnonzero(~inside)
+                first = 0 if len(outside) == 0 else outside[-1] + 1
+                engaged = round(float(self.t[window][first] - self.command_time), 12)
+        released = None
+        if self.release_command_time is not None:
+            back = [tr.time for tr in self.transitions
+                    if tr.target == "RELEASED" and tr.time >= self.release_command_time]
+            released = round(back[0] - self.release_command_time, 12) if back else None
+        pre_target = self.supervisor.get("preload_target")
+        return {
+            "contact_time_s": touch,
+            "detection_delay_s": (detected - touch) if detected is not None and touch is not None
+            else None,
+            "preload_kN": None if preload is None else preload / 1e3,
+            "engagement_time_s": engaged,
+            "release_time_s": released,
+            "fault": None if self.fault is None else self.fault.name,
+            "fault_message": None if self.fault is None else self.fault.message,
+            "fault_time_s": None if self.fault is None else self.fault.time,
+            "command_time_s": self.command_time,
+            "contact_detected_time_s": detected,
+            "latch_time_s": self.supervisor.get("latch_time"),
+            "target_kN": self.target / 1e3,
+            "preload_target_kN": None if pre_target is None else pre_target / 1e3,
+            "preload_error_pct": None if preload is None or not pre_target
+            else 100.0 * (preload - pre_target) / pre_target,
+            "preload_measured_kN": None if self.supervisor.get("preload") is None
+            else self.supervisor["preload"] / 1e3,
+            "trip_current_A": self.supervisor.get("trip_current"),
+            "peak_current_A": float(np.max(np.abs(self.motor_current))),
+            "final_gap_mm": float(self.gap[-1]) * 1e3,
+            "final_phase": str(self.phase[-1]),
+        }
+
+    def columns(self) -> dict[str, Array]:
+        """The time series as named columns, units in the names (the CSV layout)."""
+        return {
+            "t_s": self.t,
+            "phase": self.phase,
+            "step": self.step,
+            "motor_voltage_V": self.motor_voltage,
+            "motor_current_A": self.motor_current,
+            "motor_current_measured_A": self.motor_current_measured,
+            "position_mm": self.position * 1e3,
+            "gap_mm": self.gap * 1e3,
+            "force_kN": self.force / 1e3,
+            "force_measured_kN": self.force_measured / 1e3,
+            "reference_kN": self.reference / 1e3,
+            "voltage_V": self.voltage,
+            "voltage_applied_V": self.voltage_applied,
+        }
+
+    def safe_state(self, *, current_tol: float = 0.05, voltage_tol: float = 1.0) -> bool:
+        """True when the run ends in FAULT with the motor off and the stack at rest.
+
+        Motor voltage 0, motor current within ``current_tol`` [A] of 0 and the
+        stack voltage within ``voltage_tol`` [V] of its rest voltage, at the last sample.
+        """
+        rest = self.supervisor.get("piezo_rest_voltage", 0.0)
+        return bool(str(self.phase[-1]) == "FAULT" and self.motor_voltage[-1] == 0.0
+                    and abs(self.motor_current[-1]) <= current_tol
+                    and abs(self.voltage_applied[-1] - rest) <= voltage_tol)
+
+    def plot(self):  # type: ignore[no-untyped-def]
+        """The engagement timeline (a matplotlib Figure), phases shaded."""
+        from ..plotting import engagement_timeline
+
+        return engagement_timeline(self)
+
+
+#: Faults :func:`inject` can simulate, and what each changes.
+INJECTIONS = {
+    "pad-missing": "the true gap is 20 mm (no pad): no contact within the travel limit",
+    "hot-winding": "the true winding resistance is 60 % above nominal: the squeeze stalls "
+                   "below the trip current",
+    "current-sensor": "the motor-current sensor reads NaN from 60 ms into the stroke",
+    "force-sensor": "the load cell reads NaN from 50 ms into the hold",
+}
+
+
+def inject(name: str, rig: RigParams) -> tuple[RigParams, tuple[SensorFault, ...]]:
+    """The true rig and sensor faults of the injected fault ``name`` (see :data:`INJECTIONS`)."""
+    if name == "pad-missing":
+        return rig.replace_dotted({"load.gap": 20e-3}), ()
+    if name == "hot-winding":
+        return rig.replace_dotted({"motor.resistance": rig.motor.resistance * 1.6}), ()
+    if name == "current-sensor":
+        return rig, (SensorFault(sensor="current", phase="STROKE", delay=0.06),)
+    if name == "force-sensor":
+        return rig, (SensorFault(sensor="force", phase="HOLD", delay=0.05),)
+    raise ScenarioError(f"injected fault {name!r}: accepted " + ", ".join(map(repr, INJECTIONS)))
+
+
+def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigParams | None = None,
+                        hold_time: float = 0.3, release: bool = True,
+                        command_time: float = 0.01, tail: float = 0.05,
+                        max_duration: float = 5.0, seed: int | None = None,
+                        faults: tuple[SensorFault, ...] = ()) -> EngagementResult:
+    """Engage to ``target_force`` newtons, hold, and (optionally) release.
+
+    Each sample k: read the motor current and the load cell (truth + seeded
+    noise, or an injected fault value), let the supervisor choose the motor and
+    stack voltages, log, and hold both voltages on the plant for one sample.
+
+    Parameters
+    ----------
+    rig : the nominal rig, which the supervisor and its MPC are designed for
+    target_force : the clamp force to reach [N]
+    plant_rig : the true rig (default ``rig``): e.g. another ``load.gap``
+    hold_time : time to stay in HOLD before the release [s]
+    release : release after the hold; otherwise the run ends clamped
+    command_time : when engage is commanded [s]
+    tail : time simulated after the last event (RELEASED, end of hold, FAULT) [s]
+    max_duration : the run stops here whatever happens [s]
+    seed : seed of the sensor noise (default ``rig.simulation.seed``)
+    faults : injected sensor faults
+    """
+    for name, value, lo in (("hold_time", hold_time, 0.0), ("command_time", command_time, 0.0),
+                            ("tail", tail, 0.0), ("max_duration", max_duration, 0.01)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= lo):
+            raise ScenarioError(f"{name} = {value!r} is out of range: accepted [{lo:g}, inf) s")
+    plant = TwoStagePlant(plant_rig or rig)
+    sup = Supervisor(rig)
+    dt = rig.controller.dt
+    n_max = int(round(max_duration / dt))
+    rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
+    noise_i = (rng.standard_normal(n_max) * rig.sensor.current_noise_std).tolist()
+    noise_f = (rng.standard_normal(n_max) * rig.sensor.noise_std).tolist()
+    entered: dict[str, float] = {}
+    cols: dict[str, list[Any]] = {k: [] for k in (
+        "t", "phase", "step", "motor_voltage", "motor_current", "motor_current_measured",
+        "position", "gap", "force", "force_measured", "reference", "voltage",
+        "voltage_applied")}
+    k_command = int(round(command_time / dt))
+    release_at: float | None = None
+    stop_at = math.inf
+    reference = 0.0
+    t = 0.0
+    for k in range(n_max):
+        t = round(k * dt, 12)
+        if k == k_command:
+            sup.engage(target_force)
+            reference = target_force
+        i_meas = plant.current + noise_i[k]                      # measure
+        f_meas = plant.force + noise_f[k]
+        for fault in faults:
+            since = entered.get(fault.phase)
+            if since is not None and t >= since + fault.delay - 1e-12:
+                if fault.sensor == "current":
+                    i_meas = fault.value
+                else:
+                    f_meas = fault.value
+        u_motor, u_piezo = sup.step(t, i_meas, f_meas)           # supervise and control
+        entered.setdefault(sup.phase, t)
+        row: tuple[tuple[str, Any], ...] = (                     # log
+            ("t", t), ("phase", sup.phase), ("step", sup.step_name),
+            ("motor_voltage", u_motor), ("motor_current", plant.current),
+            ("motor_current_measured", i_meas), ("position", plant.position),
+            ("gap", plant.gap), ("force", plant.force), ("force_measured", f_meas),
+            ("reference", reference), ("voltage", u_piezo),
+            ("voltage_applied", plant.piezo_voltage))
+        for key, value in row:
+            cols[key].append(value)
+        if t >= stop_at - 1e-12:
+            break
+        plant.advance(u_motor, u_piezo)                          # apply over one sample
+        # the scenario: release after the hold, stop after the last event
+        if sup.phase == "HOLD" and release_at is None and t >= entered["HOLD"] + hold_time - 1e-12:
+            if release:
+                sup.release()
+                release_at = t + dt
+                reference = 0.0
+            else:
+                stop_at = min(stop_at, t + dt)
+        if sup.phase == "FAULT" or (sup.phase == "RELEASED" and release_at is not None):
+            stop_at = min(stop_at, t + tail)
+    arrays = {k: np.asarray(v) for k, v in cols.items()}
+    return EngagementResult(
+        **arrays, transitions=tuple(sup.transitions), fault=sup.fault, target=float(target_force),
+        command_time=round(k_command * dt, 12),
+        release_command_time=None if release_at is None else round(release_at, 12),
+        truth={"touch_time": plant.touch_time, "gap": plant.load.gap,
+               "energy": dict(plant.energy)},
+        supervisor={"contact_time": sup.contact_time, "latch_time": sup.latch_time,
+                    "preload": sup.preload, "preload_target": rig.load.preload,
+                    "trip_current": sup.trip_current, "squeeze_voltage": sup.squeeze_voltage,
+                    "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage})
