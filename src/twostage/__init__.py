@@ -1,21 +1,22 @@
 """twostage: control of two-stage (DC motor + piezo stack) brake and clutch actuators.
 
-The force phase of Neelakantan et al.'s model predictive control paper:
+Neelakantan et al.'s two-stage actuator and its model predictive control:
 rig parameters (:class:`RigParams`), the paper's MPC (:class:`MPC`), plants
-with hysteresis and an amplifier limit, and a readable closed-loop simulator
-(:func:`simulate`).
+with hysteresis and an amplifier limit, a readable closed-loop simulator
+(:func:`simulate`), and the whole engagement -- DC motor, self-locking screw,
+contact detection and the supervisor (:func:`simulate_engagement`).
 """
 
-from .control import MPC, OpenLoop, design_mpc
+from .control import MPC, OpenLoop, Supervisor, design_mpc
 from .errors import DataError, ParameterError, ScenarioError, TwostageError
 from .linear import ForceModel
 from .params import RigParams, dumps_toml, load_toml, loads_toml
-from .sim import SimResult, references, simulate
+from .sim import EngagementResult, SimResult, references, simulate, simulate_engagement
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
-    "MPC", "DataError", "ForceModel", "OpenLoop", "ParameterError", "RigParams",
-    "ScenarioError", "SimResult", "TwostageError", "design_mpc", "dumps_toml",
-    "load_toml", "loads_toml", "references", "simulate",
+    "MPC", "DataError", "EngagementResult", "ForceModel", "OpenLoop", "ParameterError",
+    "RigParams", "ScenarioError", "SimResult", "Supervisor", "TwostageError", "design_mpc",
+    "dumps_toml", "load_toml", "loads_toml", "references", "simulate", "simulate_engagement",
 ]

@@ -1,7 +1,10 @@
-"""Plants of the force phase, the amplifier and the sensor."""
+"""Plants: the force phase, the stroke phase (motor, screw, contact), the amplifier, sensors."""
 
+from .actuator import TwoStagePlant
 from .amplifier import Amplifier
 from .piezo import HystereticPlant, LinearPlant, foh_kernel
 from .sensor import StateSensor
+from .stroke import ContactLoad, MotorModel, ScrewModel
 
-__all__ = ["Amplifier", "HystereticPlant", "LinearPlant", "StateSensor", "foh_kernel"]
+__all__ = ["Amplifier", "ContactLoad", "HystereticPlant", "LinearPlant", "MotorModel",
+           "ScrewModel", "StateSensor", "TwoStagePlant", "foh_kernel"]

@@ -152,15 +152,15 @@ class TwoStagePlant:
             f_ax = self._force + self.load.spring(th0 * travel)
             t_fwd, t_bwd = self.screw.motor_torques(f_ax)
             if self.stuck:
-                torque = K * i0
-                if t_bwd <= torque <= t_fwd:  # static friction holds the rotor
-                    i1 = a * i0 + (1.0 - a) * U / R
+                # Held if the motor torque stays within the friction band over the substep.
+                i1 = a * i0 + (1.0 - a) * U / R
+                if t_bwd <= K * i0 <= t_fwd and t_bwd <= K * i1 <= t_fwd:
                     self.energy["supply"] += h * U * 0.5 * (i0 + i1)
                     self.energy["copper"] += h * R * 0.5 * (i0 * i0 + i1 * i1)
                     self.current = i1
                     continue
                 self.stuck = False
-                forward = torque > t_fwd
+                forward = K * i1 > t_fwd
             else:
                 forward = w0 > 0.0
             t_l = t_fwd if forward else t_bwd

@@ -91,12 +91,6 @@ class EngagementResult:
     truth: dict[str, Any] = field(default_factory=dict)
     supervisor: dict[str, Any] = field(default_factory=dict)
 
-    def _time_of(self, target: str) -> float | None:
-        for tr in self.transitions:
-            if tr.target == target:
-                return tr.time
-        return None
-
     def metrics(self) -> dict[str, Any]:
         """The engagement's figures; times are seconds, forces kN, ``fault`` a name or None.
 
@@ -108,7 +102,8 @@ class EngagementResult:
         """
         touch = self.truth.get("touch_time")
         detected = self.supervisor.get("contact_time")
-        handover = self._time_of("FORCE")
+        handover = next((tr.time for tr in self.transitions if tr.source == "STROKE/settle"),
+                        None)
         preload = None
         if handover is not None:
             preload = float(np.interp(handover, self.t, self.force))
