@@ -49,6 +49,22 @@ def test_full_engagement_runs_released_to_released(full) -> None:  # type: ignor
     assert m["release_time_s"] is not None and m["release_time_s"] < 0.3
 
 
+@pytest.mark.parametrize("overrides", [
+    {}, {"supervisor.fast_voltage": 12.0, "supervisor.fast_travel": 3.4e-3}])  # 1.27, 1.96 kN
+def test_the_measured_preload_is_the_force_phase_operating_point(overrides) -> None:  # type: ignore[no-untyped-def]
+    # The MPC's output map F = preload + K_F x must use the measured preload: with the
+    # nominal one instead, the force would settle off target by (measured - nominal).
+    # Over the second half of the hold the mean true force is within 10 N of the target
+    # (the load cell's noise is 5 N per sample; the measured residual is about 2 N).
+    rig = ts.RigParams().replace_dotted(overrides)
+    res = simulate_engagement(rig, 4000.0, hold_time=0.3, release=False)
+    hold = np.flatnonzero(res.phase == "HOLD")
+    tail = res.force[hold[len(hold) // 2:]]
+    assert abs(tail.mean() - 4000.0) < 10.0
+    preload = res.metrics()["preload_measured_kN"] * 1e3
+    assert abs(preload - rig.load.preload) > 10.0  # so the test sees a wrong map
+
+
 def test_every_transition_is_logged_with_time_and_cause(full) -> None:  # type: ignore[no-untyped-def]
     phases_logged = [tr.target.split("/")[0] for tr in full.transitions]
     steps = [tr.target for tr in full.transitions]

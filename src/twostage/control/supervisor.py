@@ -36,8 +36,9 @@ the target.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from ..errors import ScenarioError
 from ..params import RigParams
@@ -69,7 +70,7 @@ class Fault:
     message: str
 
 
-class ForceController:
+class ForceController(Protocol):
     """What the supervisor needs of a force-phase controller (the paper's MPC)."""
 
     horizon: int
@@ -78,9 +79,8 @@ class ForceController:
               x_prev: tuple[float, float] | None = None) -> None:
         """Start afresh with the stack at ``u_prev`` [V]."""
 
-    def step(self, x_meas: tuple[float, float], r_preview: list[float]) -> float:
+    def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """The stack voltage for the next sample [V]."""
-        raise NotImplementedError
 
 
 class Supervisor:
@@ -89,7 +89,9 @@ class Supervisor:
     Parameters
     ----------
     rig : the nominal rig the supervisor believes in (its thresholds and models)
-    controller : the force-phase controller (default: the paper's MPC for ``rig``)
+    controller_factory : builds the force-phase controller at the hand-over from the rig
+        with ``load.preload`` set to the measured preload, the new operating point
+        (default: the paper's MPC, :meth:`MPC.from_rig`)
 
     Attributes
     ----------
@@ -104,7 +106,9 @@ class Supervisor:
     travel : the estimated nut travel from home [m]
     """
 
-    def __init__(self, rig: RigParams, controller: ForceController | None = None) -> None:
+    def __init__(self, rig: RigParams,
+                 controller_factory: Callable[[RigParams], ForceController | MPC] | None = None
+                 ) -> None:
         self.rig = rig
         self.dt = rig.controller.dt
         self.sp = rig.supervisor
@@ -130,8 +134,8 @@ class Supervisor:
                 f"{self.trip_current:.3g} A and a squeeze voltage of {self.squeeze_voltage:.3g} V, "
                 f"above motor.supply_voltage = {supply:g} V: accepted preload up to "
                 f"about {f_max:.4g} N")
-        self.controller: ForceController | MPC = controller if controller is not None \
-            else MPC.from_rig(rig)
+        self.controller_factory: Callable[[RigParams], ForceController | MPC] = \
+            controller_factory or MPC.from_rig
         spring = self.screw.motor_torques(load.spring(rig.load.gap))[0]
         speed = self.motor.steady_speed(self.sp.approach_voltage, spring)
         #: free-running current at the approach voltage, nominal model [A]
@@ -168,6 +172,7 @@ class Supervisor:
         self._stall_since: float | None = None
         self._preload_samples: list[float] = []
         self._sensor: StateSensor | None = None
+        self.controller: ForceController | MPC | None = None
         self._pending: str | None = None
 
     def engage(self, target: float) -> None:
@@ -419,9 +424,16 @@ class Supervisor:
     def _hand_over(self) -> None:
         preload = sum(self._preload_samples) / len(self._preload_samples)
         self.preload = preload
+        if not preload > 0.0:
+            self._trip_fault("force_sensor", (
+                f"load-cell reading {preload:.4g} N after the preload was latched "
+                f"(expected about {self.rig.load.preload:g} N): no clamp force measured"))
+            return
         if self._unreachable(preload, "measured preload"):
             return
-        rig = self.rig
+        # The measured preload is the new operating point of the force-phase model.
+        rig = self.rig.replace_dotted({"load.preload": preload})
+        self.controller = self.controller_factory(rig)
         self._sensor = StateSensor(mode=rig.sensor.state_estimate,
                                    force_per_displacement=rig.force_per_displacement,
                                    preload=preload, dt=self.dt)
@@ -434,6 +446,7 @@ class Supervisor:
         """One force-phase sample: the reference moves towards the target at
         ``force_rate``; the controller sees its next ``horizon`` values (preview)."""
         assert self._sensor is not None and self.target is not None
+        assert self.controller is not None
         x = self._sensor.measure(f_meas, (0.0, 0.0))
         r0, target = self._reference, self.target
         rate = self.sp.force_rate * self.dt
