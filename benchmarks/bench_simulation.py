@@ -2,7 +2,8 @@
 
 Times one run of 1 simulated second (1000 samples) of the paper's MPC on the
 default hysteretic rig (Bouc-Wen, amplifier limit, load-cell noise), for each
-hysteresis model, and the exact linear plant as the baseline in the same run:
+hysteresis model, and the exact linear plant as the baseline in the same run;
+then a whole two-stage engagement (stroke phase, supervisor, force phase):
 
     python benchmarks/bench_simulation.py
 """
@@ -50,6 +51,19 @@ def main() -> None:
     for name, med in medians.items():
         print(f"  {name:32s} {med * 1e3:7.1f} ms per run  {1.0 / med:7.1f} sim-s per wall-s  "
               f"({med / baseline:.2f}x the linear plant)")
+    # A whole engagement: motor, screw and contact (20 substeps) plus the force phase.
+    runs, sim_s = [], 0.0
+    for _ in range(max(3, args.repeat // 4)):
+        t0 = time.perf_counter()
+        res = ts.simulate_engagement(base, 4000.0, hold_time=0.3, release=True)
+        runs.append(time.perf_counter() - t0)
+        sim_s = float(res.t[-1])
+    med = float(np.median(runs))
+    print(f"engagement RELEASED -> 4 kN -> RELEASED ({sim_s:.2f} s simulated, "
+          f"{base.simulation.motor_substeps} motor substeps), median of {len(runs)} runs")
+    print(f"  {'two-stage rig + supervisor':32s} {med * 1e3:7.1f} ms per run  "
+          f"{sim_s / med:7.1f} sim-s per wall-s  "
+          f"({med / sim_s / baseline:.2f}x the linear plant per simulated second)")
 
 
 if __name__ == "__main__":

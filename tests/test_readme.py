@@ -21,3 +21,7 @@ def test_readme_python_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     # tracks (RMS error below the 1 kN amplitude).
     assert 0 < metrics["rms_error_kN"] < 1.0
     assert (tmp_path / "run.png").stat().st_size > 1000
+    # The engagement example ends RELEASED with a preload near the wanted 1.25 kN.
+    eng = namespace["eng"]
+    assert eng.transitions[-1].target == "RELEASED"  # type: ignore[attr-defined]
+    assert abs(eng.metrics()["preload_kN"] - 1.25) < 0.125  # type: ignore[attr-defined]
