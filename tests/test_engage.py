@@ -254,3 +254,18 @@ def test_cli_engage_bad_input(args: list[str], text: str) -> None:
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and text in lines[0], proc.stderr
+
+
+def test_cli_engage_options_need_the_engage_scenario() -> None:
+    proc = _cli("simulate", "--scenario", "step", "--target-force-kN", "4")
+    assert proc.returncode == 2
+    assert "--target-force-kN applies to --scenario engage only" in proc.stderr
+
+
+def test_cli_rejects_a_supervisor_voltage_above_the_supply(tmp_path: Path) -> None:
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text("[supervisor]\napproach_voltage = 30.0\n")
+    proc = _cli("simulate", "--scenario", "engage", "--target-force-kN", "4", "--config", str(cfg))
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == ("twostage: error: supervisor.approach_voltage = 30 V is out "
+                                   "of range: accepted (0, 24] V (motor.supply_voltage)")

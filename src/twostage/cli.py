@@ -102,6 +102,20 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _save(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -> None:
+    """Write ``--csv`` (``result.columns()``), ``--json`` (``payload``) and ``--plot``."""
+    from . import io
+
+    if args.csv:
+        io.write_csv(args.csv, result.columns())
+    if args.json:
+        io.write_json(args.json, payload)
+    if args.plot:
+        from .plotting import to_png
+
+        io.atomic_write_bytes(args.plot, to_png(result.plot()))
+
+
 def _engage_plant(args: argparse.Namespace, rig: RigParams) -> tuple[RigParams, tuple[Any, ...]]:
     """The true rig of ``--scenario engage`` (``--gap-mm``, ``--stiffness-scale``,
     ``--inject``) and the injected sensor faults."""
@@ -128,7 +142,6 @@ def _engage_plant(args: argparse.Namespace, rig: RigParams) -> tuple[RigParams, 
 
 def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
     """``twostage simulate --scenario engage``: a whole engagement, RELEASED to RELEASED."""
-    from . import io
     from .sim.engage import simulate_engagement
 
     if args.target_force_kN is None:
@@ -144,27 +157,19 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
                                  release=args.release, faults=faults,
                                  max_duration=args.duration if args.duration else 5.0)
     metrics = result.metrics()
-    if args.csv:
-        io.write_csv(args.csv, result.columns())
-    if args.json:
-        io.write_json(args.json, {
-            "twostage_version": __version__,
-            "scenario": {"name": "engage", "target_force_kN": target, "hold_s": args.hold_s,
-                         "release": args.release, "inject": args.inject,
-                         "true_gap_mm": plant_rig.load.gap * 1e3,
-                         "stiffness_scale": args.stiffness_scale or 1.0,
-                         "seed": rig.simulation.seed},
-            "metrics": metrics,
-            "transitions": [{"time_s": tr.time, "from": tr.source, "to": tr.target,
-                             "cause": tr.cause} for tr in result.transitions],
-            "model": _model_block(rig),
-            "rig": to_dict(rig),
-            "true_rig": to_dict(plant_rig),
-        })
-    if args.plot:
-        from .plotting import to_png
-
-        io.atomic_write_bytes(args.plot, to_png(result.plot()))
+    _save(args, result, {
+        "twostage_version": __version__,
+        "scenario": {"name": "engage", "target_force_kN": target, "hold_s": args.hold_s,
+                     "release": args.release, "inject": args.inject,
+                     "true_gap_mm": plant_rig.load.gap * 1e3,
+                     "stiffness_scale": args.stiffness_scale or 1.0,
+                     "seed": rig.simulation.seed},
+        "metrics": metrics,
+        "transitions": result.transition_log(),
+        "model": _model_block(rig),
+        "rig": to_dict(rig),
+        "true_rig": to_dict(plant_rig),
+    })
     summary = {k: metrics[k] for k in ("contact_time_s", "detection_delay_s", "preload_kN",
                                        "engagement_time_s", "release_time_s", "fault")}
     print(json.dumps({"metrics": summary}, indent=2))
@@ -176,11 +181,16 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``twostage simulate``: one run; writes --csv, --json, --plot and prints the metrics."""
-    from . import io
 
     rig = _rig_from_args(args)
     if args.scenario == "engage":
         return cmd_engage(args, rig)
+    for flag, value in (("--target-force-kN", args.target_force_kN), ("--gap-mm", args.gap_mm),
+                        ("--stiffness-scale", args.stiffness_scale), ("--inject", args.inject),
+                        ("--release", args.release or None)):
+        if value is not None:
+            raise ParameterError(f"{flag} applies to --scenario engage only "
+                                 f"(got --scenario {args.scenario})")
     ref, duration = _reference(args, rig)
     if args.controller == "mpc":
         ctl: MPC | OpenLoop = MPC.from_rig(rig)
@@ -190,22 +200,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         name = "open loop"
     result = simulate(rig, ctl, ref, duration=duration, name=name)
     metrics = result.metrics()
-    if args.csv:
-        io.write_csv(args.csv, result.columns())
-    if args.json:
-        io.write_json(args.json, {
-            "twostage_version": __version__,
-            "scenario": {"name": args.scenario, "duration_s": duration,
-                         "plant": rig.simulation.plant, "controller": args.controller,
-                         "seed": rig.simulation.seed},
-            "metrics": metrics,
-            "model": _model_block(rig),
-            "rig": to_dict(rig),
-        })
-    if args.plot:
-        from .plotting import to_png
-
-        io.atomic_write_bytes(args.plot, to_png(result.plot()))
+    _save(args, result, {
+        "twostage_version": __version__,
+        "scenario": {"name": args.scenario, "duration_s": duration,
+                     "plant": rig.simulation.plant, "controller": args.controller,
+                     "seed": rig.simulation.seed},
+        "metrics": metrics,
+        "model": _model_block(rig),
+        "rig": to_dict(rig),
+    })
     print(json.dumps({"metrics": metrics}, indent=2))
     return 0
 

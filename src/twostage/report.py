@@ -162,8 +162,7 @@ def _engagement_section(runs: EngagementRuns) -> tuple[str, dict[str, bytes], di
         "<th class='l'>fault detected</th><th>at [s]</th><th class='l'>safe state</th>"
         "<th class='l'>message</th></tr>" + "".join(fault_rows) + "</table></div>")
     summary = {
-        "timeline": {**m, "transitions": [{"time_s": tr.time, "from": tr.source, "to": tr.target,
-                                           "cause": tr.cause} for tr in tl.transitions]},
+        "timeline": {**m, "transitions": tl.transition_log()},
         "grid": runs.grid,
         "grid_check": {"agrees": check.ok, "check": check.text},
         "faults": fault_summary,

@@ -212,23 +212,13 @@ class ContactLoad:
     def compression(self, e: float, guess: float | None = None) -> float:
         """Pad compression d [m] for an approach ``e`` past first touch [m].
 
-        Solves ``d + (k1 d + k3 d^3) / K_p = e`` by Newton's method (the left side
-        is increasing and convex in d >= 0, so Newton from above converges
-        monotonically).
+        Solves ``d + (k1 d + k3 d^3) / K_p = e`` (:func:`solve_cubic`); ``guess``
+        (the last solution) speeds it up.
         """
         if e <= 0.0:
             return 0.0
-        kp, k1, k3 = self.stack_stiffness, self.k1, self.k3
-        d = e if guess is None or not 0.0 < guess <= e else guess
-        for _ in range(50):
-            f = d + (k1 * d + k3 * d**3) / kp - e
-            d_new = d - f / (1.0 + (k1 + 3.0 * k3 * d * d) / kp)
-            if d_new <= 0.0:
-                d_new = 0.5 * d
-            if abs(d_new - d) <= 1e-15 + 1e-13 * d:
-                return d_new
-            d = d_new
-        return d
+        kp = self.stack_stiffness
+        return solve_cubic(1.0 + self.k1 / kp, self.k3 / kp, e, guess)
 
     def pad_force(self, e: float) -> float:
         """Clamp force [N] for an approach ``e`` past first touch [m]."""
@@ -253,16 +243,26 @@ class ContactLoad:
         """Approach ``e`` past first touch that gives the clamp ``force`` [m]."""
         if force <= 0.0:
             return 0.0
-        # k1 d + k3 d^3 = F: one real root; Newton from the linear guess, from above.
-        d = force / self.k1
-        if self.k3 > 0.0:
-            d = min(d, (force / self.k3) ** (1.0 / 3.0))
-        d = max(d, 1e-12)
-        for _ in range(100):
-            g = self.k1 * d + self.k3 * d**3 - force
-            d_new = d - g / (self.k1 + 3.0 * self.k3 * d * d)
-            if abs(d_new - d) <= 1e-15 + 1e-13 * d:
-                d = d_new
-                break
-            d = d_new
-        return d + force / self.stack_stiffness
+        return solve_cubic(self.k1, self.k3, force) + force / self.stack_stiffness
+
+
+def solve_cubic(c1: float, c3: float, rhs: float, guess: float | None = None) -> float:
+    """The root x > 0 of ``c1 x + c3 x^3 = rhs`` (c1 > 0, c3 >= 0, rhs > 0).
+
+    The left side is increasing and convex for x >= 0, so Newton's method
+    started above the root (``min(rhs / c1, (rhs / c3)^(1/3))`` is) decreases to
+    it monotonically; a ``guess`` below the root is sent above by the first step.
+    """
+    x = rhs / c1
+    if c3 > 0.0:
+        x = min(x, (rhs / c3) ** (1.0 / 3.0))
+    if guess is not None and 0.0 < guess < x:
+        x = guess
+    for _ in range(100):
+        x_new = x - (c1 * x + c3 * x**3 - rhs) / (c1 + 3.0 * c3 * x * x)
+        if x_new <= 0.0:
+            x_new = 0.5 * x
+        if abs(x_new - x) <= 1e-15 + 1e-13 * x:
+            return x_new
+        x = x_new
+    return x

@@ -167,6 +167,11 @@ class EngagementResult:
             "voltage_applied_V": self.voltage_applied,
         }
 
+    def transition_log(self) -> list[dict[str, Any]]:
+        """The transitions as plain dicts (``time_s``, ``from``, ``to``, ``cause``), for JSON."""
+        return [{"time_s": tr.time, "from": tr.source, "to": tr.target, "cause": tr.cause}
+                for tr in self.transitions]
+
     def safe_state(self, *, current_tol: float = 0.05, voltage_tol: float = 1.0) -> bool:
         """True when the run ends in FAULT with the motor off and the stack at rest.
 
@@ -236,6 +241,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
                             ("tail", tail, 0.0), ("max_duration", max_duration, 0.01)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= lo):
             raise ScenarioError(f"{name} = {value!r} is out of range: accepted [{lo:g}, inf) s")
+    if not (isinstance(target_force, (int, float)) and math.isfinite(target_force)
+            and target_force > 0):
+        raise ScenarioError(f"target_force = {target_force!r} is out of range: accepted (0, inf) N")
     plant = TwoStagePlant(plant_rig or rig)
     sup = Supervisor(rig)
     dt = rig.controller.dt
