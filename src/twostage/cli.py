@@ -152,10 +152,13 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
                              "kN")
     if not (args.hold_s >= 0 and args.hold_s < float("inf")):
         raise ParameterError(f"--hold-s = {args.hold_s!r} is out of range: accepted [0, inf) s")
+    if args.duration is not None and not (args.duration >= 0.01 and args.duration < float("inf")):
+        raise ParameterError(f"--duration = {args.duration!r} is out of range: accepted "
+                             "[0.01, inf) s (the longest the engagement may run)")
     plant_rig, faults = _engage_plant(args, rig)
     result = simulate_engagement(rig, target * 1e3, plant_rig=plant_rig, hold_time=args.hold_s,
                                  release=args.release, faults=faults,
-                                 max_duration=args.duration if args.duration else 5.0)
+                                 max_duration=args.duration if args.duration is not None else 5.0)
     metrics = result.metrics()
     _save(args, result, {
         "twostage_version": __version__,

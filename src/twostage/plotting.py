@@ -133,6 +133,8 @@ def engagement_timeline(res: Any, *, title: str | None = None) -> Figure:
     ax_p = ax_u.twinx()
     ax_p.plot(t, res.voltage_applied, lw=1.1, color="C1", label="stack")
     ax_p.set_ylabel("stack voltage [V]")
+    v = res.voltage_applied
+    ax_p.set_ylim(min(-50.0, float(v.min()) - 20.0), max(200.0, 1.05 * float(v.max())))
     ax_u.legend(handles=ax_u.get_lines() + ax_p.get_lines(), loc="upper right", fontsize=7)
     ax_f.plot(t, res.reference / 1e3, "k--", lw=1.0, label="target")
     ax_f.plot(t, res.force / 1e3, lw=1.2, color="C0", label="clamp force")

@@ -11,10 +11,11 @@ STROKE runs through five steps, each logged as a transition:
 
 1. ``fast``: ``fast_voltage`` until the estimated travel reaches ``fast_travel``;
 2. ``approach``: ``approach_voltage`` until *contact* is detected -- the current,
-   low-pass filtered and blanked during the start-up inrush, stays above
-   ``contact_current`` for ``trip_samples`` samples (the current spike);
+   low-pass filtered and blanked during the start-up inrush, stays
+   ``contact_rise`` above the running current for ``trip_samples`` samples (the
+   current spike; :meth:`Supervisor._contact`);
 3. ``brake``: the motor is shorted (0 V) for ``brake_time``; the self-locking
-   screw keeps whatever force the approach left, below the preload;
+   screw keeps whatever force the approach's impact left, below the preload;
 4. ``squeeze``: the voltage rises towards ``(1 + squeeze_margin) R I_lim`` with time
    constant ``squeeze_time`` until the filtered current stays above the trip
    current ``I_lim`` for ``trip_samples`` samples; then the voltage is cut and the
@@ -26,7 +27,9 @@ STROKE runs through five steps, each logged as a transition:
 5. ``settle``: 0 V for ``settle_time``; the load cell's mean over its last 5 samples
    is the preload, the operating point handed to the force-phase controller.
 
-Only the motor current is measured in the stroke phase; the nut travel is
+A squeeze whose current stays low once the ramp is done reveals a false
+contact and resumes the approach. Only the motor current is measured in the
+stroke phase; the nut travel is
 estimated from it through eq. (2), ``omega = (U - R i - L_m di/dt) / K``.
 In FORCE and HOLD the force-phase controller (the paper's MPC by default)
 drives the stack so that the total force -- preload plus piezo force -- tracks
