@@ -220,7 +220,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
     from . import io
     from .experiments.paper import run_all
-    from .report import build_report, run_engagements
+    from .report import build_report, run_comparison_runs, run_engagements
 
     rig = load_toml(args.config) if args.config else RigParams()
     out = Path(args.out)
@@ -236,15 +236,71 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"[engage] {text}", file=sys.stderr, flush=True)
 
     engagements = run_engagements(rig, say)
+
+    def say_compare(text: str) -> None:
+        print(f"[compare] {text}", file=sys.stderr, flush=True)
+
+    comparison = run_comparison_runs(rig, say_compare)
     print(f"simulated in {time.perf_counter() - start:.1f} s; writing the report",
           file=sys.stderr, flush=True)
-    files = build_report(rig, results, engagements)
+    files = build_report(rig, results, engagements, comparison)
     # report.html last: its presence means the report is complete.
     for name in sorted(files, key=lambda n: n == "report.html"):
         io.atomic_write_bytes(out / name, files[name])
     print(f"report: {out / 'report.html'} ({time.perf_counter() - start:.1f} s)",
           file=sys.stderr)
     return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``twostage compare``: every controller on the same scenarios, written to --out."""
+    from . import io
+    from .report import comparison_report, run_comparison_runs
+
+    rig = load_toml(args.config) if args.config else RigParams()
+    out = Path(args.out)
+    start = time.perf_counter()
+
+    def say(text: str) -> None:
+        print(f"[compare] {text}", file=sys.stderr, flush=True)
+
+    runs = run_comparison_runs(rig, say)
+    files = comparison_report(rig, runs)
+    for name in sorted(files, key=lambda n: n == "compare.html"):
+        io.atomic_write_bytes(out / name, files[name])
+    from .experiments.compare import best_at
+
+    best, best_rms, ref_rms = best_at(runs.rows)
+    print(f"best at 10 Hz: {best}, {best_rms:.2f} % RMS (paper's MPC: {ref_rms:.2f} %); "
+          f"tuner: {runs.tune.summary()}")
+    print(f"report: {out / 'compare.html'} ({time.perf_counter() - start:.1f} s)",
+          file=sys.stderr)
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``twostage tune``: the lambda and horizon that meet a settling time and overshoot."""
+    from . import io
+    from .experiments.tuning import step_response, tune_lambda
+
+    rig = _rig_from_args(args)
+    horizons = tuple(args.horizons) if args.horizons else (5, 10, 20)
+    for h in horizons:
+        if h < 1:
+            raise ParameterError(f"--horizons: {h} is out of range: accepted integers >= 1")
+    if not (args.settling_ms > 0 and args.settling_ms < float("inf")):
+        raise ParameterError(f"--settling-ms = {args.settling_ms!r} is out of range: accepted "
+                             "(0, inf) ms")
+    result = tune_lambda(rig, settling_time=args.settling_ms * 1e-3,
+                         overshoot_pct=args.overshoot_pct, horizons=horizons, kind=args.kind)
+    print(result.summary())
+    if args.json:
+        check = step_response(rig, result.kind, result.lam, result.horizon)
+        io.write_json(args.json, {
+            "twostage_version": __version__, "feasible": result.feasible, "lam": result.lam,
+            "horizon": result.horizon, "kind": result.kind, "spec": result.spec,
+            "settling_time_s": check[0], "overshoot_pct": check[1], "table": result.table})
+    return 0 if result.feasible else 1
 
 
 #: Scenario shape options of ``simulate``: flag, destination, default, help.
@@ -314,6 +370,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT.json", help="write metrics and the model")
     p.add_argument("--plot", metavar="OUT.png", help="write a plot of the run")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("compare", help="every controller on the same scenarios: table, plots")
+    _add_rig_options(p)
+    p.add_argument("--out", default="twostage-compare", metavar="DIR",
+                   help="output folder (default ./twostage-compare)")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("tune", help="find lambda (and the horizon) for a settling time and "
+                                    "overshoot")
+    _add_rig_options(p)
+    p.add_argument("--settling-ms", type=float, required=True, metavar="MS",
+                   help="longest 2 %% settling time of the step preload -> 3.5 kN [ms]")
+    p.add_argument("--overshoot-pct", type=float, required=True, metavar="PCT",
+                   help="largest overshoot [%%]")
+    p.add_argument("--horizons", type=int, nargs="+", metavar="N",
+                   help="horizons to try (default 5 10 20)")
+    p.add_argument("--kind", choices=("paper", "constrained"), default="paper",
+                   help="the paper's MPC (clipped) or the constrained QP MPC")
+    p.add_argument("--json", metavar="OUT.json", help="write the answer and every candidate")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("reproduce", help="run the paper's experiments and write a report")
     _add_rig_options(p)

@@ -184,6 +184,35 @@ def engagement_grid(rows: Any, *, title: str) -> Figure:
     return fig
 
 
+def comparison_bars(rows: Any, *, scenarios: Any, controllers: Any, noise: str,
+                    title: str) -> Figure:
+    """RMS tracking error [%] per scenario, one bar per controller (log scale).
+
+    ``rows``: the comparison table (dicts with ``controller``, ``scenario``, ``noise``,
+    ``rms_error_pct``); ``scenarios``: (key, label) pairs.
+    """
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(10.5, 4.8), constrained_layout=True)
+    n = len(controllers)
+    width = 0.8 / n
+    for i, name in enumerate(controllers):
+        vals = []
+        for key, _ in scenarios:
+            hit = [r["rms_error_pct"] for r in rows if r["controller"] == name
+                   and r["scenario"] == key and r["noise"] == noise]
+            vals.append(max(hit[0], 1e-2) if hit and hit[0] is not None else np.nan)
+        ax.bar(np.arange(len(scenarios)) + (i - (n - 1) / 2) * width, vals, width,
+               label=name, color=f"C{i % 10}", hatch="//" if i >= 10 else None)
+    ax.set_xticks(np.arange(len(scenarios)), [label for _, label in scenarios])
+    ax.set_yscale("log")
+    ax.set_ylabel("RMS tracking error [% of the reference amplitude]")
+    ax.grid(True, axis="y", alpha=0.3, which="both")
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=7, ncol=5, loc="outside lower center")
+    ax.set_title(title, fontsize=10)
+    return fig
+
+
 def to_png(fig: Figure, dpi: int = 110) -> bytes:
     """The figure as PNG bytes; the figure is closed."""
     buf = io.BytesIO()

@@ -14,9 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from . import __version__, plotting
 from .experiments import engage
 from .experiments.paper import FIGURES, Figure, extra_metrics, paper_runs
+from .experiments.tuning import TuneResult
 from .io import csv_text, json_text
 from .linear import ForceModel
 from .params import RigParams, to_dict
@@ -170,8 +173,156 @@ def _engagement_section(runs: EngagementRuns) -> tuple[str, dict[str, bytes], di
     return page, files, summary
 
 
+@dataclass(frozen=True, kw_only=True)
+class ComparisonRuns:
+    """The controller comparison (:mod:`twostage.experiments.compare`) and a tuner example."""
+
+    rows: list[dict[str, Any]]
+    kept: dict[str, SimResult]
+    tune: TuneResult
+    tune_check: tuple[float | None, float | None]  #: the tuner's answer, simulated again
+
+
+#: The tuner example of the report: the paper's requirement, tightened.
+TUNE_SPEC = {"settling_time": 0.03, "overshoot_pct": 2.0}
+#: Columns of the comparison table: (metric key, heading, digits).
+COMPARE_COLUMNS = (("rms_error_pct", "RMS error [%]", 3), ("max_error_kN", "max error [kN]", 3),
+                   ("settling_time_s", "settling [s]", 3), ("overshoot_pct", "overshoot [%]", 3),
+                   ("hysteresis_width_pct", "loop width [%]", 3),
+                   ("peak_du_dt_V_per_s", "peak dU/dt [V/s]", 3),
+                   ("constraint_violations", "violations", 3),
+                   ("step_time_median_us", "step median [us]", 3),
+                   ("step_time_p99_us", "step p99 [us]", 3))
+
+
+def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None = None
+                        ) -> ComparisonRuns:
+    """Every controller on every scenario, and the tuner on :data:`TUNE_SPEC`."""
+    from .experiments.compare import run_comparison
+    from .experiments.tuning import step_response, tune_lambda
+
+    rows, kept = run_comparison(rig, progress)
+    if progress is not None:
+        progress("tuner: settling <= 30 ms, overshoot <= 2 %")
+    tune = tune_lambda(rig, settling_time=TUNE_SPEC["settling_time"],
+                       overshoot_pct=TUNE_SPEC["overshoot_pct"])
+    check = step_response(rig, tune.kind, tune.lam, tune.horizon)
+    return ComparisonRuns(rows=rows, kept=kept, tune=tune, tune_check=check)
+
+
+def comparison_section(rig: RigParams, runs: ComparisonRuns
+                       ) -> tuple[str, dict[str, bytes], dict[str, Any]]:
+    """The comparison's HTML, its files (figures, CSV) and its JSON block."""
+    from .experiments.compare import REFERENCE, SCENARIOS, best_at
+
+    files: dict[str, bytes] = {}
+    names = list(dict.fromkeys(r["controller"] for r in runs.rows))
+    scen = [(sc.key, sc.label) for sc in SCENARIOS]
+    pngs = {}
+    for noise in ("noise", "no noise"):
+        png = plotting.to_png(plotting.comparison_bars(
+            runs.rows, scenarios=scen, controllers=names, noise=noise,
+            title=f"RMS tracking error, every controller on the rig ({noise}, amplifier slew "
+                  "limit, seed 0)"))
+        key = "figures/compare_rms_" + noise.replace(" ", "_") + ".png"
+        files[key] = pngs[noise] = png
+    shown = {k: runs.kept[k] for k in (REFERENCE, "PID", "constrained MPC + d extrapolation",
+                                       "MPSMC", "MPC + inverse PI") if k in runs.kept}
+    ts_png = plotting.to_png(plotting.time_series(
+        shown, signal="force", title="10 Hz sine, load-cell noise: the paper's MPC against "
+                                     "the others", t_max=0.4, zoom=(0.3, 0.4)))
+    files["figures/compare_sine10.png"] = ts_png
+    csv_cols: dict[str, Any] = {}
+    keys = ["controller", "scenario", "noise"] + [k for k, _, _ in COMPARE_COLUMNS]
+    for k in keys:
+        text = k in ("controller", "scenario", "noise")
+        csv_cols[k] = np.array([r[k] if text else (np.nan if r[k] is None else r[k])
+                                for r in runs.rows], dtype=object if text else float)
+    files["compare.csv"] = csv_text(csv_cols).encode("utf-8")
+    best, best_rms, ref_rms = best_at(runs.rows)
+    ratio = ref_rms / best_rms if best_rms > 0 else float("inf")
+    constrained = [r for r in runs.rows if r["controller"].startswith("constrained MPC")]
+    violations = sum(r["constraint_violations"] for r in constrained)
+    ok = ratio >= 3.0 and violations == 0
+    tune = runs.tune
+    t_ts, t_os = runs.tune_check
+    tune_ok = tune.feasible and t_ts is not None and t_ts <= TUNE_SPEC["settling_time"] and \
+        (t_os or 0.0) <= TUNE_SPEC["overshoot_pct"]
+
+    def table(noise: str) -> str:
+        head = "".join(f"<th>{html.escape(label)}</th>" for _, label in scen)
+        body = []
+        for name in names:
+            cells = []
+            for key, _ in scen:
+                row = next(r for r in runs.rows if r["controller"] == name and
+                           r["scenario"] == key and r["noise"] == noise)
+                cells.append(f"<td>{_fmt(row['rms_error_pct'], 3)}</td>")
+            style = " style='font-weight:600'" if name == REFERENCE else ""
+            body.append(f"<tr{style}><td class='l'>{html.escape(name)}</td>{''.join(cells)}</tr>")
+        return (f"<table class='small'><tr><th class='l'>RMS error [%] ({noise})</th>{head}</tr>"
+                + "".join(body) + "</table>")
+
+    detail_head = "".join(f"<th>{html.escape(h)}</th>" for _, h, _ in COMPARE_COLUMNS)
+    detail = []
+    for sc_key in ("step", "sine10"):
+        for name in names:
+            row = next(r for r in runs.rows if r["controller"] == name and
+                       r["scenario"] == sc_key and r["noise"] == "noise")
+            detail.append(f"<tr><td class='l'>{sc_key}</td><td class='l'>{html.escape(name)}</td>"
+                          + "".join(f"<td>{_fmt(row[k], d)}</td>" for k, _, d in COMPARE_COLUMNS)
+                          + "</tr>")
+    verdict = (f"<p class='{'ok' if ok else 'no'}'>{'Agrees' if ok else 'Differs'}: best at "
+               f"10 Hz (with noise): {html.escape(best)}, {best_rms:.2f} % RMS against "
+               f"{ref_rms:.2f} % for the paper's MPC at lambda = 0.0005 ({ratio:.1f}x lower; "
+               f"target 3x); constrained MPC constraint violations over every run: "
+               f"{violations}.</p>")
+    tune_html = (f"<p class='{'ok' if tune_ok else 'no'}'>Tuner (<code>twostage tune "
+                 f"--settling-ms 30 --overshoot-pct 2</code>): {html.escape(tune.summary())}; "
+                 f"simulated again: settling {_fmt(t_ts, 3)} s, overshoot {_fmt(t_os, 3)} %.</p>")
+    page = (
+        "<h1 id='compare'>Beyond the paper: every controller on the same rig</h1>"
+        "<p>Each controller meets the same simulated rig (Bouc-Wen hysteresis, the amplifier's "
+        "slew limit), the same references and the same noise seed; the paper's MPC at "
+        "lambda = 0.0005 is the reference row (bold). <code>docs/controllers.md</code> describes "
+        "each controller and how it was tuned; <code>twostage compare --out DIR</code> runs "
+        f"this alone. The whole table is in <code>compare.csv</code>.</p>{verdict}{tune_html}"
+        f"<div class='fig'>{_img(pngs['noise'], 'rms bars')}{table('noise')}</div>"
+        f"<div class='fig'>{_img(pngs['no noise'], 'rms bars, no noise')}{table('no noise')}"
+        "</div>"
+        f"<div class='fig'>{_img(ts_png, '10 Hz sine')}</div>"
+        "<div class='fig'><h2>Step and 10 Hz sine in detail (with noise)</h2><div class='scroll'>"
+        f"<table class='small'><tr><th class='l'>scenario</th><th class='l'>controller</th>"
+        f"{detail_head}</tr>{''.join(detail)}</table></div>"
+        "<p>Violations: commanded samples outside [-200, 1000] V or moving faster than the "
+        "amplifier's 4e4 V/s; the clipped controllers command moves the amplifier cannot make "
+        "(it slews anyway), the constrained MPCs never do. Step times are timed in the loop "
+        "on this machine.</p></div>")
+    summary = {"rows": runs.rows, "best_10hz": {"controller": best, "rms_error_pct": best_rms,
+                                                "reference_rms_error_pct": ref_rms,
+                                                "ratio": ratio},
+               "constrained_violations": violations, "agrees": ok,
+               "tune": {"spec": TUNE_SPEC, "feasible": tune.feasible, "lam": tune.lam,
+                        "horizon": tune.horizon, "settling_time_s": t_ts,
+                        "overshoot_pct": t_os, "meets": tune_ok, "summary": tune.summary()}}
+    return page, files, summary
+
+
+def comparison_report(rig: RigParams, runs: ComparisonRuns) -> dict[str, bytes]:
+    """The files of ``twostage compare``: compare.html, compare.csv, compare.json, figures."""
+    page, files, summary = comparison_section(rig, runs)
+    files["compare.json"] = json_text({"twostage_version": __version__, **summary,
+                                       "rig": to_dict(rig)}).encode("utf-8")
+    files["compare.html"] = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>twostage: controllers "
+        f"compared</title><style>{_CSS}</style></head><body>{page}</body></html>\n"
+    ).encode()
+    return files
+
+
 def build_report(rig: RigParams, results: dict[str, SimResult],
-                 engagements: EngagementRuns | None = None) -> dict[str, bytes]:
+                 engagements: EngagementRuns | None = None,
+                 comparison: ComparisonRuns | None = None) -> dict[str, bytes]:
     """All files of the report: ``report.html``, ``metrics.json``, ``figures/*.png``,
     ``runs/*.csv``; with ``engagements``, the two-stage section too."""
     files: dict[str, bytes] = {}
@@ -216,6 +367,10 @@ def build_report(rig: RigParams, results: dict[str, SimResult],
     if engagements is not None:
         engage_html, engage_files, summary["engagement"] = _engagement_section(engagements)
         files.update(engage_files)
+    if comparison is not None:
+        compare_html, compare_files, summary["comparison"] = comparison_section(rig, comparison)
+        files.update(compare_files)
+        engage_html += compare_html
     files["metrics.json"] = json_text(summary).encode("utf-8")
     all_rows = "".join(
         f"<tr><td class='l'>{k}</td>"
@@ -249,6 +404,8 @@ def build_report(rig: RigParams, results: dict[str, SimResult],
         "<h1>Force phase of the two-stage actuator: the paper's MPC on the simulated rig</h1>"
         + ("<p>The whole engagement (stroke phase, supervisor, faults) is in "
            "<a href='#engage'>the second part</a>.</p>" if engagements is not None else "")
+        + ("<p>Every controller beyond the paper, compared on the same rig: "
+           "<a href='#compare'>the third part</a>.</p>" if comparison is not None else "")
         +
         f"<p>twostage {__version__}. Every figure below is a simulation of the rig described "
         "in <code>docs/parameters.md</code>; beside each is the paper's claim and, where it "
@@ -269,4 +426,5 @@ def build_report(rig: RigParams, results: dict[str, SimResult],
     return files
 
 
-__all__ = ["EngagementRuns", "build_report", "run_engagements"]
+__all__ = ["ComparisonRuns", "EngagementRuns", "build_report", "comparison_report",
+           "comparison_section", "run_comparison_runs", "run_engagements"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from time import perf_counter
 from typing import Protocol
 
 import numpy as np
@@ -54,7 +55,7 @@ def make_plant(rig: RigParams) -> HystereticPlant | LinearPlant:
 
 def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
              duration: float, plant: Plant | None = None, seed: int | None = None,
-             name: str | None = None) -> SimResult:
+             name: str | None = None, time_steps: bool = False) -> SimResult:
     """Run ``controller`` against the rig for ``duration`` seconds.
 
     Each sample k: read the load cell (true force + noise), form the state
@@ -72,6 +73,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     plant : a plant to use instead of the rig's
     seed : seed of the load-cell noise (default ``rig.simulation.seed``)
     name : the controller's name in the result (default: its class name)
+    time_steps : time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
     """
     dt = rig.controller.dt
     if not (math.isfinite(duration) and duration >= 2 * dt):
@@ -91,6 +93,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     r_all = reference(np.arange(n + horizon) * dt).tolist()
 
     log_force, log_meas, log_u, log_v, log_d = [], [], [], [], []
+    step_times: list[float] = []
     plant.reset()
     controller.reset()
     no_estimate = (0.0, 0.0)
@@ -98,7 +101,12 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
         force = plant.force                                   # measure
         measured = force + noise[k]
         x_meas = sensor.measure(measured, plant.state)        # estimate the state
-        u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
+        if time_steps:
+            t0 = perf_counter()
+            u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
+            step_times.append(perf_counter() - t0)
+        else:
+            u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
         log_force.append(force)                               # log
         log_meas.append(measured)
         log_u.append(u)
@@ -110,4 +118,5 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
                      voltage=np.array(log_u), voltage_applied=np.array(log_v),
                      disturbance=np.array(log_d).reshape(n, 2), ref=reference,
                      controller=name or type(controller).__name__,
-                     info={"plant": "linear" if exact else "hysteretic", "duration_s": duration})
+                     info={"plant": "linear" if exact else "hysteretic", "duration_s": duration,
+                           **({"step_times_s": np.array(step_times)} if time_steps else {})})

@@ -1,0 +1,261 @@
+"""The paper's MPC cost with what the paper leaves out: real constraints, other
+estimators, disturbance extrapolation, and running without preview.
+
+:class:`PredictiveMPC` minimises eq. (19), ``J = ||R - Y||^2 + lam ||dU||^2`` with
+``Y = P Z + H dU + L d`` (eq. 18), optionally subject to
+
+``u_min <= U_{k-1} + sum_{i<=j} dU_i <= u_max`` and ``|dU_j| <= slew dt`` for j < N,
+
+solved as a dense QP by DAQP (a dual active-set solver for small dense QPs;
+``docs/controllers.md`` compares it with OSQP and qpOASES-class solvers).
+Each step first forms the unconstrained optimum of eq. (21) for all N moves
+(one matrix-vector product) and checks it against every constraint: when it
+is feasible it *is* the QP's solution (no constraint active) and no solver is
+called. Otherwise DAQP solves the QP, warm-started from its workspace; if the
+solver reports failure the step falls back to the unconstrained first move
+clipped to the slew and voltage bounds (always feasible) and counts it in
+``fallbacks``.
+
+Options:
+
+- ``estimator``: ``"delayed"`` (eq. 23) or ``"kalman"`` (:mod:`.estimators`);
+- ``d_order``: 0 holds the disturbance over the horizon (the paper), 1 extrapolates
+  it linearly from its last two values (``d_{k+j} = d + j (d - d_prev)``);
+- ``preview``: ``"full"`` (the paper: the future reference is known), ``"hold"``
+  (only the present reference ``r_k``, held over the horizon) or ``"extrapolate"``
+  (``r_k + j (r_k - r_{k-1})``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError, TwostageError
+from ..linear import Array
+from ..params import RigParams
+from .estimators import DelayedEstimate, KalmanDisturbance
+from .mpc import MPCDesign, NonFiniteInput, design_mpc
+
+PREVIEWS = ("full", "hold", "extrapolate")
+ESTIMATORS = ("delayed", "kalman")
+
+
+class PredictiveMPC:
+    """Eq. (19)-(22) with constraints, estimator, extrapolation and preview options.
+
+    Parameters
+    ----------
+    design : the paper's precomputed MPC (model, horizon, lam, voltage limits)
+    slew_rate : bound on |dU| / dt [V/s], or None for no slew constraint
+    constrained : enforce the voltage (and slew) bounds as QP constraints; if False,
+        the unconstrained move is clipped as in the paper
+    estimator : ``"delayed"`` or ``"kalman"``
+    kalman : keyword arguments of :class:`KalmanDisturbance` (``sigma_x``, ``q_w``)
+    d_order : 0 (hold d) or 1 (extrapolate d linearly)
+    preview : ``"full"``, ``"hold"`` or ``"extrapolate"``
+    u_initial : U_{-1} [V]
+    """
+
+    def __init__(self, design: MPCDesign, *, slew_rate: float | None = None,
+                 constrained: bool = True, estimator: str = "delayed",
+                 kalman: dict[str, Any] | None = None, d_order: int = 0,
+                 preview: str = "full", u_initial: float = 0.0) -> None:
+        if preview not in PREVIEWS:
+            raise ParameterError(f"preview = {preview!r}: accepted " + ", ".join(PREVIEWS))
+        if estimator not in ESTIMATORS:
+            raise ParameterError(f"estimator = {estimator!r}: accepted " + ", ".join(ESTIMATORS))
+        if d_order not in (0, 1):
+            raise ParameterError(f"d_order = {d_order!r}: accepted 0 or 1")
+        if slew_rate is not None and not (math.isfinite(slew_rate) and slew_rate > 0):
+            raise ParameterError(f"slew_rate = {slew_rate!r} is out of range: accepted (0, inf) "
+                                 "V/s or None")
+        self.design = design
+        self.horizon = N = design.horizon
+        self.dt = dt = design.model.dt
+        self.constrained, self.preview, self.d_order = constrained, preview, d_order
+        self.slew_rate = slew_rate
+        A, B = design.model.A, design.model.B
+        if estimator == "kalman":
+            self.estimator: DelayedEstimate | KalmanDisturbance = KalmanDisturbance(
+                A, B, **(kalman or {}))
+        else:
+            self.estimator = DelayedEstimate(A, B)
+        self.estimator_name = estimator
+        # Unconstrained optimum of all N moves, eq. (21): dU* = G (R - y0 - P Z - L d_stack).
+        H, lam = design.H, design.lam
+        Hqp = H.T @ H + lam * np.eye(N)
+        G = np.linalg.solve(Hqp, H.T)
+        n = 2
+        held = np.kron(np.ones((N, 1)), np.eye(n))
+        ramp = np.kron(np.arange(N, dtype=float)[:, None], np.eye(n))
+        # v = [R (N, in N), Z (3), d (2), d - d_prev (2), 1]; the reference is in newtons,
+        # the model's output in kN with offset y0.
+        y0 = design.model.y_offset
+        M = np.hstack([1e-3 * G, -G @ design.P, -G @ design.L @ held, -G @ design.L @ ramp,
+                       -(G @ np.full(N, y0))[:, None]])
+        T = np.tril(np.ones((N, N)))
+        MU = T @ M
+        MU[:, N + 2] += 1.0  # U_j = U_{k-1} + sum dU: Z[2] is U_{k-1}
+        step = slew_rate * dt if slew_rate is not None else np.inf
+        # Scaled so that feasibility is |z| <= 1 row by row: z = S [dU; U] - c.
+        self._du_scale = 1.0 / step if np.isfinite(step) else 1e-9
+        mid, half = 0.5 * (design.u_max + design.u_min), 0.5 * (design.u_max - design.u_min)
+        MUs = MU / half
+        MUs[:, -1] -= mid / half
+        self._M = np.vstack([M * self._du_scale, MUs])  # (2N, N + 8)
+        self._Hqp2 = 2.0 * Hqp
+        self._T = T
+        self._step = step
+        self._qp = None
+        if constrained:
+            import daqp
+
+            self._qp = daqp.Model()
+            bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, design.u_max)])
+            bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, design.u_min)])
+            self._qp.setup(self._Hqp2, np.zeros(N), T, bu, bl)
+        self.u_initial = float(u_initial)
+        self.reset()
+
+    @classmethod
+    def from_rig(cls, rig: RigParams, *, lam: float | None = None, horizon: int | None = None,
+                 slew: bool = True, **options: object) -> PredictiveMPC:
+        """For a rig's nominal model; ``slew`` bounds dU by the amplifier's slew rate.
+
+        ``options`` are the keyword options of the constructor (``constrained``,
+        ``estimator``, ``kalman``, ``d_order``, ``preview``). With
+        ``estimator="kalman"`` and no ``kalman`` settings, ``sigma_x`` comes from the
+        rig's load-cell noise and ``q_w`` is 2 V per sample (``docs/controllers.md``).
+        """
+        design = design_mpc_for(rig, lam=lam, horizon=horizon)
+        if options.get("estimator") == "kalman" and "kalman" not in options:
+            sigma = max(rig.sensor.noise_std, 0.5) / rig.force_per_displacement
+            options["kalman"] = {"sigma_x": sigma, "q_w": 2.0}
+        return cls(design, slew_rate=rig.slew_rate if slew and rig.amplifier.enabled else None,
+                   **options)  # type: ignore[arg-type]
+
+    def reset(self, *, u_prev: float | None = None,
+              x_prev: tuple[float, float] | None = None) -> None:
+        """Start afresh with U_{k-1} = ``u_prev`` (default ``u_initial``)."""
+        self._u = self.u_initial if u_prev is None else float(u_prev)
+        self.estimator.reset(self._u)
+        self._d = (0.0, 0.0)
+        self._r_prev: float | None = None
+        self._r_prev2: float | None = None
+        self.qp_solves = 0
+        self.fallbacks = 0
+
+    @property
+    def disturbance(self) -> tuple[float, float]:
+        """The disturbance estimate used by the last step [m, m/s]."""
+        return self._d
+
+    @property
+    def u_prev(self) -> float:
+        """U_{k-1}, the last applied voltage [V]."""
+        return self._u
+
+    def _reference(self, r_preview: Sequence[float]) -> list[float]:
+        """The reference the controller may use without preview [N]."""
+        # r_k is what the previous call announced as its next sample (the first call
+        # knows only r_preview[0], one sample early: documented in docs/controllers.md).
+        r_k = float(r_preview[0]) if self._r_prev is None else self._r_prev
+        slope = 0.0
+        if self.preview == "extrapolate" and self._r_prev2 is not None:
+            slope = r_k - self._r_prev2
+        self._r_prev2 = r_k
+        self._r_prev = float(r_preview[0])
+        return [r_k + slope * (j + 1) for j in range(self.horizon)]
+
+    def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
+        """One step: estimate, the N moves of eq. (21) or the QP, apply the first (eq. 22).
+
+        Parameters
+        ----------
+        x_meas : (2,) measured state X_k [m, m/s]
+        r_preview : (N,) reference for samples k+1 .. k+N [N]
+
+        Returns
+        -------
+        U_k [V]
+        """
+        r = list(r_preview) if self.preview == "full" else self._reference(r_preview)
+        if len(r) != self.horizon:
+            raise ParameterError(f"r_preview has {len(r)} values: expected horizon = "
+                                 f"{self.horizon}")
+        x0, x1, d0, d1 = self.estimator.update(x_meas)
+        if self.d_order:
+            dd0, dd1 = d0 - self._d[0], d1 - self._d[1]
+        else:
+            dd0 = dd1 = 0.0
+        self._d = (d0, d1)
+        u = self._u
+        z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0])).tolist()
+        du = z[0] / self._du_scale
+        if du - du != 0.0:  # NaN or inf in any input reaches every move
+            raise NonFiniteInput(f"PredictiveMPC.step got a non-finite input (x_meas = "
+                                 f"{tuple(x_meas)!r}, reference {r[0]!r})")
+        if self.constrained:
+            if max(z) > 1.0 or min(z) < -1.0:  # a constraint is active: solve the QP
+                du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
+            u += du
+        else:  # the paper: clip the unconstrained move
+            u = min(max(u + du, self.design.u_min), self.design.u_max)
+        self._u = u
+        self.estimator.commit(u)
+        return u
+
+    def _solve_qp(self, du_free: Array) -> float:
+        """The constrained first move; ``du_free`` is the unconstrained optimum."""
+        assert self._qp is not None
+        N, u = self.horizon, self._u
+        f = -self._Hqp2 @ du_free  # the QP's linear term: its minimiser is du_free
+        step = min(self._step, 1e30)
+        bu = np.concatenate([np.full(N, step), np.full(N, self.design.u_max - u)])
+        bl = np.concatenate([np.full(N, -step), np.full(N, self.design.u_min - u)])
+        self._qp.update(f=f, bupper=bu, blower=bl)
+        x, _, exitflag, _ = self._qp.solve()
+        self.qp_solves += 1
+        if exitflag >= 1:
+            return float(x[0])
+        self.fallbacks += 1
+        du = min(max(float(du_free[0]), -step), step)
+        return min(max(u + du, self.design.u_min), self.design.u_max) - u
+
+    def solve_reference(self, du_free: Array, u_prev: float) -> Array:
+        """All N constrained moves for a given unconstrained optimum (for tests) [V]."""
+        self._u = float(u_prev)
+        N = self.horizon
+        f = -self._Hqp2 @ du_free
+        step = min(self._step, 1e30)
+        bu = np.concatenate([np.full(N, step), np.full(N, self.design.u_max - u_prev)])
+        bl = np.concatenate([np.full(N, -step), np.full(N, self.design.u_min - u_prev)])
+        if self._qp is None:
+            raise TwostageError("solve_reference needs constrained=True")
+        self._qp.update(f=f, bupper=bu, blower=bl)
+        x, _, exitflag, _ = self._qp.solve()
+        if exitflag < 1:
+            raise TwostageError(f"DAQP failed with exit flag {exitflag}")
+        return np.asarray(x, dtype=float)
+
+    def free_moves(self, x_meas: Sequence[float], r_preview: Sequence[float],
+                   d: tuple[float, float] = (0.0, 0.0), u_prev: float = 0.0) -> Array:
+        """The unconstrained optimum of all N moves (eq. 21), without touching the memory."""
+        v = np.array([float(ri) for ri in r_preview]
+                     + [float(x_meas[0]), float(x_meas[1]), u_prev, d[0], d[1], 0.0, 0.0, 1.0])
+        return (self._M @ v)[:self.horizon] / self._du_scale
+
+
+def design_mpc_for(rig: RigParams, *, lam: float | None = None,
+                   horizon: int | None = None) -> MPCDesign:
+    """The paper's design (eq. 11-21) for a rig's nominal model."""
+    from ..linear import ForceModel
+
+    return design_mpc(ForceModel.from_rig(rig),
+                      horizon=rig.controller.horizon if horizon is None else horizon,
+                      lam=rig.controller.lam if lam is None else lam,
+                      u_min=rig.piezo.u_min, u_max=rig.piezo.u_max)
