@@ -1,15 +1,17 @@
 """Tuning of the PID baseline and of MPSMC: grid searches on the default rig.
 
-Each PID (kp, ti, td) -- and each MPSMC (settling time of the surface, lam) -- is simulated on the 1.25 -> 3.5 kN step and on 1 Hz and 10 Hz
-sines (the paper's scenarios). Among the gains whose step overshoot is at most
-5 % and which settle (2 %) within 0.2 s -- the paper's requirement -- the one
-with the smallest sum of the two sine RMS errors wins. Prints the best ten:
+Each PID (kp, ti, td) -- and each MPSMC (settling time of the surface, lam) -- is
+simulated on the 1.25 -> 3.5 kN step and on 1 Hz and 10 Hz sines (the paper's
+scenarios). Among the settings whose step overshoot is at most 5 % and which
+settle (2 %) within 0.2 s -- the paper's requirement -- the one with the
+smallest sum of the two sine RMS errors wins. Prints the best eight of each:
 
     python scripts/tune_baselines.py
 
-docs/controllers.md quotes its output; ``twostage.control.pid.DEFAULT_GAINS`` and the
-defaults of ``MPSMC.from_rig`` hold the winners. The search budget (a few hundred simulations of the rig) is the same
-kind of information the MPC tuner uses (``twostage tune``).
+docs/controllers.md quotes its output; ``twostage.control.pid.DEFAULT_GAINS`` and
+the defaults of ``MPSMC.from_rig`` hold the winners. The budget (a few hundred
+simulations of the rig) is the same kind of information the MPC tuner uses
+(``twostage tune``).
 """
 
 from __future__ import annotations

@@ -179,6 +179,15 @@ def test_reproduce_writes_complete_report(tmp_path: Path) -> None:
     assert {k: v["fault"] for k, v in engagement["faults"].items()} == {
         k: k for k in engagement["faults"]}
     assert all(v["safe_state"] for v in engagement["faults"].values())
+    # The comparison: the paper's MPC is the reference row; the targets hold.
+    assert "Beyond the paper: every controller on the same rig" in html
+    comparison = data["comparison"]
+    assert comparison["agrees"] and comparison["best_10hz"]["ratio"] >= 3.0
+    assert comparison["constrained_violations"] == 0
+    assert comparison["tune"]["meets"]
+    rows = (out / "compare.csv").read_text().splitlines()
+    assert rows[0].startswith("controller,scenario,noise,rms_error_pct")
+    assert sum(line.split(",")[0] == "paper MPC" for line in rows) == 12  # 6 scenarios x 2
     assert not list(out.rglob("*.part"))
 
 

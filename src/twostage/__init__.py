@@ -13,7 +13,7 @@ from .linear import ForceModel
 from .params import RigParams, dumps_toml, load_toml, loads_toml
 from .sim import EngagementResult, SimResult, references, simulate, simulate_engagement
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "MPC", "DataError", "EngagementResult", "ForceModel", "OpenLoop", "ParameterError",

@@ -71,10 +71,16 @@ def json_text(data: dict[str, Any]) -> str:
     return json.dumps(clean, indent=2, allow_nan=False) + "\n"
 
 
+def _text_cell(text: str) -> str:
+    if any(c in text for c in ',"\n\r'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
 def csv_text(columns: dict[str, np.ndarray]) -> str:
     """Named columns (units in the names) as CSV text: numbers as %.10g, text as is.
 
-    Text columns (``phase``) must not contain commas, quotes or newlines.
+    Text cells with a comma, a quote or a line break are quoted as RFC 4180 says.
     """
     names = list(columns)
     if not names:
@@ -83,7 +89,7 @@ def csv_text(columns: dict[str, np.ndarray]) -> str:
     for name in names:
         col = np.asarray(columns[name])
         if col.dtype.kind in "USO":
-            cells.append([str(v) for v in col])
+            cells.append([_text_cell(str(v)) for v in col])
         else:
             cells.append([f"{v:.10g}" for v in col.astype(float)])
     lines = [",".join(names)] + [",".join(row) for row in zip(*cells)]

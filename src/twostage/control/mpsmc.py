@@ -99,7 +99,7 @@ class MPSMC:
         return self._d
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
-        """One step: d (eq. 23), the optimal first move on the surface's cost, saturation [V]."""
+        """One step: d (eq. 23), the first move of eq. (21) on the surface's cost, saturated [V]."""
         x0, x1, d0, d1 = self.estimator.update(x_meas)
         if len(r_preview) != self.horizon:
             raise ParameterError(f"r_preview has {len(r_preview)} values: expected horizon = "

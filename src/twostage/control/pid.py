@@ -38,13 +38,15 @@ class PID:
     force_per_displacement : K_F [N/m]
     u_min, u_max : saturation [V]
     feedforward : add the static inverse of the reference
+    anti_windup : back-calculation (off only to show what it prevents)
     """
 
     horizon = 1
 
     def __init__(self, *, kp: float, ti: float, td: float, tf: float, dt: float,
                  force_per_volt: float, preload: float, force_per_displacement: float,
-                 u_min: float, u_max: float, feedforward: bool = True) -> None:
+                 u_min: float, u_max: float, feedforward: bool = True,
+                 anti_windup: bool = True) -> None:
         for name, value, lo in (("kp", kp, 0.0), ("ti", ti, 0.0), ("td", td, -1e-300),
                                 ("tf", tf, -1e-300)):
             if not value > lo or math.isnan(value):
@@ -53,19 +55,20 @@ class PID:
         self.kp, self.ti, self.td, self.tf, self.dt = kp, ti, td, tf, dt
         self.fpv, self.preload, self.kf = force_per_volt, preload, force_per_displacement
         self.u_min, self.u_max = u_min, u_max
-        self.feedforward = feedforward
+        self.feedforward, self.anti_windup = feedforward, anti_windup
         self.disturbance: tuple[float, float] | None = None
         self.reset()
 
     @classmethod
     def from_rig(cls, rig: RigParams, *, gains: tuple[float, float, float] | None = None,
-                 feedforward: bool = True) -> PID:
+                 feedforward: bool = True, anti_windup: bool = True) -> PID:
         """The baseline PID for a rig's nominal model with (kp, ti, td) ``gains``."""
         kp, ti, td = gains or DEFAULT_GAINS
         return cls(kp=kp, ti=ti, td=td, tf=max(td / 5.0, rig.controller.dt),
                    dt=rig.controller.dt, force_per_volt=rig.force_per_volt,
                    preload=rig.load.preload, force_per_displacement=rig.force_per_displacement,
-                   u_min=rig.piezo.u_min, u_max=rig.piezo.u_max, feedforward=feedforward)
+                   u_min=rig.piezo.u_min, u_max=rig.piezo.u_max, feedforward=feedforward,
+                   anti_windup=anti_windup)
 
     def reset(self) -> None:
         """Integrator and derivative filter to zero."""
@@ -91,5 +94,6 @@ class PID:
         u_sat = min(max(u, self.u_min), self.u_max)
         if math.isfinite(self.ti):
             # integrate, then back-calculate so the integrator tracks the saturated output
-            self._i += self.kp * self.dt / self.ti * e + (u_sat - u)
+            self._i += self.kp * self.dt / self.ti * e + (
+                (u_sat - u) if self.anti_windup else 0.0)
         return u_sat

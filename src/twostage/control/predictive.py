@@ -20,7 +20,8 @@ Options:
 
 - ``estimator``: ``"delayed"`` (eq. 23) or ``"kalman"`` (:mod:`.estimators`);
 - ``d_order``: 0 holds the disturbance over the horizon (the paper), 1 extrapolates
-  it linearly from its last two values (``d_{k+j} = d + j (d - d_prev)``);
+  it linearly from its last two estimates
+  (``d_{k+j} = d_{k-1} + (j + 1) (d_{k-1} - d_{k-2})``);
 - ``preview``: ``"full"`` (the paper: the future reference is known), ``"hold"``
   (only the present reference ``r_k``, held over the horizon) or ``"extrapolate"``
   (``r_k + j (r_k - r_{k-1})``).
@@ -91,7 +92,8 @@ class PredictiveMPC:
         G = np.linalg.solve(Hqp, H.T)
         n = 2
         held = np.kron(np.ones((N, 1)), np.eye(n))
-        ramp = np.kron(np.arange(N, dtype=float)[:, None], np.eye(n))
+        # d_{k-1} is estimated at step k, so d_{k+j} lies j + 1 samples ahead of it.
+        ramp = np.kron(np.arange(1, N + 1, dtype=float)[:, None], np.eye(n))
         # v = [R (N, in N), Z (3), d (2), d - d_prev (2), 1]; the reference is in newtons,
         # the model's output in kN with offset y0.
         y0 = design.model.y_offset
@@ -115,9 +117,10 @@ class PredictiveMPC:
             import daqp
 
             self._qp = daqp.Model()
-            bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, design.u_max)])
-            bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, design.u_min)])
-            self._qp.setup(self._Hqp2, np.zeros(N), T, bu, bl)
+            # Simple bounds on dU (slew) first, then T dU (voltage, shifted by U_{k-1}).
+            self._bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, design.u_max)])
+            self._bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, design.u_min)])
+            self._qp.setup(self._Hqp2, np.zeros(N), T, self._bu.copy(), self._bl.copy())
         self.u_initial = float(u_initial)
         self.reset()
 
@@ -213,16 +216,17 @@ class PredictiveMPC:
         """The constrained first move; ``du_free`` is the unconstrained optimum."""
         assert self._qp is not None
         N, u = self.horizon, self._u
-        f = -self._Hqp2 @ du_free  # the QP's linear term: its minimiser is du_free
-        step = min(self._step, 1e30)
-        bu = np.concatenate([np.full(N, step), np.full(N, self.design.u_max - u)])
-        bl = np.concatenate([np.full(N, -step), np.full(N, self.design.u_min - u)])
-        self._qp.update(f=f, bupper=bu, blower=bl)
+        bu, bl = self._bu, self._bl
+        bu[N:] = self.design.u_max - u
+        bl[N:] = self.design.u_min - u
+        # The QP's linear term: its unconstrained minimiser is du_free.
+        self._qp.update(f=-self._Hqp2 @ du_free, bupper=bu, blower=bl)
         x, _, exitflag, _ = self._qp.solve()
         self.qp_solves += 1
         if exitflag >= 1:
             return float(x[0])
         self.fallbacks += 1
+        step = min(self._step, 1e30)
         du = min(max(float(du_free[0]), -step), step)
         return min(max(u + du, self.design.u_min), self.design.u_max) - u
 
@@ -230,13 +234,12 @@ class PredictiveMPC:
         """All N constrained moves for a given unconstrained optimum (for tests) [V]."""
         self._u = float(u_prev)
         N = self.horizon
-        f = -self._Hqp2 @ du_free
-        step = min(self._step, 1e30)
-        bu = np.concatenate([np.full(N, step), np.full(N, self.design.u_max - u_prev)])
-        bl = np.concatenate([np.full(N, -step), np.full(N, self.design.u_min - u_prev)])
         if self._qp is None:
             raise TwostageError("solve_reference needs constrained=True")
-        self._qp.update(f=f, bupper=bu, blower=bl)
+        bu, bl = self._bu, self._bl
+        bu[N:] = self.design.u_max - u_prev
+        bl[N:] = self.design.u_min - u_prev
+        self._qp.update(f=-self._Hqp2 @ du_free, bupper=bu, blower=bl)
         x, _, exitflag, _ = self._qp.solve()
         if exitflag < 1:
             raise TwostageError(f"DAQP failed with exit flag {exitflag}")

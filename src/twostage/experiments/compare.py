@@ -78,7 +78,7 @@ def controllers(rig: RigParams) -> dict[str, Callable[[RigParams], Any]]:
         "open loop": lambda r: OpenLoop.from_rig(r),
         "PID": lambda r: PID.from_rig(r),
         REFERENCE: lambda r: MPC.from_rig(r, lam=5e-4),
-        "paper MPC, no preview": lambda r: PredictiveMPC.from_rig(
+        "paper MPC without preview": lambda r: PredictiveMPC.from_rig(
             r, lam=5e-4, constrained=False, slew=False, preview="hold"),
         "constrained MPC": lambda r: PredictiveMPC.from_rig(r, lam=lam),
         "constrained MPC + Kalman": lambda r: PredictiveMPC.from_rig(r, lam=lam,
@@ -87,7 +87,7 @@ def controllers(rig: RigParams) -> dict[str, Callable[[RigParams], Any]]:
                                                                               d_order=1),
         "MPC + inverse PI": lambda r: Compensated.from_rig(
             r, PredictiveMPC.from_rig(r, lam=lam, constrained=False, slew=False), model),
-        "constrained MPC, no preview (extrapolate)": lambda r: PredictiveMPC.from_rig(
+        "constrained MPC without preview": lambda r: PredictiveMPC.from_rig(
             r, lam=lam, preview="extrapolate"),
         "MPSMC": lambda r: MPSMC.from_rig(r),
     }

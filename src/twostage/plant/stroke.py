@@ -53,7 +53,7 @@ class MotorModel:
                    f_r=m.friction)
 
     def matrices(self) -> tuple[Array, Array]:
-        """Eq. (1)-(2) as ``q' = Ac q + Bc [U, T_L]``, ``q = [i, omega, theta]``.
+        """The motor of eq. (1)-(2) as ``q' = Ac q + Bc [U, T_L]``, ``q = [i, omega, theta]``.
 
         Returns
         -------
