@@ -48,7 +48,8 @@ def _inputs(rig: ts.RigParams) -> list[tuple[tuple[float, float], list[float]]]:
     return out
 
 
-def _time(make: Any, inputs: list[Any], repeat: int) -> tuple[float, float]:
+def _time(make: Any, inputs: list[Any], repeat: int) -> tuple[float, float, Any]:
+    """(median, p99) of the step time [us], and the last controller."""
     clock = time.perf_counter_ns
     overhead = min(clock() - clock() for _ in range(1000))
     times = []
@@ -59,7 +60,7 @@ def _time(make: Any, inputs: list[Any], repeat: int) -> tuple[float, float]:
             ctl.step(x, r)
             times.append(clock() - t0 - overhead)
     a = np.maximum(np.array(times), 0) / 1e3
-    return float(np.median(a)), float(np.percentile(a, 99))
+    return float(np.median(a)), float(np.percentile(a, 99)), ctl
 
 
 def qp_comparison(rig: ts.RigParams, inputs: list[Any]) -> None:
@@ -138,12 +139,20 @@ def main() -> None:
             rig, PredictiveMPC.from_rig(rig, lam=lam, constrained=False, slew=False)),
     }
     print(f"controller step on {len(inputs)} logged inputs x {args.repeat}, microseconds")
+    t_end = time.perf_counter() + 0.5
+    while time.perf_counter() < t_end:  # let the CPU settle at its clock before timing
+        _time(cases["paper's MPC (closed form, compiled)"], inputs[:100], 1)
     base = None
     for name, make in cases.items():
         _time(make, inputs[:200], 1)  # warm-up
-        med, p99 = _time(make, inputs, args.repeat)
+        med, p99, ctl = _time(make, inputs, args.repeat)
         base = base or med
-        print(f"  {name:46s} median {med:7.2f}  p99 {p99:7.2f}  ({med / base:5.1f}x the paper's)")
+        qp = ""
+        if getattr(ctl, "qp_solves", 0):
+            qp = (f"  QP on {ctl.qp_solves}/{len(inputs)} steps, "
+                  f"{ctl.qp_iterations / ctl.qp_solves:.1f} DAQP iterations each (warm)")
+        print(f"  {name:46s} median {med:7.2f}  p99 {p99:7.2f}  ({med / base:5.1f}x the paper's)"
+              f"{qp}")
     qp_comparison(rig, inputs)
 
 

@@ -11,7 +11,8 @@ solved as a dense QP by DAQP (a dual active-set solver for small dense QPs;
 Each step first forms the unconstrained optimum of eq. (21) for all N moves
 (one matrix-vector product) and checks it against every constraint: when it
 is feasible it *is* the QP's solution (no constraint active) and no solver is
-called. Otherwise DAQP solves the QP, warm-started from its workspace; if the
+called. Otherwise DAQP solves the QP, warm-started from its workspace (``Model.update``
+without ``sense`` keeps the working set of the previous solve); if the
 solver reports failure the step falls back to the unconstrained first move
 clipped to the slew and voltage bounds (always feasible) and counts it in
 ``fallbacks``.
@@ -150,6 +151,7 @@ class PredictiveMPC:
         self._r_prev: float | None = None
         self._r_prev2: float | None = None
         self.qp_solves = 0
+        self.qp_iterations = 0
         self.fallbacks = 0
 
     @property
@@ -221,8 +223,9 @@ class PredictiveMPC:
         bl[N:] = self.design.u_min - u
         # The QP's linear term: its unconstrained minimiser is du_free.
         self._qp.update(f=-self._Hqp2 @ du_free, bupper=bu, blower=bl)
-        x, _, exitflag, _ = self._qp.solve()
+        x, _, exitflag, info = self._qp.solve()
         self.qp_solves += 1
+        self.qp_iterations += int(info["iterations"])
         if exitflag >= 1:
             return float(x[0])
         self.fallbacks += 1
