@@ -303,6 +303,44 @@ def cmd_tune(args: argparse.Namespace) -> int:
     return 0 if result.feasible else 1
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    """``twostage identify``: fit the rig's model to bench logs, write a rig config."""
+    import warnings
+
+    from . import io
+    from .ident import ResampleWarning, identify
+
+    base = load_toml(args.config) if args.config else RigParams()
+    units: dict[str, str] = {}
+    for item in args.units or []:
+        if "=" not in item:
+            raise ParameterError(f"--units {item!r}: expected QUANTITY=UNIT, e.g. force=kN")
+        q, u = item.split("=", 1)
+        units[q.strip()] = u.strip()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResampleWarning)
+        step = io.read_log(args.step, units)
+        sines = [io.read_log(p, units) for p in args.sine or []]
+    for w in caught:
+        print(f"twostage: warning: {w.message}", file=sys.stderr)
+    idn = identify(step, sines, base=base)
+    io.atomic_write_text(args.out, "# identified by 'twostage identify' from "
+                         + ", ".join([args.step, *(args.sine or [])]) + "\n"
+                         + dumps_toml(idn.rig))
+    if args.report:
+        from .report import identification_report
+
+        out = Path(args.report)
+        files = identification_report(idn, args.out)
+        for name in sorted(files, key=lambda n: n == "identify.html"):
+            io.atomic_write_bytes(out / name, files[name])
+    s = idn.summary()
+    print(json.dumps({k: v for k, v in s.items() if not k.startswith("hysteresis_")}, indent=2))
+    print(f"wrote {args.out}" + (f" and {Path(args.report) / 'identify.html'}" if args.report
+                                 else ""), file=sys.stderr)
+    return 0
+
+
 #: Scenario shape options of ``simulate``: flag, destination, default, help.
 _SCENARIO_OPTIONS = (
     ("--initial-kN", "initial_kN", None, "step/ramp start [kN] (default: the preload)"),
@@ -390,6 +428,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paper's MPC (clipped) or the constrained QP MPC")
     p.add_argument("--json", metavar="OUT.json", help="write the answer and every candidate")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("identify", help="fit the model to bench logs and write a rig config")
+    p.add_argument("--config", metavar="FILE.toml",
+                   help="base parameters for what the logs do not determine")
+    p.add_argument("--step", required=True, metavar="STEP.csv",
+                   help="step or square-wave test: time, voltage on the stack, load cell "
+                        "(optional displacement)")
+    p.add_argument("--sine", action="append", metavar="SINE.csv",
+                   help="sine test for the hysteresis fit (repeatable)")
+    p.add_argument("--out", required=True, metavar="rig.toml", help="the identified config")
+    p.add_argument("--report", metavar="DIR", help="write identify.html with the fits")
+    p.add_argument("--units", nargs="+", metavar="QUANTITY=UNIT",
+                   help="units of columns without one, e.g. t=ms force=kN voltage=V")
+    p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("reproduce", help="run the paper's experiments and write a report")
     _add_rig_options(p)

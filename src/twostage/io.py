@@ -106,6 +106,97 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
     return atomic_write_text(path, csv_text(columns))
 
 
+#: Recognised log columns: quantity -> accepted base names, most preferred first (a real
+#: rig's measured stack voltage and load cell before commands or simulated truth).
+LOG_COLUMNS = {
+    "t": ("t", "time"),
+    "voltage": ("voltage_applied", "voltage_measured", "voltage", "u", "v"),
+    "force": ("force_measured", "force", "f", "load"),
+    "displacement": ("displacement", "x", "position"),
+    "current": ("current", "i"),
+}
+#: Units accepted in log headers and ``--units``: quantity -> {unit: factor to SI}.
+LOG_UNITS = {
+    "t": {"s": 1.0, "ms": 1e-3, "us": 1e-6},
+    "voltage": {"V": 1.0, "kV": 1e3, "mV": 1e-3},
+    "force": {"N": 1.0, "kN": 1e3},
+    "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6, "nm": 1e-9},
+    "current": {"A": 1.0, "mA": 1e-3},
+}
+
+
+def _split_header(name: str) -> tuple[str, str | None]:
+    """``"force_kN"`` -> ``("force", "kN")``; a name without a known unit -> (name, None)."""
+    name = name.strip()
+    for units in LOG_UNITS.values():
+        for unit in units:
+            if name.endswith("_" + unit) and len(name) > len(unit) + 1:
+                return name[:-len(unit) - 1].lower(), unit
+    return name.lower(), None
+
+
+def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
+    """A bench log from CSV: time, voltage, force (and optional displacement, current).
+
+    Units come from the header (``t_s``, ``voltage_V``, ``force_kN``, ``displacement_um``
+    ...) or from ``units`` (``{"force": "kN"}``), which overrides the header. Returns a
+    validated :class:`twostage.ident.data.TestLog`; raises :class:`DataError` naming the
+    file, the column or row and the problem.
+    """
+    from .ident.data import prepare_log
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DataError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    rows = [r for r in csv.reader(_io.StringIO(text)) if r and any(c.strip() for c in r)]
+    if not rows:
+        raise DataError(f"{str(path)!r}: empty file; expected columns like t_s, voltage_V, "
+                        "force_kN")
+    header = [_split_header(c) for c in rows[0]]
+    units = dict(units or {})
+    for q, u in units.items():
+        if q not in LOG_UNITS:
+            raise DataError(f"--units {q}={u}: unknown quantity; accepted "
+                            + ", ".join(LOG_UNITS))
+        if u not in LOG_UNITS[q]:
+            raise DataError(f"--units {q}={u}: unknown unit; accepted "
+                            + ", ".join(LOG_UNITS[q]))
+    picked: dict[str, tuple[int, float]] = {}
+    for quantity, names in LOG_COLUMNS.items():
+        for wanted in names:
+            hits = [i for i, (base, _) in enumerate(header) if base == wanted]
+            if hits:
+                i = hits[0]
+                unit = units.get(quantity) or header[i][1]
+                if unit is None:
+                    raise DataError(
+                        f"{str(path)!r}: column {rows[0][i].strip()!r} has no unit; name it "
+                        f"like {wanted}_{next(iter(LOG_UNITS[quantity]))} or pass --units "
+                        f"{quantity}=UNIT ({', '.join(LOG_UNITS[quantity])})")
+                if unit not in LOG_UNITS[quantity]:
+                    raise DataError(f"{str(path)!r}: column {rows[0][i].strip()!r}: unit "
+                                    f"{unit!r} is not one of {', '.join(LOG_UNITS[quantity])}")
+                picked[quantity] = (i, LOG_UNITS[quantity][unit])
+                break
+    for quantity in ("t", "voltage", "force"):
+        if quantity not in picked:
+            raise DataError(f"{str(path)!r}: no {quantity} column among "
+                            f"{[c.strip() for c in rows[0]]}; accepted names: "
+                            + ", ".join(LOG_COLUMNS[quantity]) + " (with a unit suffix)")
+    columns: dict[str, list[float]] = {q: [] for q in picked}
+    for r, row in enumerate(rows[1:], start=2):
+        for q, (i, factor) in picked.items():
+            try:
+                columns[q].append(float(row[i]) * factor)
+            except (ValueError, IndexError):
+                cell = row[i] if i < len(row) else "<missing>"
+                raise DataError(f"{str(path)!r}, row {r}, column {rows[0][i].strip()!r}: not a "
+                                f"number: {cell!r}") from None
+    return prepare_log({q: np.array(v) for q, v in columns.items()}, source=str(path))
+
+
 def read_reference_csv(path: str | Path) -> Tabulated:
     """A reference from a CSV with columns ``t_s`` and ``reference_kN`` (or ``reference_N``).
 

@@ -213,6 +213,44 @@ def comparison_bars(rows: Any, *, scenarios: Any, controllers: Any, noise: str,
     return fig
 
 
+def identification_step(fit: Any) -> Figure:
+    """The step log against the fitted model (force, and displacement if logged), residuals.
+
+    ``fit`` is a :class:`~twostage.ident.fit.LinearFit`.
+    """
+    log = fit.log
+    fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(7.5, 5.2), sharex=True,
+                                   constrained_layout=True, gridspec_kw={"height_ratios": [3, 1]})
+    ax.plot(log.t, log.force / 1e3, color="C7", lw=0.8, label="measured")
+    ax.plot(log.t, fit.force_fit / 1e3, color="C3", lw=1.2, label="fitted model")
+    ax.set_ylabel("force [kN]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Step fit: wn = {fit.wn:.1f} rad/s, zeta = {fit.zeta:.4f}, "
+                 f"beta = {fit.beta:.4g} ({fit.fit_pct:.2f} % fit)", fontsize=10)
+    ax_r.plot(log.t, fit.residual, color="C0", lw=0.8)
+    ax_r.set_ylabel("residual [N]")
+    ax_r.set_xlabel("time [s]")
+    for a in (ax, ax_r):
+        a.grid(True, alpha=0.3)
+    return fig
+
+
+def identification_loops(fit: Any) -> Figure:
+    """Measured and fitted force against voltage for each sine log (a HysteresisFit)."""
+    n = len(fit.logs)
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 4.2), constrained_layout=True,
+                             squeeze=False)
+    for ax, log, model in zip(axes[0], fit.logs, fit.force_fit):
+        ax.plot(log.voltage, log.force / 1e3, color="C7", lw=0.6, label="measured")
+        ax.plot(log.voltage, model / 1e3, color="C3", lw=1.2, label=f"fitted {fit.model}")
+        ax.set_xlabel("voltage on the stack [V]")
+        ax.set_ylabel("force [kN]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{fit.model}: {fit.fit_pct:.2f} % fit", fontsize=10)
+    return fig
+
+
 def to_png(fig: Figure, dpi: int = 110) -> bytes:
     """The figure as PNG bytes; the figure is closed."""
     buf = io.BytesIO()

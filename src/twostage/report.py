@@ -320,6 +320,48 @@ def comparison_report(rig: RigParams, runs: ComparisonRuns) -> dict[str, bytes]:
     return files
 
 
+def identification_report(idn: Any, toml_name: str) -> dict[str, bytes]:
+    """The page of ``twostage identify --report``: fits over data, residuals, the values."""
+    files: dict[str, bytes] = {}
+    step_png = plotting.to_png(plotting.identification_step(idn.linear))
+    files["figures/step_fit.png"] = step_png
+    body = [f"<div class='fig'>{_img(step_png, 'step fit')}</div>"]
+    for name, fit in idn.hysteresis.items():
+        png = plotting.to_png(plotting.identification_loops(fit))
+        files[f"figures/loops_{name}.png"] = png
+        chosen = " (chosen)" if name == idn.model else ""
+        body.append(f"<div class='fig'><h2>{html.escape(name)}{chosen}</h2>"
+                    f"{_img(png, name)}</div>")
+    rows = []
+    for key, value in idn.summary().items():
+        if isinstance(value, list):
+            rows.append(f"<tr><td class='l'>{html.escape(key)}</td><td>{value[0]:.6g}</td>"
+                        f"<td>{value[1]:.3g}</td></tr>")
+        elif isinstance(value, dict):
+            for p, (v, e) in value["params"].items():
+                rows.append(f"<tr><td class='l'>{html.escape(key)}.{p}</td><td>{v:.6g}</td>"
+                            f"<td>{e:.3g}</td></tr>")
+            rows.append(f"<tr><td class='l'>{html.escape(key)} fit</td>"
+                        f"<td>{value['fit_pct']:.3f} %</td><td></td></tr>")
+        else:
+            text = f"{value:.6g}" if isinstance(value, float) else str(value)
+            rows.append(f"<tr><td class='l'>{html.escape(key)}</td><td>{html.escape(text)}"
+                        "</td><td></td></tr>")
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in idn.notes)
+    files["identify.json"] = json_text({"twostage_version": __version__, **idn.summary(),
+                                        "notes": idn.notes, "rig": to_dict(idn.rig)}
+                                       ).encode("utf-8")
+    files["identify.html"] = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>twostage: identification"
+        f"</title><style>{_CSS}</style></head><body><h1>Identification from bench logs</h1>"
+        f"<p>Step log: <code>{html.escape(idn.linear.log.source)}</code>; configuration "
+        f"written to <code>{html.escape(toml_name)}</code>.</p>"
+        + (f"<ul>{notes}</ul>" if notes else "")
+        + "<table><tr><th class='l'>value</th><th>estimate</th><th>standard error</th></tr>"
+        + "".join(rows) + "</table>" + "".join(body) + "</body></html>\n").encode("utf-8")
+    return files
+
+
 def build_report(rig: RigParams, results: dict[str, SimResult],
                  engagements: EngagementRuns | None = None,
                  comparison: ComparisonRuns | None = None) -> dict[str, bytes]:
@@ -427,4 +469,5 @@ def build_report(rig: RigParams, results: dict[str, SimResult],
 
 
 __all__ = ["ComparisonRuns", "EngagementRuns", "build_report", "comparison_report",
+           "identification_report",
            "comparison_section", "run_comparison_runs", "run_engagements"]

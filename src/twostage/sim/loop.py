@@ -92,7 +92,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     horizon = controller.horizon
     r_all = reference(np.arange(n + horizon) * dt).tolist()
 
-    log_force, log_meas, log_u, log_v, log_d = [], [], [], [], []
+    log_force, log_meas, log_u, log_v, log_d, log_x = [], [], [], [], [], []
     step_times: list[float] = []
     plant.reset()
     controller.reset()
@@ -108,6 +108,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
         else:
             u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
         log_force.append(force)                               # log
+        log_x.append(plant.state[0])
         log_meas.append(measured)
         log_u.append(u)
         log_v.append(plant.voltage)
@@ -118,5 +119,6 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
                      voltage=np.array(log_u), voltage_applied=np.array(log_v),
                      disturbance=np.array(log_d).reshape(n, 2), ref=reference,
                      controller=name or type(controller).__name__,
+                     displacement=np.array(log_x),
                      info={"plant": "linear" if exact else "hysteretic", "duration_s": duration,
                            **({"step_times_s": np.array(step_times)} if time_steps else {})})

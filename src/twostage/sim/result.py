@@ -29,6 +29,8 @@ class SimResult:
     ref : the reference that was tracked
     controller : name of the controller
     info : free-form facts about the run (controller settings, plant kind)
+    displacement : (n,) the state x of eq. (8) [m] (what a displacement sensor on the
+        stack would read), when logged
     """
 
     t: Array
@@ -41,6 +43,7 @@ class SimResult:
     ref: Reference
     controller: str
     info: dict[str, Any] = field(default_factory=dict)
+    displacement: Array | None = None
 
     def step_window(self) -> tuple[float, float, float, float] | None:
         """(t_step, initial, final, t_until) for the settling metrics, or None."""
@@ -73,6 +76,7 @@ class SimResult:
             "voltage_applied_V": self.voltage_applied,
             "disturbance_x_m": self.disturbance[:, 0],
             "disturbance_xdot_m_per_s": self.disturbance[:, 1],
+            **({} if self.displacement is None else {"displacement_m": self.displacement}),
         }
 
     def plot(self):  # type: ignore[no-untyped-def]

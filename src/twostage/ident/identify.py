@@ -1,0 +1,130 @@
+"""From bench logs to a rig configuration: the whole identification.
+
+1. The amplifier's slew (voltage change per sample) is read off the step log.
+2. Eq. (8) is fitted to the step without hysteresis (:func:`fit_linear`).
+3. Each hysteresis model is fitted to the sine logs through those dynamics
+   (:func:`fit_hysteresis`); the better fit (% fit) is kept.
+4. Eq. (8) is refitted with the voltage through that operator, and the kept model and
+   eq. (8) are refitted in turn until
+   ``wn`` changes by less than 0.05 % (at most 6 rounds): the step's loading curve is
+   hysteretic too, so the two fits inform each other.
+5. The result becomes a :class:`~twostage.params.RigParams`: ``piezo.wn, zeta, beta``;
+   ``load.preload``; ``load.pad_stiffness`` solved from the fitted force per volt
+   through eq. (3); the hysteresis model and its parameters; the amplifier's current
+   limit from the slew and ``piezo.capacitance``; ``sensor.noise_std`` from the force
+   residual. Everything else comes from the base configuration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataError
+from ..params import RigParams
+from .data import TestLog
+from .fit import MODELS, HysteresisFit, LinearFit, fit_hysteresis, fit_linear, slew_of
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Identification:
+    """The identified rig and the fits behind it."""
+
+    rig: RigParams
+    linear: LinearFit
+    hysteresis: dict[str, HysteresisFit] = field(default_factory=dict)
+    model: str = "none"
+    rounds: int = 1
+    slew_per_sample: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        """The identified values with their standard errors and the fit qualities."""
+        lin = self.linear
+        out: dict[str, Any] = {
+            "wn_rad_per_s": [lin.wn, lin.stderr["wn"]],
+            "zeta": [lin.zeta, lin.stderr["zeta"]],
+            "beta_m_per_V_s2": [lin.beta, lin.stderr["beta"]],
+            "beta_from": lin.beta_from,
+            "force_per_volt_N_per_V": [lin.force_per_volt, lin.stderr["force_per_volt"]],
+            "force_gain_N_per_m": [lin.force_gain, lin.stderr["force_gain"]],
+            "preload_N": [lin.preload, lin.stderr["preload"]],
+            "step_fit_pct": lin.fit_pct, "step_nrmse": lin.nrmse,
+            "hysteresis_model": self.model, "rounds": self.rounds,
+            "slew_rate_V_per_s": self.slew_per_sample / lin.log.dt,
+        }
+        for name, h in self.hysteresis.items():
+            out[f"hysteresis_{name}"] = {"params": {k: [v, h.stderr[k]]
+                                                    for k, v in h.params.items()},
+                                         "fit_pct": h.fit_pct, "nrmse": h.nrmse}
+        return out
+
+
+def _pad_stiffness(base: RigParams, force_per_volt: float) -> float:
+    """K_b from eq. (3): ``G = F_bl / u_max * K_b / (K_b + K_p)``, solved for K_b."""
+    f_bl = base.piezo.blocked_force / base.piezo.u_max
+    kp = base.stack_stiffness
+    if not 0.0 < force_per_volt < f_bl:
+        raise DataError(
+            f"the fitted force per volt, {force_per_volt:.4g} N/V, is not below the stack's "
+            f"blocked force per volt {f_bl:.4g} N/V (piezo.blocked_force / piezo.u_max): "
+            "eq. (3) has no pad stiffness for it; check piezo.blocked_force in --config")
+    return force_per_volt * kp / (f_bl - force_per_volt)
+
+
+def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | None = None,
+             models: Sequence[str] = tuple(MODELS), max_rounds: int = 6,
+             tol: float = 5e-4) -> Identification:
+    """Fit the rig's model to a step log and sine logs; see the module docstring."""
+    base = base or RigParams()
+    u_min, u_max = base.piezo.u_min, base.piezo.u_max
+    slew = slew_of(step)
+    lin = fit_linear(step, slew=slew, static_gain=base.static_gain)
+    fits: dict[str, HysteresisFit] = {}
+    best = "none"
+    rounds = 1
+    if sines:
+        for rounds in range(1, max_rounds + 1):
+            # Every model in the first round; then only the better one is refined.
+            for m in (models if rounds == 1 else (best,)):
+                fits[m] = fit_hysteresis(sines, lin, model=m, u_min=u_min, u_max=u_max,
+                                         slew=slew)
+            if rounds == 1:
+                best = max(fits, key=lambda m: fits[m].fit_pct)
+            new = fit_linear(step, hysteresis=fits[best].operator(u_min, u_max), slew=slew,
+                             static_gain=base.static_gain, guess=(lin.wn, lin.zeta))
+            change = abs(new.wn - lin.wn) / lin.wn
+            lin = new
+            if change < tol:
+                break
+    values: dict[str, Any] = {
+        "piezo.wn": lin.wn, "piezo.zeta": lin.zeta, "piezo.beta": lin.beta,
+        "load.preload": lin.preload, "load.output_map": "series",
+        "load.pad_stiffness": _pad_stiffness(base, lin.force_per_volt),
+        "hysteresis.model": best,
+        "sensor.noise_std": float(np.sqrt(np.mean(lin.residual ** 2))),
+        "amplifier.current_limit": slew / step.dt * base.piezo.capacitance,
+        "amplifier.enabled": True,
+    }
+    if "bouc-wen" in fits:
+        p = fits["bouc-wen"].params
+        values.update({"hysteresis.bouc_wen.alpha": p["alpha"], "hysteresis.bouc_wen.b": p["b"],
+                       "hysteresis.bouc_wen.g": p["g"], "hysteresis.bouc_wen.normalise": True})
+    if "prandtl-ishlinskii" in fits:
+        p = fits["prandtl-ishlinskii"].params
+        values.update({"hysteresis.prandtl_ishlinskii.r_max": p["r_max"],
+                       "hysteresis.prandtl_ishlinskii.decay": p["decay"],
+                       "hysteresis.prandtl_ishlinskii.n_plays": 10,
+                       "hysteresis.prandtl_ishlinskii.normalise": True})
+    rig = base.replace_dotted(values)
+    notes = []
+    if lin.beta_from == "configuration":
+        notes.append("no displacement column: beta = wn^2 x the base configuration's "
+                     f"displacement per volt ({base.static_gain:.4g} m/V)")
+    if step.resampled or any(s.resampled for s in sines):
+        notes.append("some logs were resampled onto a uniform grid")
+    return Identification(rig=rig, linear=lin, hysteresis=fits, model=best, rounds=rounds,
+                          slew_per_sample=slew, notes=notes)
