@@ -201,19 +201,21 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
     y, G, F0, beta, rf, _ = project(wn, zeta)
 
     def full(p: Array) -> Array:  # every parameter free, for the standard errors
-        w, z, g, f0, b = p
+        w, z, g, f0, *b = p
         yy = unit_response(t, u, w, z, fine=FINE)
         r = [f - (g * w * w * yy + f0)]
         if x_meas is not None:
-            r.append((x_meas - b * yy) * x_scale)
+            r.append((x_meas - b[0] * yy) * x_scale)
         return np.concatenate(r)
 
-    se = _std_errors(full, np.array([wn, zeta, G, F0, beta]))
+    free = [wn, zeta, G, F0] + ([beta] if x_meas is not None else [])
+    se = _std_errors(full, np.array(free))
     kf = G * wn * wn / beta
     force_fit = f - rf
     nrmse, pct = fit_quality(f, force_fit)
     stderr = {"wn": float(se[0]), "zeta": float(se[1]), "force_per_volt": float(se[2]),
               "preload": float(se[3]),
+              # without displacement beta = wn^2 x (static gain): its error is wn's, doubled
               "beta": float(se[4]) if x_meas is not None else float(2 * beta * se[0] / wn)}
     stderr["force_gain"] = float(kf * np.hypot(stderr["force_per_volt"] / G,
                                                stderr["beta"] / beta))
