@@ -236,18 +236,24 @@ def identification_step(fit: Any) -> Figure:
 
 
 def identification_loops(fit: Any) -> Figure:
-    """Measured and fitted force against voltage for each sine log (a HysteresisFit)."""
+    """Measured and fitted force against voltage for each sine log (a HysteresisFit), and
+    the residual against time below each."""
     n = len(fit.logs)
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 4.2), constrained_layout=True,
-                             squeeze=False)
-    for ax, log, model in zip(axes[0], fit.logs, fit.force_fit):
+    fig, axes = plt.subplots(2, n, figsize=(4.8 * n, 6.0), constrained_layout=True,
+                             squeeze=False, gridspec_kw={"height_ratios": [3, 1]})
+    for j, (log, model) in enumerate(zip(fit.logs, fit.force_fit)):
+        ax, ax_r = axes[0][j], axes[1][j]
         ax.plot(log.voltage, log.force / 1e3, color="C7", lw=0.6, label="measured")
         ax.plot(log.voltage, model / 1e3, color="C3", lw=1.2, label=f"fitted {fit.model}")
         ax.set_xlabel("voltage on the stack [V]")
         ax.set_ylabel("force [kN]")
-        ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
         ax.set_title(f"{fit.model}: {fit.fit_pct:.2f} % fit", fontsize=10)
+        ax_r.plot(log.t, log.force - model, color="C0", lw=0.6)
+        ax_r.set_xlabel("time [s]")
+        ax_r.set_ylabel("residual [N]")
+        for a in (ax, ax_r):
+            a.grid(True, alpha=0.3)
     return fig
 
 

@@ -240,7 +240,7 @@ def _pi(p: Sequence[float], u_min: float, u_max: float, n_plays: int = 10) -> Hy
 MODELS: dict[str, dict[str, Any]] = {
     "bouc-wen": {"names": ("alpha", "b", "g_over_b"), "lo": (0.0, 1e-5, -1.0),
                  "hi": (0.95, 0.05, 1.0), "start": (0.2, 2e-3, 0.5), "build": _bouc_wen},
-    "prandtl-ishlinskii": {"names": ("r_max", "decay"), "lo": (1.0, 0.0), "hi": (600.0, 20.0),
+    "prandtl-ishlinskii": {"names": ("r_max", "decay"), "lo": (1.0, 0.0), "hi": (1200.0, 20.0),
                            "start": (100.0, 2.0), "build": _pi},
 }
 
@@ -263,6 +263,7 @@ class HysteresisFit:
     nrmse: float
     force_fit: list[Array] = field(default_factory=list)
     logs: list[TestLog] = field(default_factory=list)
+    at_bound: list[str] = field(default_factory=list)  #: parameters stopped at a search bound
 
     def operator(self, u_min: float, u_max: float) -> Hysteresis:
         """The fitted operator."""
@@ -321,7 +322,10 @@ def fit_hysteresis(logs: Sequence[TestLog], linear: LinearFit, *, model: str, u_
         stderr = {"r_max": float(se[0]), "decay": float(se[1])}
     fitted = forces - res
     nrmse, pct = fit_quality(forces, fitted)
+    at_bound = [name for name, v, lo, hi in zip(spec["names"], p, spec["lo"], spec["hi"])
+                if min(abs(v - lo), abs(v - hi)) <= 1e-6 * max(abs(hi), 1.0)]
     splits = np.cumsum([len(lg.t) for lg in logs])[:-1]
     return HysteresisFit(model=model, params=params, stderr=stderr, force_per_volt=G,
                          preload=F0, fit_pct=pct, nrmse=nrmse,
-                         force_fit=list(np.split(fitted, splits)), logs=list(logs))
+                         force_fit=list(np.split(fitted, splits)), logs=list(logs),
+                         at_bound=at_bound)

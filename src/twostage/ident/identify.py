@@ -124,6 +124,10 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
     if lin.beta_from == "configuration":
         notes.append("no displacement column: beta = wn^2 x the base configuration's "
                      f"displacement per volt ({base.static_gain:.4g} m/V)")
+    for name, h in fits.items():
+        if h.at_bound:
+            notes.append(f"{name}: {', '.join(h.at_bound)} stopped at the search bound "
+                         f"(the model's best within its family; {h.fit_pct:.2f} % fit)")
     if step.resampled or any(s.resampled for s in sines):
         notes.append("some logs were resampled onto a uniform grid")
     return Identification(rig=rig, linear=lin, hysteresis=fits, model=best, rounds=rounds,
