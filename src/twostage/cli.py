@@ -341,6 +341,25 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_c(args: argparse.Namespace) -> int:
+    """``twostage export-c``: the MPC as a dependency-free C99 module in --out."""
+    from . import io
+    from .export import export_c
+    from .export.c import model_summary
+
+    rig = _rig_from_args(args)
+    files = export_c(rig, float32=args.float32, constrained=args.constrained)
+    out = Path(args.out)
+    for name, text in files.items():
+        io.atomic_write_text(out / name, text)
+    io.write_json(out / "export.json", {
+        "twostage_version": __version__, "horizon": rig.controller.horizon,
+        "lam": rig.controller.lam, "float32": args.float32, "constrained": args.constrained,
+        "model": model_summary(rig), "rig": to_dict(rig)})
+    print(f"wrote {', '.join(str(out / n) for n in files)}")
+    return 0
+
+
 #: Scenario shape options of ``simulate``: flag, destination, default, help.
 _SCENARIO_OPTIONS = (
     ("--initial-kN", "initial_kN", None, "step/ramp start [kN] (default: the preload)"),
@@ -428,6 +447,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paper's MPC (clipped) or the constrained QP MPC")
     p.add_argument("--json", metavar="OUT.json", help="write the answer and every candidate")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("export-c", help="write the MPC as a dependency-free C99 module")
+    _add_rig_options(p)
+    p.add_argument("--lam", type=float, help="MPC weight lambda (default: config)")
+    p.add_argument("--horizon", type=int, help="MPC horizon N (default: config)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the C files")
+    p.add_argument("--float32", action="store_true", help="compute in float instead of double")
+    p.add_argument("--constrained", action="store_true",
+                   help="the constrained MPC (voltage and slew bounds, an embedded QP)")
+    p.set_defaults(func=cmd_export_c)
 
     p = sub.add_parser("identify", help="fit the model to bench logs and write a rig config")
     p.add_argument("--config", metavar="FILE.toml",

@@ -188,6 +188,9 @@ class PredictiveMPC:
         -------
         U_k [V]
         """
+        if not math.isfinite(x_meas[0] + x_meas[1] + sum(r_preview)):
+            raise NonFiniteInput(f"PredictiveMPC.step got a non-finite input (x_meas = "
+                                 f"{tuple(x_meas)!r}); state unchanged")
         r = list(r_preview) if self.preview == "full" else self._reference(r_preview)
         if len(r) != self.horizon:
             raise ParameterError(f"r_preview has {len(r)} values: expected horizon = "
@@ -201,9 +204,6 @@ class PredictiveMPC:
         u = self._u
         z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0])).tolist()
         du = z[0] / self._du_scale
-        if du - du != 0.0:  # NaN or inf in any input reaches every move
-            raise NonFiniteInput(f"PredictiveMPC.step got a non-finite input (x_meas = "
-                                 f"{tuple(x_meas)!r}, reference {r[0]!r})")
         if self.constrained:
             if max(z) > 1.0 or min(z) < -1.0:  # a constraint is active: solve the QP
                 du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
