@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -360,6 +361,32 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``twostage sweep``: run (or resume) a sweep into --out, then summarise it."""
+    from . import io
+    from .sweep.spec import load_spec
+
+    try:
+        import pyarrow.parquet as pq
+
+        from .sweep.run import run_sweep
+        from .sweep.summary import summarise, summary_files
+    except ImportError as exc:
+        raise ParameterError(f"twostage sweep needs pyarrow ({exc.name} is missing): "
+                             "pip install 'twostage[sweep]'") from None
+    spec = load_spec(args.spec)
+    if args.workers < 1:
+        raise ParameterError(f"--workers = {args.workers}: accepted integers >= 1")
+    backend = "dask" if args.scheduler or args.dask else "local"
+    final = run_sweep(spec, args.out, backend=backend, workers=args.workers,
+                      scheduler=args.scheduler)
+    table = pq.read_table(final)
+    for name, data in summary_files(spec, table).items():
+        io.atomic_write_bytes(Path(args.out) / name, data)
+    print(json.dumps(summarise(spec, table), indent=2))
+    return 0
+
+
 #: Scenario shape options of ``simulate``: flag, destination, default, help.
 _SCENARIO_OPTIONS = (
     ("--initial-kN", "initial_kN", None, "step/ramp start [kN] (default: the preload)"),
@@ -447,6 +474,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paper's MPC (clipped) or the constrained QP MPC")
     p.add_argument("--json", metavar="OUT.json", help="write the answer and every candidate")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("sweep", help="run a parameter sweep or Monte Carlo study (resumable)")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep specification")
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (resumed if "
+                                                               "it holds finished parts)")
+    p.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1),
+                   help="local processes, or Dask workers (default: the CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
+    p.add_argument("--dask", action="store_true", help="a Dask local cluster of --workers")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("export-c", help="write the MPC as a dependency-free C99 module")
     _add_rig_options(p)

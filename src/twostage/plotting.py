@@ -257,6 +257,55 @@ def identification_loops(fit: Any) -> Figure:
     return fig
 
 
+def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str) -> Figure:
+    """Mean ``metric`` over the two swept parameters (binned when not on a grid)."""
+    import numpy as np
+
+    x = np.asarray(table.column(x_key).to_pylist(), dtype=float)
+    y = np.asarray(table.column(y_key).to_pylist(), dtype=float)
+    z = np.asarray(table.column(metric).to_pylist(), dtype=float)
+    xs, ys = np.unique(x), np.unique(y)
+    if len(xs) > 12:
+        xs = np.linspace(x.min(), x.max(), 12)
+    if len(ys) > 12:
+        ys = np.linspace(y.min(), y.max(), 12)
+    ix = np.clip(np.searchsorted(xs, x, side="right") - 1, 0, len(xs) - 1)
+    iy = np.clip(np.searchsorted(ys, y, side="right") - 1, 0, len(ys) - 1)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            sel = (iy == i) & (ix == j) & np.isfinite(z)
+            if sel.any():
+                grid[i, j] = z[sel].mean()
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), constrained_layout=True)
+    im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45, fontsize=7)
+    ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys], fontsize=7)
+    ax.set_xlabel(x_key)
+    ax.set_ylabel(y_key)
+    fig.colorbar(im, ax=ax, label=metric)
+    ax.set_title(f"mean {metric}", fontsize=10)
+    return fig
+
+
+def sweep_histograms(table: Any, keys: Any) -> Figure:
+    """A histogram per metric of a sweep's results."""
+    import numpy as np
+
+    keys = [k for k in keys if k in table.column_names]
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 3.6),
+                             constrained_layout=True, squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        v = np.asarray(table.column(key).to_pylist(), dtype=float)
+        v = v[np.isfinite(v)]
+        ax.hist(v, bins=30, color="C0")
+        ax.set_xlabel(key)
+        ax.set_ylabel("scenarios")
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"{len(v)} finite values", fontsize=9)
+    return fig
+
+
 def to_png(fig: Figure, dpi: int = 110) -> bytes:
     """The figure as PNG bytes; the figure is closed."""
     buf = io.BytesIO()

@@ -1,0 +1,286 @@
+"""Running a sweep: one row per scenario, streamed to Parquet, resumable, on any backend.
+
+Each scenario is simulated with the ordinary single-run engine (:func:`twostage.simulate`
+or :func:`twostage.simulate_engagement`): the controller designed for the nominal rig,
+the plant with the scenario's values (:func:`rigs`). Its metrics become one row: ``id``,
+``seed``, every swept parameter, the metrics, ``stable``
+(every force finite and within 10x the range of the reference) and ``meets_spec`` (the
+``[criteria]``).
+
+Scenarios run in chunks. Each finished chunk is written as its own Parquet file under
+``DIR/parts/`` -- to a temporary name, then renamed -- so a sweep killed at any moment
+leaves only whole chunks. :func:`run_sweep` reads the finished parts first and schedules
+only the missing ids, so a restarted sweep repeats nothing and loses nothing; when every
+id is present it writes ``DIR/results.parquet`` (sorted by id) and checks that it holds
+exactly the specified set.
+
+Backends: ``"local"`` (a process pool of ``workers``; 1 runs in this process) and
+``"dask"`` (``dask.distributed``: a scheduler address, or a local cluster of ``workers``).
+Every scenario is deterministic in its seed, so all backends give identical rows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ScenarioError, TwostageError
+from ..params import RigParams
+from .spec import Scenario, SweepSpec, scenarios
+
+METRIC_KEYS = ("rms_error_pct", "rms_error_kN", "max_error_kN", "settling_time_s",
+               "overshoot_pct", "rise_time_s", "steady_state_error_kN", "hysteresis_width_pct")
+ENGAGE_KEYS = ("contact_time_s", "detection_delay_s", "preload_kN", "preload_error_pct",
+               "engagement_time_s", "release_time_s")
+
+
+def rigs(spec: SweepSpec, sc: Scenario) -> tuple[RigParams, RigParams]:
+    """(nominal, true) rigs of a scenario.
+
+    The swept values change the simulated rig -- the truth the controller meets. The
+    controller (and the supervisor) are designed for the nominal rig, the ``[rig]``
+    section over the defaults, except for swept ``controller.*`` keys, which configure
+    the controller itself. The seed is the scenario's.
+    """
+    base = RigParams().replace_dotted(spec.base) if spec.base else RigParams()
+    values: dict[str, Any] = {"simulation.seed": sc.seed}
+    for key, v in sc.values.items():
+        node: Any = base
+        for part in key.split("."):
+            node = getattr(node, part)
+        values[key] = int(round(v)) if isinstance(node, int) and not isinstance(node, bool) \
+            else float(v)
+    true = base.replace_dotted(values)
+    nominal = base.replace_dotted({k: v for k, v in values.items()
+                                   if k.startswith("controller.") or k == "simulation.seed"})
+    return nominal, true
+
+
+def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
+    """Simulate one scenario; its row (plain Python values)."""
+    from ..control import MPC
+    from ..sim import simulate, simulate_engagement
+    from ..sim.loop import make_plant
+    from ..sim.references import Sine, Square, Step
+
+    nominal, true = rigs(spec, sc)
+    # The measurement: the nominal conversion from force to state, the true sensor's noise.
+    meas = dataclasses.replace(nominal, sensor=true.sensor, simulation=true.simulation)
+    s = spec.scenario
+    kind = s.get("kind", "step")
+    row: dict[str, Any] = {"id": sc.id, "seed": sc.seed, **sc.values}
+    kN = 1e3
+    try:
+        if kind == "engage":
+            eng = simulate_engagement(nominal, s.get("target_kN", 4.0) * kN, plant_rig=true,
+                                      hold_time=0.1, release=True, seed=sc.seed)
+            m = eng.metrics()
+            row.update({k: m[k] for k in ENGAGE_KEYS})
+            row["fault"] = m["fault"] or ""
+            forces = eng.force
+            span = eng.target
+        else:
+            if kind == "step":
+                ref: Any = Step(initial=nominal.load.preload,
+                                final=s.get("final_kN", 3.5) * kN, t_step=0.05)
+            elif kind == "sine":
+                ref = Sine(mean=s.get("mean_kN", 3.0) * kN,
+                           amplitude=s.get("amplitude_kN", 1.0) * kN, freq=s.get("freq", 1.0))
+            else:
+                ref = Square(low=s.get("low_kN", 2.0) * kN, high=s.get("high_kN", 4.0) * kN,
+                             freq=s.get("freq", 1.0))
+            res = simulate(meas, MPC.from_rig(nominal), ref, duration=s.get("duration", 1.0),
+                           plant=make_plant(true), seed=sc.seed)
+            m = res.metrics()
+            row.update({k: m[k] for k in METRIC_KEYS})
+            row["fault"] = ""
+            forces = res.force
+            span = float(np.ptp(res.reference)) or float(np.max(np.abs(res.reference)))
+        stable = bool(np.all(np.isfinite(forces)) and np.max(np.abs(forces)) < 10 * max(
+            span, 1.0) + 1e5)
+    except TwostageError as exc:  # a bad combination of parameters: recorded, not fatal
+        row["fault"] = f"error: {exc}"
+        stable = False
+    row["stable"] = stable
+    meets = stable and not row.get("fault")
+    for key, limit in spec.criteria.items():
+        value = row.get(key)
+        meets = meets and value is not None and not (isinstance(value, float)
+                                                     and math.isnan(value)) \
+            and abs(value) <= limit
+    row["meets_spec"] = bool(meets)
+    return row
+
+
+def run_chunk(spec: SweepSpec, chunk: Sequence[Scenario]) -> list[dict[str, Any]]:
+    """Rows of a chunk of scenarios (what a worker runs)."""
+    return [run_scenario(spec, sc) for sc in chunk]
+
+
+def _columns(spec: SweepSpec) -> list[str]:
+    keys = ENGAGE_KEYS if spec.scenario.get("kind") == "engage" else METRIC_KEYS
+    return ["id", "seed", *[a.key for a in spec.axes], *keys, "fault", "stable", "meets_spec"]
+
+
+def _table(spec: SweepSpec, rows: list[dict[str, Any]]) -> Any:
+    import pyarrow as pa
+
+    cols = _columns(spec)
+    data: dict[str, list[Any]] = {c: [] for c in cols}
+    for row in sorted(rows, key=lambda r: r["id"]):
+        for c in cols:
+            v = row.get(c)
+            if c not in ("id", "seed", "fault", "stable", "meets_spec") and v is None:
+                v = float("nan")
+            data[c].append(v)
+    types = {c: (pa.int64() if c in ("id", "seed") else pa.string() if c == "fault"
+                 else pa.bool_() if c in ("stable", "meets_spec") else pa.float64())
+             for c in cols}
+    return pa.table({c: pa.array(data[c], type=types[c]) for c in cols})
+
+
+def _write_atomic(table: Any, path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    pq.write_table(table, tmp)
+    with open(tmp, "rb") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def finished_ids(out: Path) -> set[int]:
+    """Ids already in the finished parts of ``out``."""
+    import pyarrow.parquet as pq
+
+    done: set[int] = set()
+    for part in sorted((out / "parts").glob("part-*.parquet")):
+        done.update(int(i) for i in pq.read_table(part, columns=["id"]).column("id").to_pylist())
+    return done
+
+
+def _chunks(items: list[Scenario], size: int) -> Iterable[list[Scenario]]:
+    for i in range(0, len(items), size):
+        yield items[i:i + size]
+
+
+class Progress:
+    """A one-line progress report on stderr: done / total, rate, ETA."""
+
+    def __init__(self, total: int, done: int, stream: Any = None) -> None:
+        self.total, self.done, self.start_done = total, done, done
+        self.t0 = time.perf_counter()
+        self.stream = stream if stream is not None else sys.stderr
+        self._last = 0.0
+
+    def update(self, n: int) -> None:
+        """``n`` more scenarios done."""
+        self.done += n
+        now = time.perf_counter()
+        if now - self._last < 0.5 and self.done < self.total:
+            return
+        self._last = now
+        rate = (self.done - self.start_done) / max(now - self.t0, 1e-9)
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        bar = "#" * int(30 * self.done / self.total)
+        self.stream.write(f"\r[sweep] [{bar:<30s}] {self.done}/{self.total} "
+                          f"{rate:7.1f} scenarios/s, ETA {eta:6.1f} s")
+        if self.done >= self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", workers: int = 1,
+              scheduler: str | None = None, chunk: int | None = None,
+              progress: bool = True, stop_after: int | None = None) -> Path:
+    """Run (or resume) the sweep into ``out``; returns ``out/results.parquet``.
+
+    ``stop_after`` (for tests) stops after that many chunks, like an interruption.
+    """
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    (out / "parts").mkdir(parents=True, exist_ok=True)
+    for stale in (out / "parts").glob(".part-*"):  # temporaries of an interrupted write
+        stale.unlink()
+    todo_all = scenarios(spec)
+    done = finished_ids(out)
+    todo = [s for s in todo_all if s.id not in done]
+    size = chunk or max(1, min(50, math.ceil(len(todo_all) / (8 * max(workers, 1)))))
+    bar = Progress(len(todo_all), len(done)) if progress else None
+    written = 0
+
+    def store(rows: list[dict[str, Any]]) -> None:
+        nonlocal written
+        ids = [r["id"] for r in rows]
+        _write_atomic(_table(spec, rows), out / "parts" / f"part-{min(ids):09d}-{max(ids):09d}"
+                                                          ".parquet")
+        written += 1
+        if bar is not None:
+            bar.update(len(rows))
+
+    chunks = list(_chunks(todo, size))
+    if stop_after is not None:
+        chunks = chunks[:stop_after]
+    if backend == "dask" or workers > 1:
+        # One BLAS thread per worker process: with several, their thread pools fight over the
+        # cores (measured here: 2 processes 0.9x one, against 1.3x with this).
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
+    if backend == "local":
+        if workers <= 1:
+            for c in chunks:
+                store(run_chunk(spec, c))
+        else:
+            import multiprocessing
+
+            # spawn: fresh interpreters that read the thread limits above at import
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+                futures = [pool.submit(run_chunk, spec, c) for c in chunks]
+                for f in as_completed(futures):
+                    store(f.result())
+    elif backend == "dask":
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
+
+        cluster = None
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler)
+        try:
+            pending = [client.submit(run_chunk, spec, c, pure=False) for c in chunks]
+            for done_future in dask_completed(pending):
+                store(done_future.result())
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    else:
+        raise ScenarioError(f"backend = {backend!r}: accepted 'local', 'dask'")
+    final = out / "results.parquet"
+    present = finished_ids(out)
+    expected = {s.id for s in todo_all}
+    if present == expected:
+        import pyarrow as pa
+
+        tables = [pq.read_table(p) for p in sorted((out / "parts").glob("part-*.parquet"))]
+        table = pa.concat_tables(tables).sort_by("id")
+        ids = table.column("id").to_pylist()
+        if len(ids) != len(set(ids)) or set(ids) != expected:
+            raise TwostageError(f"{out}: the parts hold {len(ids)} rows for {len(expected)} "
+                                "scenarios: a part was written twice")
+        _write_atomic(table, final)
+    return final

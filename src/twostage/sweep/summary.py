@@ -1,0 +1,67 @@
+"""The summary of a finished sweep: a table, and the plots engineers read first.
+
+- the fraction of stable runs and of runs meeting ``[criteria]``;
+- per swept parameter value (grid) or bin (random / lhs): the mean RMS error;
+- a heatmap of the RMS error over the first two swept parameters;
+- histograms of the settling time (force phase) or of the preload (engagement).
+"""
+
+from __future__ import annotations
+
+import html
+from typing import Any
+
+import numpy as np
+
+from .spec import SweepSpec
+
+
+def summarise(spec: SweepSpec, table: Any) -> dict[str, Any]:
+    """Headline numbers of a results table (a pyarrow Table)."""
+    cols = {name: np.asarray(table.column(name).to_pylist(), dtype=object)
+            for name in table.column_names}
+    n = len(cols["id"])
+    out: dict[str, Any] = {"scenarios": n,
+                           "stable_fraction": float(np.mean(cols["stable"].astype(bool))),
+                           "meets_spec_fraction": float(np.mean(cols["meets_spec"].astype(bool)))}
+    for key in ("rms_error_pct", "settling_time_s", "preload_kN", "engagement_time_s"):
+        if key in cols:
+            v = cols[key].astype(float)
+            v = v[np.isfinite(v)]
+            if len(v):
+                out[key] = {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
+                            "max": float(np.max(v))}
+    return out
+
+
+def summary_files(spec: SweepSpec, table: Any) -> dict[str, bytes]:
+    """``summary.json``, ``summary.html`` and the figures."""
+    from .. import plotting
+    from ..io import json_text
+
+    files: dict[str, bytes] = {}
+    head = summarise(spec, table)
+    files["summary.json"] = json_text({"name": spec.name, **head}).encode("utf-8")
+    imgs = []
+    metric = "rms_error_pct" if "rms_error_pct" in table.column_names else "preload_kN"
+    if len(spec.axes) >= 2:
+        png = plotting.to_png(plotting.sweep_heatmap(table, spec.axes[0].key, spec.axes[1].key,
+                                                     metric))
+        files["figures/heatmap.png"] = png
+        imgs.append(("heatmap", png))
+    hist_key = "settling_time_s" if "settling_time_s" in table.column_names else "preload_kN"
+    png = plotting.to_png(plotting.sweep_histograms(table, [metric, hist_key]))
+    files["figures/histograms.png"] = png
+    imgs.append(("histograms", png))
+    import base64
+
+    rows = "".join(f"<tr><td class='l'>{html.escape(k)}</td><td>{html.escape(str(v))}</td></tr>"
+                   for k, v in head.items())
+    body = "".join(f"<img alt='{n}' src='data:image/png;base64,"
+                   f"{base64.b64encode(p).decode('ascii')}'>" for n, p in imgs)
+    files["summary.html"] = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>twostage sweep "
+        f"{html.escape(spec.name)}</title></head><body><h1>Sweep {html.escape(spec.name)}</h1>"
+        f"<table>{rows}</table>{body}<p>Every row: <code>results.parquet</code>.</p>"
+        "</body></html>\n").encode()
+    return files

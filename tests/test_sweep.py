@@ -1,0 +1,160 @@
+"""Sweeps: specification checks, expansion, rows equal to single runs, kill-and-resume, Dask."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import twostage as ts
+from twostage.errors import ParameterError
+from twostage.sim.loop import make_plant
+from twostage.sim.references import Sine
+from twostage.sweep.run import rigs, run_scenario, run_sweep
+from twostage.sweep.spec import parse_spec, scenarios
+
+SPEC = {
+    "sweep": {"name": "t", "sampling": "grid", "repetitions": 2, "seed": 4},
+    "parameters": {"piezo.wn": {"low": 900.0, "high": 1300.0, "points": 3},
+                   "sensor.noise_std": {"values": [1.0, 10.0]}},
+    "scenario": {"kind": "sine", "freq": 10.0, "duration": 0.2},
+    "criteria": {"rms_error_pct": 22.0},
+}
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"extra": {}}, "unknown sections"),
+    ({"sweep": {"sampling": "sobol"}}, "sampling = 'sobol': accepted grid, random, lhs"),
+    ({"parameters": {"piezo.nope": {"values": [1.0]}}}, "the rig has no such parameter"),
+    ({"parameters": {"piezo.wn": {"low": 2.0, "high": 1.0, "points": 3}}},
+     "low = 2.0 must be below high = 1.0"),
+    ({"parameters": {"piezo.zeta": {"values": [-1.0]}}}, "piezo.zeta = -1.0 is out of range"),
+    ({"parameters": {"piezo.wn": {"low": 1.0, "high": 2.0}}}, "a grid needs values"),
+    ({"parameters": {"piezo.wn": {"values": ["fast"]}}}, "expected a finite number"),
+    ({"scenario": {"kind": "chirp"}}, "kind = 'chirp': accepted"),
+    ({"criteria": {"speed": 1.0}}, "'speed': accepted"),
+])
+def test_bad_specifications_name_the_key(change, message) -> None:  # type: ignore[no-untyped-def]
+    data = {k: dict(v) for k, v in SPEC.items()}
+    for section, value in change.items():
+        data[section] = value
+    with pytest.raises(ParameterError, match=message.replace("(", r"\(")):
+        parse_spec(data)
+
+
+def test_expansion_grid_and_latin_hypercube() -> None:
+    spec = parse_spec(SPEC)
+    sc = scenarios(spec)
+    assert spec.size == len(sc) == 3 * 2 * 2
+    assert [s.id for s in sc] == list(range(12))
+    assert len({s.seed for s in sc}) == 12  # every repetition its own noise
+    lhs = parse_spec({**SPEC, "sweep": {"sampling": "lhs", "samples": 20, "seed": 7},
+                      "parameters": {"piezo.wn": {"low": 900.0, "high": 1300.0}}})
+    a, b = scenarios(lhs), scenarios(lhs)
+    assert [s.values for s in a] == [s.values for s in b]  # deterministic in the seed
+    wn = np.sort([s.values["piezo.wn"] for s in a])
+    strata = np.floor((wn - 900.0) / 400.0 * 20).astype(int)
+    assert list(strata) == list(range(20))  # one sample per stratum: a Latin hypercube
+
+
+def test_a_row_equals_the_single_run_it_stands_for() -> None:
+    spec = parse_spec(SPEC)
+    sc = scenarios(spec)[7]
+    row = run_scenario(spec, sc)
+    nominal, true = rigs(spec, sc)
+    assert true.piezo.wn == sc.values["piezo.wn"] and nominal.piezo.wn == 1113.0
+    import dataclasses
+
+    meas = dataclasses.replace(nominal, sensor=true.sensor, simulation=true.simulation)
+    res = ts.simulate(meas, ts.MPC.from_rig(nominal), Sine(mean=3000.0, amplitude=1000.0,
+                                                            freq=10.0), duration=0.2,
+                      plant=make_plant(true), seed=sc.seed)
+    m = res.metrics()
+    assert row["rms_error_pct"] == m["rms_error_pct"]  # the same engine: identical
+    assert row["meets_spec"] == (m["rms_error_pct"] <= 22.0)
+
+
+def _write_spec(path: Path, duration: float, points: int) -> Path:
+    path.write_text(f"""
+[sweep]
+name = "kill"
+sampling = "grid"
+seed = 2
+[parameters]
+"piezo.zeta" = {{ low = 0.5, high = 1.0, points = {points} }}
+[scenario]
+kind = "step"
+duration = {duration}
+""")
+    return path
+
+
+def test_a_killed_sweep_resumes_with_every_scenario_exactly_once(tmp_path: Path) -> None:
+    spec_path = _write_spec(tmp_path / "spec.toml", duration=0.3, points=40)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "twostage.cli", "sweep", str(spec_path),
+                             "--out", str(out), "--workers", "1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "parts").glob("part-*.parquet"))) < 3:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)  # mid-way, possibly inside a write
+    proc.wait()
+    assert not (out / "results.parquet").exists()
+    before = {p.name for p in (out / "parts").glob("part-*.parquet")}
+    assert 3 <= len(before) < 40
+    from twostage.sweep.spec import load_spec
+
+    final = run_sweep(load_spec(spec_path), out, progress=False)
+    ids = pq.read_table(final).column("id").to_pylist()
+    assert ids == list(range(40))  # every scenario, exactly once, in order
+    assert before <= {p.name for p in (out / "parts").glob("part-*.parquet")}  # kept
+    assert not list((out / "parts").glob(".part-*"))
+
+
+def test_dask_local_cluster_gives_identical_parquet(tmp_path: Path) -> None:
+    from twostage.sweep.spec import load_spec
+
+    spec = load_spec(_write_spec(tmp_path / "spec.toml", duration=0.15, points=6))
+    local = pq.read_table(run_sweep(spec, tmp_path / "local", progress=False, chunk=2))
+    dask = pq.read_table(run_sweep(spec, tmp_path / "dask", backend="dask", workers=2,
+                                   progress=False, chunk=2))
+    assert local.schema.equals(dask.schema) and local.num_rows == dask.num_rows == 6
+    for name in local.column_names:  # identical values, NaN where a metric does not apply
+        a, b = local.column(name).to_pylist(), dask.column(name).to_pylist()
+        if local.schema.field(name).type == "double":
+            assert np.array_equal(np.array(a, float), np.array(b, float), equal_nan=True), name
+        else:
+            assert a == b, name
+
+
+def test_cli_sweep_writes_results_and_summary(tmp_path: Path) -> None:
+    spec = tmp_path / "spec.toml"
+    import tomllib  # noqa: F401  (the spec is TOML; written by hand here)
+
+    spec.write_text("""
+[sweep]
+sampling = "grid"
+[parameters]
+"piezo.wn" = { values = [1000.0, 1200.0] }
+"piezo.zeta" = { values = [0.6, 0.9] }
+[scenario]
+kind = "sine"
+freq = 5.0
+duration = 0.2
+""")
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "sweep", str(spec), "--out",
+                           str(tmp_path / "o"), "--workers", "2"], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("results.parquet", "summary.html", "summary.json", "figures/heatmap.png",
+                 "figures/histograms.png"):
+        assert (tmp_path / "o" / name).stat().st_size > 100
+    assert pq.read_table(tmp_path / "o" / "results.parquet").num_rows == 4
