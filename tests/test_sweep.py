@@ -81,12 +81,13 @@ def test_a_row_equals_the_single_run_it_stands_for() -> None:
     assert row["meets_spec"] == (m["rms_error_pct"] <= 22.0)
 
 
-def _write_spec(path: Path, duration: float, points: int) -> Path:
+def _write_spec(path: Path, duration: float, points: int, engine: str = "single") -> Path:
     path.write_text(f"""
 [sweep]
 name = "kill"
 sampling = "grid"
 seed = 2
+engine = "{engine}"
 [parameters]
 "piezo.zeta" = {{ low = 0.5, high = 1.0, points = {points} }}
 [scenario]
@@ -122,7 +123,8 @@ def test_a_killed_sweep_resumes_with_every_scenario_exactly_once(tmp_path: Path)
 def test_dask_local_cluster_gives_identical_parquet(tmp_path: Path) -> None:
     from twostage.sweep.spec import load_spec
 
-    spec = load_spec(_write_spec(tmp_path / "spec.toml", duration=0.15, points=6))
+    spec = load_spec(_write_spec(tmp_path / "spec.toml", duration=0.15, points=6,
+                                 engine="batch"))
     local = pq.read_table(run_sweep(spec, tmp_path / "local", progress=False, chunk=2))
     dask = pq.read_table(run_sweep(spec, tmp_path / "dask", backend="dask", workers=2,
                                    progress=False, chunk=2))
@@ -158,3 +160,60 @@ duration = 0.2
                  "figures/histograms.png"):
         assert (tmp_path / "o" / name).stat().st_size > 100
     assert pq.read_table(tmp_path / "o" / "results.parquet").num_rows == 4
+
+
+def test_batch_engine_equals_single_runs() -> None:
+    # Twelve scenarios with every hysteresis model, the amplifier on and off, steps and
+    # sines, simulated together: forces and voltages equal the single runs to rounding
+    # (measured 2e-12 N and 6e-13 V; required 1e-9).
+    from twostage.sim.references import Step
+    from twostage.sweep.batch import simulate_batch
+
+    nom = ts.RigParams()
+    rng = np.random.default_rng(0)
+    rigs_ = [nom.replace_dotted({
+        "piezo.wn": float(rng.uniform(900, 1300)), "piezo.zeta": float(rng.uniform(0.5, 1.0)),
+        "hysteresis.model": ["bouc-wen", "none", "prandtl-ishlinskii"][i % 3],
+        "amplifier.enabled": bool(i % 4 != 1)}) for i in range(12)]
+    refs = [Sine(mean=3000.0, amplitude=1000.0, freq=10.0) if i % 2 else
+            Step(initial=1250.0, final=3500.0, t_step=0.05) for i in range(12)]
+    batch = simulate_batch(rigs_, [nom] * 12, refs, duration=0.3, seeds=list(range(12)))
+    for i in range(12):
+        one = ts.simulate(nom, ts.MPC.from_rig(nom), refs[i], duration=0.3,
+                          plant=make_plant(rigs_[i]), seed=i)
+        assert np.max(np.abs(one.force - batch.force[i])) < 1e-9
+        assert np.max(np.abs(one.voltage - batch.voltage[i])) < 1e-9
+
+
+def test_batch_rows_equal_single_rows() -> None:
+    from twostage.sweep.run import run_chunk
+
+    spec = parse_spec({"sweep": {"sampling": "random", "samples": 16, "seed": 3},
+                       "parameters": {"piezo.wn": {"low": 900.0, "high": 1300.0},
+                                      "hysteresis.bouc_wen.alpha": {"low": 0.1, "high": 0.4},
+                                      "sensor.noise_std": {"low": 1.0, "high": 20.0}},
+                       "scenario": {"kind": "sine", "freq": 10.0, "duration": 0.3}})
+    sc = scenarios(spec)
+    single, batch = run_chunk(spec, sc, "single"), run_chunk(spec, sc, "batch")
+    for a, b in zip(single, batch):
+        assert a.keys() == b.keys()
+        for key, value in a.items():
+            if isinstance(value, float) and not np.isnan(value):
+                assert b[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+            elif isinstance(value, float):
+                assert np.isnan(b[key]), key
+            else:
+                assert b[key] == value, key
+
+
+def test_an_engagement_sweep_runs_on_the_single_engine(tmp_path: Path) -> None:
+    # Pad wear: the true gap 2.0 and 3.0 mm; the supervisor is built for the nominal 2.5 mm.
+    spec = parse_spec({"sweep": {"sampling": "grid"},
+                       "parameters": {"load.gap": {"values": [2.0e-3, 3.0e-3]}},
+                       "scenario": {"kind": "engage", "target_kN": 4.0},
+                       "criteria": {"preload_error_pct": 10.0}})
+    table = pq.read_table(run_sweep(spec, tmp_path / "o", progress=False))
+    assert table.column("fault").to_pylist() == ["", ""]
+    preloads = table.column("preload_kN").to_pylist()
+    assert all(abs(p - 1.25) < 0.125 for p in preloads)
+    assert table.column("meets_spec").to_pylist() == [True, True]

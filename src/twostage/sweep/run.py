@@ -111,7 +111,67 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
         row["fault"] = f"error: {exc}"
         stable = False
     row["stable"] = stable
-    meets = stable and not row.get("fault")
+    return _criteria(spec, row)
+
+
+def batchable(spec: SweepSpec) -> bool:
+    """Whether the sweep's scenarios can run on the batch engine (force phase, hysteretic
+    plant, the 'difference' state estimate, one horizon)."""
+    if spec.scenario.get("kind", "step") == "engage":
+        return False
+    keys = {a.key for a in spec.axes}
+    if keys & {"controller.horizon", "controller.dt", "simulation.substeps"}:
+        return False
+    base = RigParams().replace_dotted(spec.base) if spec.base else RigParams()
+    return base.simulation.plant == "hysteretic" and base.sensor.state_estimate == "difference" \
+        and not any(k.startswith(("simulation.plant", "sensor.state_estimate")) for k in keys)
+
+
+def _reference(spec: SweepSpec, nominal: RigParams) -> Any:
+    from ..sim.references import Sine, Square, Step
+
+    s, kN = spec.scenario, 1e3
+    kind = s.get("kind", "step")
+    if kind == "step":
+        return Step(initial=nominal.load.preload, final=s.get("final_kN", 3.5) * kN, t_step=0.05)
+    if kind == "sine":
+        return Sine(mean=s.get("mean_kN", 3.0) * kN, amplitude=s.get("amplitude_kN", 1.0) * kN,
+                    freq=s.get("freq", 1.0))
+    return Square(low=s.get("low_kN", 2.0) * kN, high=s.get("high_kN", 4.0) * kN,
+                  freq=s.get("freq", 1.0))
+
+
+def run_chunk_batch(spec: SweepSpec, chunk: Sequence[Scenario]) -> list[dict[str, Any]]:
+    """Rows of a chunk, all simulated together by :func:`twostage.sweep.batch.simulate_batch`;
+    the same rows as :func:`run_scenario` gives (to rounding)."""
+    from ..sim.result import SimResult
+    from .batch import simulate_batch
+
+    pairs = [rigs(spec, sc) for sc in chunk]
+    noms = [nominal for nominal, _ in pairs]
+    trues = [true for _, true in pairs]
+    refs = [_reference(spec, nominal) for nominal in noms]
+    duration = spec.scenario.get("duration", 1.0)
+    res = simulate_batch(trues, noms, refs, duration=duration, seeds=[sc.seed for sc in chunk])
+    rows = []
+    zeros = np.zeros(len(res.t))
+    for i, sc in enumerate(chunk):
+        one = SimResult(t=res.t, reference=res.reference[i], force=res.force[i],
+                        force_measured=zeros, voltage=res.voltage[i], voltage_applied=zeros,
+                        disturbance=np.zeros((len(res.t), 2)), ref=refs[i], controller="MPC")
+        m = one.metrics()
+        row: dict[str, Any] = {"id": sc.id, "seed": sc.seed, **sc.values,
+                               **{k: m[k] for k in METRIC_KEYS}, "fault": ""}
+        forces = res.force[i]
+        span = float(np.ptp(one.reference)) or float(np.max(np.abs(one.reference)))
+        row["stable"] = bool(np.all(np.isfinite(forces))
+                             and np.max(np.abs(forces)) < 10 * max(span, 1.0) + 1e5)
+        rows.append(_criteria(spec, row))
+    return rows
+
+
+def _criteria(spec: SweepSpec, row: dict[str, Any]) -> dict[str, Any]:
+    meets = row["stable"] and not row.get("fault")
     for key, limit in spec.criteria.items():
         value = row.get(key)
         meets = meets and value is not None and not (isinstance(value, float)
@@ -121,8 +181,11 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     return row
 
 
-def run_chunk(spec: SweepSpec, chunk: Sequence[Scenario]) -> list[dict[str, Any]]:
-    """Rows of a chunk of scenarios (what a worker runs)."""
+def run_chunk(spec: SweepSpec, chunk: Sequence[Scenario],
+              engine: str = "single") -> list[dict[str, Any]]:
+    """Rows of a chunk of scenarios (what a worker runs), one by one or batched."""
+    if engine == "batch":
+        return run_chunk_batch(spec, chunk)
     return [run_scenario(spec, sc) for sc in chunk]
 
 
@@ -201,11 +264,23 @@ class Progress:
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", workers: int = 1,
               scheduler: str | None = None, chunk: int | None = None,
-              progress: bool = True, stop_after: int | None = None) -> Path:
+              progress: bool = True, stop_after: int | None = None,
+              engine: str | None = None) -> Path:
     """Run (or resume) the sweep into ``out``; returns ``out/results.parquet``.
 
+    ``engine``: ``"batch"`` (scenarios of a chunk advanced together), ``"single"`` (one
+    :func:`twostage.simulate` each) or ``"auto"`` (batch when :func:`batchable`); default
+    the specification's.
     ``stop_after`` (for tests) stops after that many chunks, like an interruption.
     """
+    engine = engine or spec.engine
+    if engine not in ("auto", "batch", "single"):
+        raise ScenarioError(f"engine = {engine!r}: accepted 'auto', 'batch', 'single'")
+    if engine == "auto":
+        engine = "batch" if batchable(spec) else "single"
+    if engine == "batch" and not batchable(spec):
+        raise ScenarioError("engine = 'batch': this sweep (engagement, or a swept horizon, "
+                            "plant or estimator) needs engine = 'single'")
     import pyarrow.parquet as pq
 
     out = Path(out)
@@ -215,7 +290,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
     todo_all = scenarios(spec)
     done = finished_ids(out)
     todo = [s for s in todo_all if s.id not in done]
-    size = chunk or max(1, min(50, math.ceil(len(todo_all) / (8 * max(workers, 1)))))
+    limit = 1000 if engine == "batch" else 50  # batches want many scenarios per chunk
+    size = chunk or max(1, min(limit, math.ceil(len(todo_all) / (4 * max(workers, 1)))))
     bar = Progress(len(todo_all), len(done)) if progress else None
     written = 0
 
@@ -239,14 +315,14 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
     if backend == "local":
         if workers <= 1:
             for c in chunks:
-                store(run_chunk(spec, c))
+                store(run_chunk(spec, c, engine))
         else:
             import multiprocessing
 
             # spawn: fresh interpreters that read the thread limits above at import
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = [pool.submit(run_chunk, spec, c) for c in chunks]
+                futures = [pool.submit(run_chunk, spec, c, engine) for c in chunks]
                 for f in as_completed(futures):
                     store(f.result())
     elif backend == "dask":
@@ -261,7 +337,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
         else:
             client = Client(scheduler)
         try:
-            pending = [client.submit(run_chunk, spec, c, pure=False) for c in chunks]
+            pending = [client.submit(run_chunk, spec, c, engine, pure=False) for c in chunks]
             for done_future in dask_completed(pending):
                 store(done_future.result())
         finally:

@@ -8,6 +8,7 @@ A specification is a TOML file::
     samples = 100            # random / lhs only
     repetitions = 2          # each parameter point with this many noise seeds
     seed = 0
+    engine = "auto"          # "batch" (vectorised), "single" (one run each) or "auto"
 
     [parameters]             # any dotted rig key (see `twostage params`), controller.* too
     "piezo.wn" = { values = [900.0, 1113.0, 1300.0] }             # grid: listed values
@@ -92,6 +93,7 @@ class SweepSpec:
     scenario: dict[str, Any]
     criteria: dict[str, float] = field(default_factory=dict)
     base: dict[str, Any] = field(default_factory=dict)  #: fixed rig overrides
+    engine: str = "auto"  #: "batch", "single" or "auto" (batch when possible)
 
     @property
     def size(self) -> int:
@@ -179,10 +181,13 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
         raise ParameterError(f"{source}: unknown sections {sorted(unknown)}; accepted "
                              "[sweep], [parameters], [scenario], [criteria], [rig]")
     sw = data.get("sweep", {})
-    bad = set(sw) - {"name", "sampling", "samples", "repetitions", "seed"}
+    bad = set(sw) - {"name", "sampling", "samples", "repetitions", "seed", "engine"}
     if bad:
         raise ParameterError(f"[sweep]: unknown keys {sorted(bad)}; accepted name, sampling, "
-                             "samples, repetitions, seed")
+                             "samples, repetitions, seed, engine")
+    engine = sw.get("engine", "auto")
+    if engine not in ("auto", "batch", "single"):
+        raise ParameterError(f"[sweep] engine = {engine!r}: accepted 'auto', 'batch', 'single'")
     sampling = sw.get("sampling", "grid")
     if sampling not in SAMPLINGS:
         raise ParameterError(f"[sweep] sampling = {sampling!r}: accepted " + ", ".join(SAMPLINGS))
@@ -227,7 +232,7 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
             raise ParameterError(f"[criteria] {key!r}: accepted " + ", ".join(CRITERIA))
         criteria[key] = _number(f"[criteria] {key}", value)
     return SweepSpec(name=str(sw.get("name", "sweep")), sampling=sampling, axes=axes,
-                     scenario=sc, criteria=criteria, base=dict(base), **ints)
+                     scenario=sc, criteria=criteria, base=dict(base), engine=engine, **ints)
 
 
 def load_spec(path: str | Path) -> SweepSpec:
