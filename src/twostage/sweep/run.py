@@ -70,7 +70,6 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     from ..control import MPC
     from ..sim import simulate, simulate_engagement
     from ..sim.loop import make_plant
-    from ..sim.references import Sine, Square, Step
 
     nominal, true = rigs(spec, sc)
     # The measurement: the nominal conversion from force to state, the true sensor's noise.
@@ -89,15 +88,7 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
             forces = eng.force
             span = eng.target
         else:
-            if kind == "step":
-                ref: Any = Step(initial=nominal.load.preload,
-                                final=s.get("final_kN", 3.5) * kN, t_step=0.05)
-            elif kind == "sine":
-                ref = Sine(mean=s.get("mean_kN", 3.0) * kN,
-                           amplitude=s.get("amplitude_kN", 1.0) * kN, freq=s.get("freq", 1.0))
-            else:
-                ref = Square(low=s.get("low_kN", 2.0) * kN, high=s.get("high_kN", 4.0) * kN,
-                             freq=s.get("freq", 1.0))
+            ref = _reference(spec, nominal)
             res = simulate(meas, MPC.from_rig(nominal), ref, duration=s.get("duration", 1.0),
                            plant=make_plant(true), seed=sc.seed)
             m = res.metrics()
@@ -128,6 +119,7 @@ def batchable(spec: SweepSpec) -> bool:
 
 
 def _reference(spec: SweepSpec, nominal: RigParams) -> Any:
+    """The scenario's reference [N] (the step starts at the nominal preload)."""
     from ..sim.references import Sine, Square, Step
 
     s, kN = spec.scenario, 1e3
