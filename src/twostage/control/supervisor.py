@@ -170,6 +170,7 @@ class Supervisor:
         self._u_piezo = self.sp.piezo_rest_voltage
         self._t = 0.0
         self._step_start = 0.0
+        self._stroke_start = 0.0
         self._motor_start = 0.0
         self._count = 0
         self._stall_since: float | None = None
@@ -227,19 +228,13 @@ class Supervisor:
         lo, hi = self.force_range(preload)
         if lo <= self.target <= hi:
             return False
-        kv = self.rig.force_per_volt
-        rest = self.sp.piezo_rest_voltage
-        if self.target > hi:
-            need = self.target - kv * (self.rig.piezo.u_max - rest)
-            text = (f"target {self.target / 1e3:.4g} kN is above the {hi / 1e3:.4g} kN the stack "
-                    f"can reach from the {preload / 1e3:.4g} kN preload ({when}); a preload of "
-                    f"at least {need / 1e3:.4g} kN would be needed")
-        else:
-            need = self.target - kv * (self.rig.piezo.u_min - rest)
-            text = (f"target {self.target / 1e3:.4g} kN is below the {lo / 1e3:.4g} kN the stack "
-                    f"can reach from the {preload / 1e3:.4g} kN preload ({when}); a preload of "
-                    f"at most {need / 1e3:.4g} kN would be needed")
-        self._trip_fault("unreachable_reference", text)
+        bound, side, least = (hi, "above", "at least") if self.target > hi else \
+            (lo, "below", "at most")
+        need = self.target - (bound - preload)  # the preload that puts the target at the edge
+        self._trip_fault("unreachable_reference", (
+            f"target {self.target / 1e3:.4g} kN is {side} the {bound / 1e3:.4g} kN the stack "
+            f"can reach from the {preload / 1e3:.4g} kN preload ({when}); a preload of "
+            f"{least} {need / 1e3:.4g} kN would be needed"))
         return True
 
     def _update_current(self, i_meas: float) -> bool:
@@ -261,12 +256,18 @@ class Supervisor:
         self._i_prev = i_meas
         return True
 
-    def _above(self, value: float, limit: float) -> bool:
-        """``trip_samples`` consecutive samples of ``value`` above ``limit``."""
-        self._count = self._count + 1 if value > limit else 0
-        return self._count >= self.sp.trip_samples
+    def _consecutive(self, condition: bool, samples: int | None = None) -> bool:
+        """True once ``condition`` has held for ``samples`` (default ``trip_samples``)
+        consecutive samples of the current step (the count restarts with each step)."""
+        self._count = self._count + 1 if condition else 0
+        return self._count >= (self.sp.trip_samples if samples is None else samples)
 
-    def _contact(self, blanked: bool, elapsed: float) -> bool:
+    @property
+    def _blanked(self) -> bool:
+        """Within ``blanking`` of the motor's start (its inrush)."""
+        return self._t - self._motor_start < self.sp.blanking
+
+    def _contact(self) -> bool:
         """The current spike: ``trip_samples`` samples above the contact threshold.
 
         In the fast approach the threshold is the backstop ``contact_current``. In
@@ -278,7 +279,7 @@ class Supervisor:
         approach's start-up transient, which rises from below, cannot trip it.
         """
         sp, i = self.sp, self._i_filt
-        if blanked:
+        if self._blanked:
             return False
         spike = i > sp.contact_current
         if self.step_name == "approach":
@@ -288,14 +289,12 @@ class Supervisor:
             spike = spike or i - level > sp.contact_rise
             if i - self._baseline < 0.5 * sp.contact_rise:
                 self._baseline += (1.0 - math.exp(-self.dt / 0.02)) * (i - self._baseline)
-        self._count = self._count + 1 if spike else 0
-        return self._count >= sp.trip_samples
+        return self._consecutive(spike)
 
     def _check_stall(self) -> bool:
         """True (and FAULT) when the motor has been driven into a stall for too long."""
-        blanked = self._t - self._motor_start < self.sp.blanking
         driven = self._u_motor != 0.0 or self.step_name == "squeeze"
-        loaded = driven and not blanked and self._i_filt * math.copysign(
+        loaded = driven and not self._blanked and self._i_filt * math.copysign(
             1.0, self._u_motor) > self._stall_level
         if not loaded:
             self._stall_since = None
@@ -352,6 +351,7 @@ class Supervisor:
         self._i_filt = 0.0
         if not self._update_current(i_meas):
             return
+        self._stroke_start = self._t
         self._go("STROKE", "fast", f"engage to {self.target / 1e3:.4g} kN commanded")  # type: ignore[operator]
         self._start_motor(self.sp.fast_voltage)
 
@@ -364,11 +364,9 @@ class Supervisor:
             return
         if self._check_stall():
             return
-        blanked = self._t - self._motor_start < sp.blanking
-        stroke_time = self._t - next(tr.time for tr in reversed(self.transitions)
-                                     if tr.source == "RELEASED")
+        stroke_time = self._t - self._stroke_start
         if self.step_name in ("fast", "approach"):
-            if self._contact(blanked, elapsed):
+            if self._contact():
                 self.contact_time = self._t
                 self._back_off_to = self.travel - sp.home_gap
                 level = "" if self._baseline is None else (
@@ -408,7 +406,7 @@ class Supervisor:
                 self._u_motor = sp.approach_voltage
                 self._baseline = None
                 return
-            if self._above(self._i_filt, self.trip_current):
+            if self._consecutive(self._i_filt > self.trip_current):
                 self.latch_time = self._t
                 self._go("STROKE", "settle",
                          f"trip: filtered current {self._i_filt:.3g} A > {self.trip_current:.3g} A"
@@ -479,8 +477,7 @@ class Supervisor:
         self._force_step(f_meas)
         assert self.target is not None
         band = self.sp.engaged_band * self.target
-        self._count = self._count + 1 if abs(f_meas - self.target) <= band else 0
-        if self._count >= self.sp.engaged_samples:
+        if self._consecutive(abs(f_meas - self.target) <= band, self.sp.engaged_samples):
             self._go("HOLD", "", f"force within {self.sp.engaged_band:.0%} of the target for "
                                  f"{self.sp.engaged_samples} samples")
 
