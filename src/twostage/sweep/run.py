@@ -95,9 +95,8 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
             row.update({k: m[k] for k in METRIC_KEYS})
             row["fault"] = ""
             forces = res.force
-            span = float(np.ptp(res.reference)) or float(np.max(np.abs(res.reference)))
-        stable = bool(np.all(np.isfinite(forces)) and np.max(np.abs(forces)) < 10 * max(
-            span, 1.0) + 1e5)
+            span = _span(res.reference)
+        stable = _stable(forces, span)
     except TwostageError as exc:  # a bad combination of parameters: recorded, not fatal
         row["fault"] = f"error: {exc}"
         stable = False
@@ -154,12 +153,20 @@ def run_chunk_batch(spec: SweepSpec, chunk: Sequence[Scenario]) -> list[dict[str
         m = one.metrics()
         row: dict[str, Any] = {"id": sc.id, "seed": sc.seed, **sc.values,
                                **{k: m[k] for k in METRIC_KEYS}, "fault": ""}
-        forces = res.force[i]
-        span = float(np.ptp(one.reference)) or float(np.max(np.abs(one.reference)))
-        row["stable"] = bool(np.all(np.isfinite(forces))
-                             and np.max(np.abs(forces)) < 10 * max(span, 1.0) + 1e5)
+        row["stable"] = _stable(res.force[i], _span(one.reference))
         rows.append(_criteria(spec, row))
     return rows
+
+
+def _span(reference: Any) -> float:
+    """The reference's range (its size for a constant one) [N]."""
+    return float(np.ptp(reference)) or float(np.max(np.abs(reference)))
+
+
+def _stable(forces: Any, span: float) -> bool:
+    """Every force finite and within 10x the reference's range (plus 100 kN)."""
+    return bool(np.all(np.isfinite(forces)) and np.max(np.abs(forces)) < 10 * max(span, 1.0)
+                + 1e5)
 
 
 def _criteria(spec: SweepSpec, row: dict[str, Any]) -> dict[str, Any]:
@@ -204,13 +211,15 @@ def _table(spec: SweepSpec, rows: list[dict[str, Any]]) -> Any:
 
 
 def _write_atomic(table: Any, path: Path) -> None:
+    """Parquet through the project's one atomic writer (temp file, fsync, rename)."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-    pq.write_table(table, tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    from ..io import atomic_write_bytes
+
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
 
 
 def finished_ids(out: Path) -> set[int]:
