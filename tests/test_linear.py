@@ -37,6 +37,21 @@ def test_zoh_of_table_1_model_matches_closed_form(rig: ts.RigParams) -> None:
     np.testing.assert_allclose(B, np.linalg.solve(Ac, (A_hand - np.eye(2)) @ Bc), rtol=1e-9)
 
 
+@pytest.mark.parametrize("wn, zeta, beta, dt", [(1113.0, 0.75, 0.132, 1e-3),
+                                                (500.0, 0.1, 1.0, 1e-4),
+                                                (3000.0, 1.3, 0.5, 2.5e-3)])
+def test_zoh_equals_scipy_signal_cont2discrete(wn: float, zeta: float, beta: float,
+                                               dt: float) -> None:
+    """The block-matrix exponential equals scipy.signal's ZOH (an independent code path) to
+    1e-15: both are one expm of the same matrix, so they agree to the last bit or so."""
+    import scipy.signal as scipy_signal  # not imported by twostage itself
+    Ac, Bc = continuous_matrices(wn, zeta, beta)
+    A, B = discretize(Ac, Bc, dt)
+    A2, B2, _, _, _ = scipy_signal.cont2discrete(
+        (Ac, Bc.reshape(2, 1), np.eye(2), np.zeros((2, 1))), dt, method="zoh")
+    assert np.max(np.abs(A - A2)) <= 1e-15 and np.max(np.abs(B - B2.ravel())) <= 1e-15
+
+
 def test_discrete_static_gain_equals_continuous(rig: ts.RigParams) -> None:
     model = ts.ForceModel.from_rig(rig)
     dc = model.C @ np.linalg.solve(np.eye(2) - model.A, model.B)  # kN/V

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.signal
 from numpy.typing import NDArray
 
 from .params import RigParams
@@ -76,17 +75,23 @@ def continuous_matrices(wn: float, zeta: float, beta: float) -> tuple[Array, Arr
 def discretize(Ac: Array, Bc: Array, dt: float) -> tuple[Array, Array]:
     """Zero-order-hold discretisation of eq. (8), giving A and B of eq. (9).
 
-    ``A = exp(Ac T)``, ``B = int_0^T exp(Ac tau) Bc dtau``, computed by
-    :func:`scipy.signal.cont2discrete`.
+    ``A = exp(Ac T)``, ``B = int_0^T exp(Ac tau) Bc dtau``, both read off one
+    matrix exponential, ``expm([[Ac, Bc], [0, 0]] T) = [[A, B], [0, 1]]`` -- the
+    computation :func:`scipy.signal.cont2discrete` makes for ``method="zoh"``,
+    without importing :mod:`scipy.signal` (0.6 s at import).
 
     Returns
     -------
     A : (n, n), B : (n,)
     """
+    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
+
     n = Ac.shape[0]
-    A, B, _, _, _ = scipy.signal.cont2discrete(
-        (Ac, Bc.reshape(n, 1), np.eye(n), np.zeros((n, 1))), dt, method="zoh")
-    return np.asarray(A, dtype=float), np.asarray(B, dtype=float).ravel()
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ac
+    M[:n, n] = Bc
+    E = scipy.linalg.expm(M * dt)
+    return E[:n, :n].copy(), E[:n, n].copy()
 
 
 def augment(A: Array, B: Array, C: Array) -> tuple[Array, Array, Array, Array]:

@@ -24,7 +24,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.linalg
 
 from ..errors import ParameterError
 from ..linear import Array
@@ -91,6 +90,8 @@ class KalmanDisturbance:
         self.Ca = np.array([[1.0, 0.0, 0.0]])
         Q = np.diag([q_x[0] ** 2, q_x[1] ** 2, q_w**2])
         Rn = np.array([[sigma_x**2]])
+        import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
+
         # Filter Riccati equation: the dual of the control one.
         Pp = scipy.linalg.solve_discrete_are(self.Aa.T, self.Ca.T, Q, Rn)
         S = self.Ca @ Pp @ self.Ca.T + Rn

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 from ..params import RigParams
 from .piezo import HystereticPlant
@@ -61,6 +60,8 @@ class TwoStagePlant:
         self.substeps = rig.simulation.motor_substeps
         h = self.dt / self.substeps
         self.h = h
+        import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
+
         Ac, Bc = self.motor.matrices()
         # Exact ZOH of [i, omega, theta] for inputs [U, T_L] over one substep.
         M = np.zeros((5, 5))

@@ -8,7 +8,6 @@ command ``u`` held), ``state`` (x [m], x' [m/s]), ``force`` [N] and
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from ..hysteresis import Hysteresis, make_hysteresis
 from ..linear import Array, ForceModel, continuous_matrices
@@ -27,6 +26,8 @@ def foh_kernel(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, A
     Phi : (n, n) ``exp(Ac dt)``
     K : (n, substeps + 1)
     """
+    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
+
     n = Ac.shape[0]
     h = dt / substeps
     # Augmented system [x; u; u'] with u' constant over a substep.
