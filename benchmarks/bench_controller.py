@@ -54,9 +54,9 @@ def bench_closed_form(ctl: ts.MPC, xs, rs, repeat: int) -> list[int]:  # type: i
 
 
 def bench_numpy(ctl: ts.MPC, xs, rs, repeat: int) -> list[int]:  # type: ignore[no-untyped-def]
-    d = ctl.design
+    d = ctl.law
     gain, kz, kd, A, B = d.gain * 1e-3, d.k_z, d.k_d, d.model.A, d.model.B
-    c0 = d.gain.sum() * d.model.y_offset
+    c0 = d.offset
     clock = time.perf_counter_ns
     out = []
     for _ in range(repeat):
@@ -76,9 +76,9 @@ def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[int], float]:  # 
     import osqp
     import scipy.sparse as sp
 
-    d = ctl.design
+    d = ctl.law
     N = d.horizon
-    Hs = d.H.T @ d.H + d.lam * np.eye(N)
+    Hs = d.hessian / 2.0  # H'H + lam I
     P = sp.csc_matrix(np.triu(Hs))
     T = sp.csc_matrix(np.tril(np.ones((N, N))))  # U_{k+i} = U_{k-1} + sum_{j<=i} dU_j
     solver = osqp.OSQP()

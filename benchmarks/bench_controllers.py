@@ -91,7 +91,7 @@ def qp_comparison(rig: ts.RigParams, inputs: list[Any]) -> None:
     A = sp.csc_matrix(np.vstack([np.eye(N), T]))
     s = ctl.slew_rate * ctl.dt
     solver = osqp.OSQP()
-    solver.setup(P=sp.csc_matrix(np.triu(ctl._Hqp2)), q=np.zeros(N), A=A,
+    solver.setup(P=sp.csc_matrix(np.triu(ctl.law.hessian)), q=np.zeros(N), A=A,
                  l=np.concatenate([np.full(N, -s), np.full(N, -200.0)]),
                  u=np.concatenate([np.full(N, s), np.full(N, 1000.0)]),
                  eps_abs=1e-10, eps_rel=1e-10, max_iter=50000, polishing=False, verbose=False,
@@ -99,7 +99,7 @@ def qp_comparison(rig: ts.RigParams, inputs: list[Any]) -> None:
     os_t, worst, active = [], 0.0, 0
     for (free, u0), ref in zip(states, daqp_x):
         t0 = clock()
-        q = -ctl._Hqp2 @ free
+        q = -ctl.law.hessian @ free
         solver.update(q=q, l=np.concatenate([np.full(N, -s), np.full(N, -200.0 - u0)]),
                       u=np.concatenate([np.full(N, s), np.full(N, 1000.0 - u0)]))
         sol = solver.solve()

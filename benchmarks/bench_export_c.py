@@ -38,7 +38,7 @@ int main(int argc, char **argv)
     int n = 0, cap = 4096, i, k, rep, reps = argc > 2 ? atoi(argv[2]) : 0;
     double *y = malloc(sizeof(double) * 2 * cap), *r = malloc(sizeof(double) * TSMPC_HORIZON * cap);
     double best = 1e30, u, sink = 0;
-    tsmpc_state s;
+    static tsmpc_state s;  /* static: the constrained state holds the QP workspace */
     struct timespec t0, t1;
     if (argc < 3 || in == NULL) return 2;
     while (fscanf(in, " %lf , %lf", &y[2 * n], &y[2 * n + 1]) == 2) {

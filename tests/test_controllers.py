@@ -38,7 +38,7 @@ def test_unconstrained_predictive_mpc_is_the_papers_mpc(ref) -> None:  # type: i
 def _quadprog_first_move(ctl: PredictiveMPC, du_free: np.ndarray, u_prev: float) -> float:
     # Goldfarb-Idnani dual active set: min 1/2 x'Gx - a'x  s.t.  C'x >= b.
     N = ctl.horizon
-    G = ctl._Hqp2
+    G = ctl.law.hessian
     a = G @ du_free
     T = np.tril(np.ones((N, N)))
     s = ctl.slew_rate * ctl.dt

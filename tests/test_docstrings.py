@@ -28,11 +28,11 @@ def test_every_public_object_has_a_docstring() -> None:
 
 def test_controller_functions_name_their_equation() -> None:
     from twostage import linear
-    from twostage.control import estimators, mpc, mpsmc, predictive
+    from twostage.control import estimators, law, mpc, mpsmc, predictive
     from twostage.plant import stroke
 
     for func in (linear.continuous_matrices, linear.discretize, linear.augment,
-                 linear.prediction_matrices, mpc.design_mpc, mpc.MPCDesign.optimal_moves,
-                 mpc.MPC.step, predictive.PredictiveMPC.step, predictive.design_mpc_for,
+                 linear.prediction_matrices, law.design_mpc, law.move_gains, law.ControlLaw,
+                 law.ControlLaw.optimal_moves, mpc.MPC.step, predictive.PredictiveMPC.step,
                  estimators.DelayedEstimate, mpsmc.MPSMC.step, stroke.MotorModel.matrices):
         assert re.search(r"eq\. \(?\d+", func.__doc__ or ""), func.__qualname__

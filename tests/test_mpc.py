@@ -32,7 +32,7 @@ def _cost_by_rollout(design, z, r_kN, d, du):  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("lam", [2.5e-4, 5e-4, 1e-3, 1e-2])
 def test_closed_form_equals_brute_force_minimisation(rig: ts.RigParams, lam: float) -> None:
     ctl = ts.MPC.from_rig(rig, lam=lam)
-    design = ctl.design
+    design = ctl.law
     rng = np.random.default_rng(7)
     for _ in range(4):
         x = np.array([rng.normal(3e-5, 3e-5), rng.normal(0, 3e-2)])

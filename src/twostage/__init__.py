@@ -7,7 +7,7 @@ with hysteresis and an amplifier limit, a readable closed-loop simulator
 contact detection and the supervisor (:func:`simulate_engagement`).
 """
 
-from .control import MPC, OpenLoop, Supervisor, design_mpc
+from .control import MPC, ControlLaw, OpenLoop, Supervisor, design_mpc
 from .errors import DataError, ParameterError, ScenarioError, TwostageError
 from .linear import ForceModel
 from .params import RigParams, dumps_toml, load_toml, loads_toml
@@ -16,7 +16,7 @@ from .sim import EngagementResult, SimResult, references, simulate, simulate_eng
 __version__ = "0.3.0"
 
 __all__ = [
-    "MPC", "DataError", "EngagementResult", "ForceModel", "OpenLoop", "ParameterError",
+    "MPC", "ControlLaw", "DataError", "EngagementResult", "ForceModel", "OpenLoop", "ParameterError",
     "RigParams", "ScenarioError", "SimResult", "Supervisor", "TwostageError", "design_mpc",
     "dumps_toml", "load_toml", "loads_toml", "references", "simulate", "simulate_engagement",
 ]

@@ -1,138 +1,50 @@
 """The paper's model predictive controller, eq. (9)-(23), with saturation.
 
-The design (:func:`design_mpc`) computes everything once: the augmented model
-of eq. (11)-(14), the prediction matrices of eq. (18) and the first row of the
-closed-form optimum of eq. (21) as three gains, so that a controller step
-(:meth:`MPC.step`) is a few multiply-adds on Python floats:
+The law itself -- the augmented model of eq. (11)-(14), the prediction matrices
+of eq. (18) and the closed-form optimum of eq. (21) folded with the estimate of
+eq. (23) -- is computed once, in :mod:`twostage.control.law`
+(:class:`~twostage.control.law.ControlLaw`). :class:`MPC` runs it as a small
+stateful controller whose step is a few multiply-adds on Python floats:
 
-``dU_k = g . (R - y_offset) - k_z . Z_k - k_d . d_{k-1}``      (eq. 21, first row)
-``U_k  = sat(U_{k-1} + dU_k)``                                   (eq. 22)
-``d_{k-1} = X_k - A X_{k-1} - B U_{k-1}``, held over the horizon (eq. 23)
-
-with ``g = e_1^T (H^T H + lam I)^-1 H^T``, ``k_z = g P`` and
-``k_d = g L (1_N kron I_n)``. The cost is in kN and V (see :mod:`twostage.linear`).
+``dU_k = gain . R - offset - k_x . X_k - k_u U_{k-1} + k_prev . X_{k-1}``   (eq. 21-23)
+``U_k  = sat(U_{k-1} + dU_k)``                                             (eq. 22)
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from ..errors import ParameterError, TwostageError
-from ..linear import Array, ForceModel, augment, prediction_matrices
 from ..params import RigParams
+from .law import ControlLaw, MPCDesign, design_mpc
+
+__all__ = ["MPC", "ControlLaw", "MPCDesign", "NonFiniteInput", "design_mpc"]
+
+#: kN per N: the law's reference is in kN, the controllers' in N.
+KN_PER_N = 1e-3
 
 
 class NonFiniteInput(TwostageError, ValueError):
     """A controller was given a NaN or infinite measurement or reference."""
 
 
-@dataclass(frozen=True, kw_only=True)
-class MPCDesign:
-    """Everything the paper's MPC precomputes, with the paper's names.
+def _step_source(law: ControlLaw) -> str:
+    """Python source of the controller step with every coefficient of ``law`` as a literal.
 
-    Attributes
-    ----------
-    model : the discrete model (A, B, C, y_offset, dt)
-    horizon : N, the prediction and control horizon
-    lam : lambda of eq. (19), weight on dU [kN^2/V^2]
-    u_min, u_max : saturation limits [V]
-    Ahat, Bhat, Chat, Dhat : augmented model of eq. (12)-(14)
-    P : (N, n+1), H : (N, N), L : (N, N n) -- prediction matrices, eq. (18)
-    gain : (N,) first row of (H^T H + lam I)^-1 H^T, eq. (21) [V/kN]
-    k_z : (n+1,) gain @ P [V per unit of Z]
-    k_d : (n,) gain @ L @ (1_N kron I_n), the held disturbance of eq. (23)
+    The step is the folded law of :mod:`twostage.control.law`, unrolled over the
+    horizon, so that it runs as a handful of float multiply-adds (about 1 us in
+    CPython) instead of array operations; at the first step, with no X_{k-1},
+    ``d = 0`` and the step uses ``k_z``. The estimate d_{k-1} itself is only
+    formed when asked for (:attr:`MPC.disturbance`).
     """
-
-    model: ForceModel
-    horizon: int
-    lam: float
-    u_min: float
-    u_max: float
-    Ahat: Array
-    Bhat: Array
-    Chat: Array
-    Dhat: Array
-    P: Array
-    H: Array
-    L: Array
-    gain: Array
-    k_z: Array
-    k_d: Array
-
-    def optimal_moves(self, z: Array, r_kN: Array, d_stack: Array) -> Array:
-        """All N moves of eq. (21), solved with the full matrices (no gain shortcut).
-
-        Parameters
-        ----------
-        z : (n+1,) augmented state Z_k = [X_k; U_{k-1}]
-        r_kN : (N,) reference Y_{k+1..k+N} [kN], including the offset
-        d_stack : (N n,) disturbances (d_k, ..., d_{k+N-1}) stacked
-
-        Returns
-        -------
-        (N,) dU_k .. dU_{k+N-1} [V]
-        """
-        H, lam = self.H, self.lam
-        rhs = H.T @ (r_kN - self.model.y_offset - self.P @ z - self.L @ d_stack)
-        return np.linalg.solve(H.T @ H + lam * np.eye(self.horizon), rhs)
-
-
-def design_mpc(model: ForceModel, *, horizon: int, lam: float,
-               u_min: float, u_max: float) -> MPCDesign:
-    """Precompute the paper's MPC for ``model`` (eq. 11-21).
-
-    Parameters
-    ----------
-    model : discrete model of eq. (9)-(10)
-    horizon : N >= 1
-    lam : lambda > 0 of eq. (19), cost in kN and V
-    u_min, u_max : saturation limits [V], u_min < u_max
-    """
-    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
-        raise ParameterError(f"horizon = {horizon!r}: expected an integer >= 1")
-    if not (isinstance(lam, (int, float)) and math.isfinite(lam) and lam > 0):
-        raise ParameterError(f"lam = {lam!r} is out of range: accepted (0, inf)")
-    if not u_min < u_max:
-        raise ParameterError(f"u_min = {u_min!r} must be below u_max = {u_max!r}")
-    horizon = int(horizon)
-    Ahat, Bhat, Chat, Dhat = augment(model.A, model.B, model.C)
-    P, H, L = prediction_matrices(Ahat, Bhat, Chat, Dhat, horizon)
-    n = model.A.shape[0]
-    # First row of (H^T H + lam I)^-1 H^T: solve instead of inverting.
-    gain = np.linalg.solve(H.T @ H + lam * np.eye(horizon), H.T)[0]
-    held = np.kron(np.ones((horizon, 1)), np.eye(n))  # (N n, n): d held over the horizon
-    return MPCDesign(model=model, horizon=horizon, lam=float(lam), u_min=float(u_min),
-                     u_max=float(u_max), Ahat=Ahat, Bhat=Bhat, Chat=Chat, Dhat=Dhat,
-                     P=P, H=H, L=L, gain=gain, k_z=gain @ P, k_d=gain @ L @ held)
-
-
-def _step_source(design: MPCDesign) -> str:
-    """Python source of the controller step with every gain as a literal.
-
-    Substituting eq. (23) into the first row of eq. (21) gives, with
-    ``k_z = [kz0, kz1, kz2]`` and ``k_d = [kd0, kd1]``,
-
-    ``dU = g.(R - y_offset) - (kz0 + kd0) x0 - (kz1 + kd1) x1
-    + (k_d A) X_{k-1} - (kz2 - k_d B) U_{k-1}``
-
-    (at the first step, with no X_{k-1}, d = 0). The step is this expression,
-    unrolled over the horizon, so that it runs as a handful of float
-    multiply-adds (about 1 us in CPython) instead of array operations; the
-    estimate d_{k-1} itself is only formed when asked for (:attr:`MPC.disturbance`).
-    """
-    N = design.horizon
-    A, B = design.model.A, design.model.B
-    g = [float(v) * 1e-3 for v in design.gain]  # V/kN -> V/N: the reference is in newtons
-    c0 = float(design.gain.sum() * design.model.y_offset)
-    kz, kd = design.k_z, design.k_d
-    cx0, cx1 = float(kz[0] + kd[0]), float(kz[1] + kd[1])
-    cp0, cp1 = (float(v) for v in kd @ A)  # + (k_d A) X_{k-1}
-    cu = float(kz[2] - kd @ B)  # - (kz2 - k_d B) U_{k-1}
+    N = law.horizon
+    g = [float(v) * KN_PER_N for v in law.gain]  # V/kN -> V/N: the reference is in newtons
+    c0 = law.offset
+    kz = [float(v) for v in law.k_z]
+    cx0, cx1 = (float(v) for v in law.k_x)
+    cp0, cp1 = (float(v) for v in law.k_prev)
+    cu = law.k_u
     rs = ", ".join(f"r{i}" for i in range(N)) + ("," if N == 1 else "")
     preview = " + ".join(f"{g[i]!r} * r{i}" for i in range(N))
     return f"""
@@ -150,7 +62,7 @@ def make(u, p0, p1, first):
                                  "horizon = {N}") from None
         if first:  # no X_(k-1): d = 0
             du = ({preview} - {c0!r}
-                  - ({float(kz[0])!r} * x0 + {float(kz[1])!r} * x1 + {float(kz[2])!r} * u))
+                  - ({kz[0]!r} * x0 + {kz[1]!r} * x1 + {kz[2]!r} * u))
         else:
             du = ({preview} - {c0!r}
                   - ({cx0!r} * x0 + {cx1!r} * x1 + {cu!r} * u)
@@ -159,10 +71,10 @@ def make(u, p0, p1, first):
             raise NonFiniteInput(f"MPC.step got a non-finite input (x_meas = {{x_meas!r}}); "
                                  "state unchanged")
         v = u + du  # eq. (22), then saturation
-        if v > {design.u_max!r}:
-            v = {design.u_max!r}
-        elif v < {design.u_min!r}:
-            v = {design.u_min!r}
+        if v > {law.u_max!r}:
+            v = {law.u_max!r}
+        elif v < {law.u_min!r}:
+            v = {law.u_min!r}
         pp0, pp1, up, first = p0, p1, (u if not first else None), False
         u, p0, p1 = v, x0, x1
         return v
@@ -180,25 +92,25 @@ class MPC:
     Memory: the previous measured state X_{k-1}, the previous applied
     (saturated) voltage U_{k-1} and the last disturbance estimate. Use
     :meth:`from_rig` to build one. :meth:`step` is compiled from
-    :func:`_step_source` with the design's gains as literals; ``source`` holds it.
+    :func:`_step_source` with the law's coefficients as literals; ``source`` holds it.
 
     Parameters
     ----------
-    design : the precomputed :class:`MPCDesign`
+    law : the precomputed :class:`~twostage.control.law.ControlLaw`
     u_initial : U_{-1}, the voltage the stack holds when control starts [V]
     """
 
-    def __init__(self, design: MPCDesign, u_initial: float = 0.0) -> None:
-        self.design = design
-        self.horizon = design.horizon
-        self.dt = design.model.dt
+    def __init__(self, law: ControlLaw, u_initial: float = 0.0) -> None:
+        self.law = law
+        self.horizon = law.horizon
+        self.dt = law.model.dt
         self.u_initial = float(u_initial)
-        self.source = _step_source(design)
+        self.source = _step_source(law)
         namespace: dict[str, Any] = {"ParameterError": ParameterError,
                                      "NonFiniteInput": NonFiniteInput}
         exec(compile(self.source, "<twostage.MPC.step>", "exec"), namespace)
         self._make = namespace["make"]
-        A, B = design.model.A, design.model.B
+        A, B = law.model.A, law.model.B
         self._ab = tuple(float(v) for v in (*A.ravel(), *B))  # for `disturbance`
         self.reset()
 
@@ -206,11 +118,7 @@ class MPC:
     def from_rig(cls, rig: RigParams, *, horizon: int | None = None, lam: float | None = None,
                  u_initial: float = 0.0) -> MPC:
         """The paper's MPC for a rig's nominal model (Table 1 values by default)."""
-        design = design_mpc(ForceModel.from_rig(rig),
-                            horizon=rig.controller.horizon if horizon is None else horizon,
-                            lam=rig.controller.lam if lam is None else lam,
-                            u_min=rig.piezo.u_min, u_max=rig.piezo.u_max)
-        return cls(design, u_initial=u_initial)
+        return cls(ControlLaw.from_rig(rig, lam=lam, horizon=horizon), u_initial=u_initial)
 
     def reset(self, *, u_prev: float | None = None,
               x_prev: tuple[float, float] | None = None) -> None:

@@ -19,14 +19,16 @@ estimate (eq. 23):
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..linear import ForceModel, augment, prediction_matrices
+from ..linear import ForceModel
 from ..params import RigParams
 from .estimators import DelayedEstimate
+from .law import design_mpc
 from .mpc import NonFiniteInput
 
 
@@ -52,26 +54,23 @@ class MPSMC:
         if not (settling_time > 2 * model.dt and np.isfinite(settling_time)):
             raise ParameterError(f"settling_time = {settling_time!r} is out of range: accepted "
                                  f"({2 * model.dt:g}, inf) s")
-        if not (lam > 0 and np.isfinite(lam)):
-            raise ParameterError(f"lam = {lam!r} is out of range: accepted (0, inf)")
         self.model, self.horizon, self.lam = model, int(horizon), float(lam)
         self.c = 4.0 / settling_time
         self.u_min, self.u_max = u_min, u_max
         self._du_max = np.inf if slew_rate is None else float(slew_rate) * model.dt
         self.kf = force_per_displacement
-        Cs = (self.kf / 1e3) * np.array([[1.0, 1.0 / self.c]])  # kN per state
-        Ahat, Bhat, Chat, Dhat = augment(model.A, model.B, Cs)
-        P, H, L = prediction_matrices(Ahat, Bhat, Chat, Dhat, self.horizon)
-        g = np.linalg.solve(H.T @ H + lam * np.eye(self.horizon), H.T)[0]
-        held = np.kron(np.ones((self.horizon, 1)), np.eye(2))
+        Cs = (self.kf / 1e3) * np.array([1.0, 1.0 / self.c])  # kN per state
+        # The paper's law (eq. 19-23) with the surface s as its output.
+        law = design_mpc(dataclasses.replace(model, C=Cs, y_offset=0.0), horizon=self.horizon,
+                         lam=lam, u_min=u_min, u_max=u_max)
+        g = law.gain
         # s_ref = C_s X_ref with X_ref = [(r - preload), d/dt (r - preload)] / K_F, the
         # derivative by np.gradient's differences: a linear map of r, folded into g.
         D = np.gradient(np.eye(self.horizon), model.dt, axis=0)
-        cs = Cs.ravel()
-        g_r = g @ (cs[0] * np.eye(self.horizon) + cs[1] * D) / self.kf
+        g_r = g @ (Cs[0] * np.eye(self.horizon) + Cs[1] * D) / self.kf
         self._g_r = [float(v) for v in g_r]
         self._g_0 = float(g_r.sum() * model.y_offset * 1e3)
-        self._k = [float(v) for v in (*(g @ P), *(g @ L @ held))]
+        self._k = [float(v) for v in (*law.k_z, *law.k_d)]
         self.estimator = DelayedEstimate(model.A, model.B)
         self.reset()
 

@@ -40,7 +40,8 @@ from ..errors import ParameterError, TwostageError
 from ..linear import Array
 from ..params import RigParams
 from .estimators import DelayedEstimate, KalmanDisturbance
-from .mpc import MPCDesign, NonFiniteInput, design_mpc
+from .law import ControlLaw
+from .mpc import KN_PER_N, NonFiniteInput
 
 PREVIEWS = ("full", "hold", "extrapolate")
 ESTIMATORS = ("delayed", "kalman")
@@ -51,8 +52,9 @@ class PredictiveMPC:
 
     Parameters
     ----------
-    design : the paper's precomputed MPC (model, horizon, lam, voltage limits)
-    slew_rate : bound on |dU| / dt [V/s], or None for no slew constraint
+    law : the paper's precomputed law (model, horizon, lam, voltage limits, the QP's data)
+    slew_rate : bound on |dU| / dt [V/s]; None: the law's own ``law.slew_rate`` (None
+        there too: no slew constraint)
     constrained : enforce the voltage (and slew) bounds as QP constraints; if False,
         the unconstrained move is clipped as in the paper
     estimator : ``"delayed"`` or ``"kalman"``
@@ -62,7 +64,7 @@ class PredictiveMPC:
     u_initial : U_{-1} [V]
     """
 
-    def __init__(self, design: MPCDesign, *, slew_rate: float | None = None,
+    def __init__(self, law: ControlLaw, *, slew_rate: float | None = None,
                  constrained: bool = True, estimator: str = "delayed",
                  kalman: dict[str, Any] | None = None, d_order: int = 0,
                  preview: str = "full", u_initial: float = 0.0) -> None:
@@ -72,56 +74,44 @@ class PredictiveMPC:
             raise ParameterError(f"estimator = {estimator!r}: accepted " + ", ".join(ESTIMATORS))
         if d_order not in (0, 1):
             raise ParameterError(f"d_order = {d_order!r}: accepted 0 or 1")
-        if slew_rate is not None and not (math.isfinite(slew_rate) and slew_rate > 0):
-            raise ParameterError(f"slew_rate = {slew_rate!r} is out of range: accepted (0, inf) "
-                                 "V/s or None")
-        self.design = design
-        self.horizon = N = design.horizon
-        self.dt = dt = design.model.dt
+        if slew_rate is not None:
+            law = law.with_slew_rate(slew_rate)
+        self.law = law
+        self.horizon = N = law.horizon
+        self.dt = law.model.dt
         self.constrained, self.preview, self.d_order = constrained, preview, d_order
-        self.slew_rate = slew_rate
-        A, B = design.model.A, design.model.B
+        self.slew_rate = law.slew_rate
+        A, B = law.model.A, law.model.B
         if estimator == "kalman":
             self.estimator: DelayedEstimate | KalmanDisturbance = KalmanDisturbance(
                 A, B, **(kalman or {}))
         else:
             self.estimator = DelayedEstimate(A, B)
         self.estimator_name = estimator
-        # Unconstrained optimum of all N moves, eq. (21): dU* = G (R - y0 - P Z - L d_stack).
-        H, lam = design.H, design.lam
-        Hqp = H.T @ H + lam * np.eye(N)
-        G = np.linalg.solve(Hqp, H.T)
-        n = 2
-        held = np.kron(np.ones((N, 1)), np.eye(n))
-        # d_{k-1} is estimated at step k, so d_{k+j} lies j + 1 samples ahead of it.
-        ramp = np.kron(np.arange(1, N + 1, dtype=float)[:, None], np.eye(n))
-        # v = [R (N, in N), Z (3), d (2), d - d_prev (2), 1]; the reference is in newtons,
-        # the model's output in kN with offset y0.
-        y0 = design.model.y_offset
-        M = np.hstack([1e-3 * G, -G @ design.P, -G @ design.L @ held, -G @ design.L @ ramp,
-                       -(G @ np.full(N, y0))[:, None]])
-        T = np.tril(np.ones((N, N)))
+        # The law's moves, reordered for v = [R (N, in N), Z (3), d (2), d - d_prev (2), 1]
+        # (the reference in newtons here), then scaled so that feasibility is |z| <= 1
+        # row by row: z = S [dU; U] - c.
+        moves = law.moves
+        M = np.hstack([KN_PER_N * moves[:, :N], moves[:, N:N + 5], law.moves_ramp,
+                       moves[:, N + 5:]])
+        T = law.cumulative
         MU = T @ M
         MU[:, N + 2] += 1.0  # U_j = U_{k-1} + sum dU: Z[2] is U_{k-1}
-        step = slew_rate * dt if slew_rate is not None else np.inf
-        # Scaled so that feasibility is |z| <= 1 row by row: z = S [dU; U] - c.
+        step = law.du_max
         self._du_scale = 1.0 / step if np.isfinite(step) else 1e-9
-        mid, half = 0.5 * (design.u_max + design.u_min), 0.5 * (design.u_max - design.u_min)
+        mid, half = 0.5 * (law.u_max + law.u_min), 0.5 * (law.u_max - law.u_min)
         MUs = MU / half
         MUs[:, -1] -= mid / half
         self._M = np.vstack([M * self._du_scale, MUs])  # (2N, N + 8)
-        self._Hqp2 = 2.0 * Hqp
-        self._T = T
-        self._step = step
         self._qp = None
         if constrained:
             import daqp
 
             self._qp = daqp.Model()
             # Simple bounds on dU (slew) first, then T dU (voltage, shifted by U_{k-1}).
-            self._bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, design.u_max)])
-            self._bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, design.u_min)])
-            self._qp.setup(self._Hqp2, np.zeros(N), T, self._bu.copy(), self._bl.copy())
+            self._bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, law.u_max)])
+            self._bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, law.u_min)])
+            self._qp.setup(law.hessian, np.zeros(N), T, self._bu.copy(), self._bl.copy())
         self.u_initial = float(u_initial)
         self.reset()
 
@@ -135,12 +125,11 @@ class PredictiveMPC:
         ``estimator="kalman"`` and no ``kalman`` settings, ``sigma_x`` comes from the
         rig's load-cell noise and ``q_w`` is 2 V per sample (``docs/controllers.md``).
         """
-        design = design_mpc_for(rig, lam=lam, horizon=horizon)
+        law = ControlLaw.from_rig(rig, lam=lam, horizon=horizon, slew=slew)
         if options.get("estimator") == "kalman" and "kalman" not in options:
             sigma = max(rig.sensor.noise_std, 0.5) / rig.force_per_displacement
             options["kalman"] = {"sigma_x": sigma, "q_w": 2.0}
-        return cls(design, slew_rate=rig.slew_rate if slew and rig.amplifier.enabled else None,
-                   **options)  # type: ignore[arg-type]
+        return cls(law, **options)  # type: ignore[arg-type]
 
     def reset(self, *, u_prev: float | None = None,
               x_prev: tuple[float, float] | None = None) -> None:
@@ -209,7 +198,7 @@ class PredictiveMPC:
                 du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
             u += du
         else:  # the paper: clip the unconstrained move
-            u = min(max(u + du, self.design.u_min), self.design.u_max)
+            u = min(max(u + du, self.law.u_min), self.law.u_max)
         self._u = u
         self.estimator.commit(u)
         return u
@@ -219,19 +208,19 @@ class PredictiveMPC:
         assert self._qp is not None
         N, u = self.horizon, self._u
         bu, bl = self._bu, self._bl
-        bu[N:] = self.design.u_max - u
-        bl[N:] = self.design.u_min - u
+        bu[N:] = self.law.u_max - u
+        bl[N:] = self.law.u_min - u
         # The QP's linear term: its unconstrained minimiser is du_free.
-        self._qp.update(f=-self._Hqp2 @ du_free, bupper=bu, blower=bl)
+        self._qp.update(f=-self.law.hessian @ du_free, bupper=bu, blower=bl)
         x, _, exitflag, info = self._qp.solve()
         self.qp_solves += 1
         self.qp_iterations += int(info["iterations"])
         if exitflag >= 1:
             return float(x[0])
         self.fallbacks += 1
-        step = min(self._step, 1e30)
+        step = min(self.law.du_max, 1e30)
         du = min(max(float(du_free[0]), -step), step)
-        return min(max(u + du, self.design.u_min), self.design.u_max) - u
+        return min(max(u + du, self.law.u_min), self.law.u_max) - u
 
     def solve_reference(self, du_free: Array, u_prev: float) -> Array:
         """All N constrained moves for a given unconstrained optimum (for tests) [V]."""
@@ -240,9 +229,9 @@ class PredictiveMPC:
         if self._qp is None:
             raise TwostageError("solve_reference needs constrained=True")
         bu, bl = self._bu, self._bl
-        bu[N:] = self.design.u_max - u_prev
-        bl[N:] = self.design.u_min - u_prev
-        self._qp.update(f=-self._Hqp2 @ du_free, bupper=bu, blower=bl)
+        bu[N:] = self.law.u_max - u_prev
+        bl[N:] = self.law.u_min - u_prev
+        self._qp.update(f=-self.law.hessian @ du_free, bupper=bu, blower=bl)
         x, _, exitflag, _ = self._qp.solve()
         if exitflag < 1:
             raise TwostageError(f"DAQP failed with exit flag {exitflag}")
@@ -254,14 +243,3 @@ class PredictiveMPC:
         v = np.array([float(ri) for ri in r_preview]
                      + [float(x_meas[0]), float(x_meas[1]), u_prev, d[0], d[1], 0.0, 0.0, 1.0])
         return (self._M @ v)[:self.horizon] / self._du_scale
-
-
-def design_mpc_for(rig: RigParams, *, lam: float | None = None,
-                   horizon: int | None = None) -> MPCDesign:
-    """The paper's design (eq. 11-21) for a rig's nominal model."""
-    from ..linear import ForceModel
-
-    return design_mpc(ForceModel.from_rig(rig),
-                      horizon=rig.controller.horizon if horizon is None else horizon,
-                      lam=rig.controller.lam if lam is None else lam,
-                      u_min=rig.piezo.u_min, u_max=rig.piezo.u_max)

@@ -43,9 +43,10 @@ def compile_c(sources: Sequence[Path], output: Path, *, flags: Sequence[str] = (
     return output
 
 
-def build_shared(folder: Path) -> Path:
-    """``folder/libtsmpc.so`` from ``folder/twostage_mpc.c``."""
-    return compile_c([folder / "twostage_mpc.c"], folder / "libtsmpc.so", shared=True)
+def build_shared(folder: Path, *, flags: Sequence[str] = ()) -> Path:
+    """``folder/libtsmpc.so`` from ``folder/twostage_mpc.c`` (extra compiler ``flags``)."""
+    return compile_c([folder / "twostage_mpc.c"], folder / "libtsmpc.so", flags=flags,
+                     shared=True)
 
 
 class CController:
@@ -64,8 +65,12 @@ class CController:
         dbl_p = ctypes.POINTER(ctypes.c_double)
         self.lib.tsmpc_step.argtypes = [ctypes.c_void_p, dbl_p, dbl_p, dbl_p]
         self.lib.tsmpc_step.restype = ctypes.c_int
+        self.lib.tsmpc_state_size.argtypes = []
+        self.lib.tsmpc_state_size.restype = ctypes.c_ulong
         self.horizon = horizon
-        self._state = ctypes.create_string_buffer(256)  # larger than tsmpc_state
+        #: sizeof(tsmpc_state), as the library reports it [bytes]
+        self.state_size = int(self.lib.tsmpc_state_size())
+        self._state = ctypes.create_string_buffer(self.state_size)
         self._y = (ctypes.c_double * 2)()
         self._r = (ctypes.c_double * horizon)()
         self._u = ctypes.c_double()

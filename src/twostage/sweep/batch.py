@@ -17,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.mpc import MPCDesign, design_mpc
+from ..control.law import ControlLaw
+from ..control.mpc import KN_PER_N
 from ..errors import ScenarioError
 from ..hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, make_hysteresis
-from ..linear import Array, ForceModel, continuous_matrices
+from ..linear import Array, continuous_matrices
 from ..params import RigParams
 from ..plant.piezo import foh_kernel
 from ..sim.references import Reference
@@ -103,25 +104,20 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
     n = int(round(duration / dt))
     M = rigs[0].simulation.substeps
     times = np.linspace(0.0, dt, M + 1)
-    # --- the controllers' gains, as in MPC._step_source ---------------------------------
+    # --- the controllers' laws: the coefficients MPC's step reads ---------------------
     G = np.empty((S, horizon))
-    K = np.empty((S, 10))  # c0, kz0, kz1, kz2, cx0, cx1, cu, cp0, cp1, u_max ... packed
+    K = np.empty((S, 9))  # offset, k_z (3), k_x (2), k_u, k_prev (2)
     u_lim = np.empty((S, 2))
     kf_nom = np.empty(S)
     pre_nom = np.empty(S)
-    designs: dict[RigParams, MPCDesign] = {}
+    laws: dict[RigParams, ControlLaw] = {}
     for s, c in enumerate(controllers):
-        if c not in designs:  # scenarios usually share the nominal controller
-            designs[c] = design_mpc(ForceModel.from_rig(c), horizon=c.controller.horizon,
-                                    lam=c.controller.lam, u_min=c.piezo.u_min,
-                                    u_max=c.piezo.u_max)
-        d = designs[c]
-        A, B = d.model.A, d.model.B
-        kz, kd = d.k_z, d.k_d
-        G[s] = d.gain * 1e-3
-        K[s] = (d.gain.sum() * d.model.y_offset, kz[0], kz[1], kz[2], kz[0] + kd[0],
-                kz[1] + kd[1], kz[2] - kd @ B, *(kd @ A), 0.0)
-        u_lim[s] = (d.u_min, d.u_max)
+        if c not in laws:  # scenarios usually share the nominal controller
+            laws[c] = ControlLaw.from_rig(c)
+        law = laws[c]
+        G[s] = law.gain * KN_PER_N  # the reference is in newtons
+        K[s] = (law.offset, *law.k_z, *law.k_x, law.k_u, *law.k_prev)
+        u_lim[s] = (law.u_min, law.u_max)
         kf_nom[s] = c.force_per_displacement
         pre_nom[s] = c.load.preload
     # --- the plants ----------------------------------------------------------------------
