@@ -7,16 +7,16 @@ with hysteresis and an amplifier limit, a readable closed-loop simulator
 contact detection and the supervisor (:func:`simulate_engagement`).
 """
 
+from ._version import __version__
 from .control import MPC, ControlLaw, OpenLoop, Supervisor, design_mpc
 from .errors import DataError, ParameterError, ScenarioError, TwostageError
 from .linear import ForceModel
 from .params import RigParams, dumps_toml, load_toml, loads_toml
 from .sim import EngagementResult, SimResult, references, simulate, simulate_engagement
 
-__version__ = "0.3.0"
-
 __all__ = [
-    "MPC", "ControlLaw", "DataError", "EngagementResult", "ForceModel", "OpenLoop", "ParameterError",
-    "RigParams", "ScenarioError", "SimResult", "Supervisor", "TwostageError", "design_mpc",
-    "dumps_toml", "load_toml", "loads_toml", "references", "simulate", "simulate_engagement",
+    "MPC", "ControlLaw", "DataError", "EngagementResult", "ForceModel", "OpenLoop",
+    "ParameterError", "RigParams", "ScenarioError", "SimResult", "Supervisor", "TwostageError",
+    "__version__", "design_mpc", "dumps_toml", "load_toml", "loads_toml", "references",
+    "simulate", "simulate_engagement",
 ]
