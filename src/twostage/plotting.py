@@ -1,7 +1,14 @@
 """The only module that imports matplotlib. Figures are built, never shown.
 
-Forces are drawn in kN and voltages in V; every function returns a
-:class:`matplotlib.figure.Figure` for the caller to save.
+Every function builds its figure with matplotlib's object API
+(:class:`matplotlib.figure.Figure`), never through :mod:`matplotlib.pyplot`, and
+never changes the backend: the user's own pyplot figures and their notebook's
+inline backend are left alone, and nothing has to be closed. The figures are
+:class:`ResultFigure`, a :class:`~matplotlib.figure.Figure` that shows itself in
+Jupyter (``_repr_png_``) even where pyplot was never imported.
+
+Forces are drawn in kN and voltages in V; every function returns the figure for
+the caller to show or save (:func:`to_png`).
 """
 
 from __future__ import annotations
@@ -9,15 +16,26 @@ from __future__ import annotations
 import io
 import textwrap
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")  # headless: twostage writes files, it never opens windows
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+if TYPE_CHECKING:
+    from .ident.fit import HysteresisFit, LinearFit
+    from .sim.engage import EngagementResult
+    from .sim.result import SimResult
 
-from .sim.result import SimResult  # noqa: E402
+
+class ResultFigure(Figure):
+    """A matplotlib :class:`~matplotlib.figure.Figure` that displays itself in Jupyter."""
+
+    def _repr_png_(self) -> bytes:
+        return to_png(self)
+
+
+def _figure(width: float, height: float) -> ResultFigure:
+    """A new figure [inches] with constrained layout, not registered with pyplot."""
+    return ResultFigure(figsize=(width, height), layout="constrained")
 
 
 def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
@@ -28,11 +46,11 @@ def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
     With ``zoom = (t0, t1)`` a second panel shows that time window [s].
     """
     if zoom is None:
-        fig, ax = plt.subplots(figsize=(7.0, 3.6), constrained_layout=True)
-        axes = [ax]
+        fig = _figure(7.0, 3.6)
+        axes = [fig.subplots()]
     else:
-        fig, axes = plt.subplots(1, 2, figsize=(10.0, 3.6), constrained_layout=True,
-                                 gridspec_kw={"width_ratios": [2, 1]})
+        fig = _figure(10.0, 3.6)
+        axes = list(fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]}))
     first = next(iter(results.values()))
     for ax in axes:
         if signal == "force" and reference:
@@ -55,7 +73,8 @@ def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
 
 def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1) -> Figure:
     """Force against reference over the last ``periods`` periods, one loop per run."""
-    fig, ax = plt.subplots(figsize=(4.8, 4.4), constrained_layout=True)
+    fig = _figure(4.8, 4.4)
+    ax = fig.subplots()
     lo, hi = float("inf"), float("-inf")
     for label, res in results.items():
         period = res.ref.period or (res.t[-1] - res.t[0])
@@ -75,8 +94,8 @@ def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1) -> 
 
 def result_overview(res: SimResult) -> Figure:
     """Force, reference and voltage of one run on two panels."""
-    fig, (ax_f, ax_u) = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True,
-                                     constrained_layout=True)
+    fig = _figure(7.0, 5.0)
+    ax_f, ax_u = fig.subplots(2, 1, sharex=True)
     ax_f.plot(res.t, res.reference / 1e3, "k--", lw=1.2, label="reference")
     ax_f.plot(res.t, res.force / 1e3, lw=1.2, label="force")
     ax_f.set_ylabel("force [kN]")
@@ -108,14 +127,15 @@ def _shade_phases(ax: Any, t: Any, phase: Any) -> None:
             start = k
 
 
-def engagement_timeline(res: Any, *, title: str | None = None) -> Figure:
+def engagement_timeline(res: EngagementResult, *, title: str | None = None) -> Figure:
     """Gap, motor current, voltages and force of one engagement, phases shaded.
 
     ``res`` is an :class:`~twostage.sim.engage.EngagementResult`.
     """
     from matplotlib.patches import Patch
 
-    fig, axes = plt.subplots(4, 1, figsize=(8.0, 8.6), sharex=True, constrained_layout=True)
+    fig = _figure(8.0, 8.6)
+    axes = fig.subplots(4, 1, sharex=True)
     ax_g, ax_i, ax_u, ax_f = axes
     t = res.t
     ax_g.plot(t, res.gap * 1e3, lw=1.2, color="C0")
@@ -158,7 +178,8 @@ def engagement_grid(rows: Any, *, title: str) -> Figure:
     ``rows`` : sequence of dicts with ``gap_mm``, ``stiffness_scale``, ``preload_kN``,
     ``preload_target_kN``, ``detection_delay_s`` and ``engagement_time_s``.
     """
-    fig, axes = plt.subplots(1, 3, figsize=(10.5, 3.4), constrained_layout=True)
+    fig = _figure(10.5, 3.4)
+    axes = fig.subplots(1, 3)
     scales = sorted({r["stiffness_scale"] for r in rows})
     for i, scale in enumerate(scales):
         sel = sorted((r for r in rows if r["stiffness_scale"] == scale), key=lambda r: r["gap_mm"])
@@ -193,7 +214,8 @@ def comparison_bars(rows: Any, *, scenarios: Any, controllers: Any, noise: str,
     """
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(10.5, 4.8), constrained_layout=True)
+    fig = _figure(10.5, 4.8)
+    ax = fig.subplots()
     n = len(controllers)
     width = 0.8 / n
     for i, name in enumerate(controllers):
@@ -213,14 +235,14 @@ def comparison_bars(rows: Any, *, scenarios: Any, controllers: Any, noise: str,
     return fig
 
 
-def identification_step(fit: Any) -> Figure:
+def identification_step(fit: LinearFit) -> Figure:
     """The step log against the fitted model (force, and displacement if logged), residuals.
 
     ``fit`` is a :class:`~twostage.ident.fit.LinearFit`.
     """
     log = fit.log
-    fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(7.5, 5.2), sharex=True,
-                                   constrained_layout=True, gridspec_kw={"height_ratios": [3, 1]})
+    fig = _figure(7.5, 5.2)
+    ax, ax_r = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     ax.plot(log.t, log.force / 1e3, color="C7", lw=0.8, label="measured")
     ax.plot(log.t, fit.force_fit / 1e3, color="C3", lw=1.2, label="fitted model")
     ax.set_ylabel("force [kN]")
@@ -235,12 +257,12 @@ def identification_step(fit: Any) -> Figure:
     return fig
 
 
-def identification_loops(fit: Any) -> Figure:
+def identification_loops(fit: HysteresisFit) -> Figure:
     """Measured and fitted force against voltage for each sine log (a HysteresisFit), and
     the residual against time below each."""
     n = len(fit.logs)
-    fig, axes = plt.subplots(2, n, figsize=(4.8 * n, 6.0), constrained_layout=True,
-                             squeeze=False, gridspec_kw={"height_ratios": [3, 1]})
+    fig = _figure(4.8 * n, 6.0)
+    axes = fig.subplots(2, n, squeeze=False, gridspec_kw={"height_ratios": [3, 1]})
     for j, (log, model) in enumerate(zip(fit.logs, fit.force_fit)):
         ax, ax_r = axes[0][j], axes[1][j]
         ax.plot(log.voltage, log.force / 1e3, color="C7", lw=0.6, label="measured")
@@ -277,7 +299,8 @@ def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str) -> Figure:
             sel = (iy == i) & (ix == j) & np.isfinite(z)
             if sel.any():
                 grid[i, j] = z[sel].mean()
-    fig, ax = plt.subplots(figsize=(6.4, 4.8), constrained_layout=True)
+    fig = _figure(6.4, 4.8)
+    ax = fig.subplots()
     im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
     ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45, fontsize=7)
     ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys], fontsize=7)
@@ -293,8 +316,8 @@ def sweep_histograms(table: Any, keys: Any) -> Figure:
     import numpy as np
 
     keys = [k for k in keys if k in table.column_names]
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 3.6),
-                             constrained_layout=True, squeeze=False)
+    fig = _figure(4.6 * len(keys), 3.6)
+    axes = fig.subplots(1, len(keys), squeeze=False)
     for ax, key in zip(axes[0], keys):
         v = np.asarray(table.column(key).to_pylist(), dtype=float)
         v = v[np.isfinite(v)]
@@ -307,8 +330,7 @@ def sweep_histograms(table: Any, keys: Any) -> Figure:
 
 
 def to_png(fig: Figure, dpi: int = 110) -> bytes:
-    """The figure as PNG bytes; the figure is closed."""
+    """The figure as PNG bytes (rendered by Agg, whatever the backend)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
-    plt.close(fig)
     return buf.getvalue()

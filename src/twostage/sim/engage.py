@@ -15,9 +15,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 from ..control.supervisor import Fault, Supervisor, Transition
 from ..errors import ScenarioError
@@ -183,7 +186,7 @@ class EngagementResult:
                     and abs(self.motor_current[-1]) <= current_tol
                     and abs(self.voltage_applied[-1] - rest) <= voltage_tol)
 
-    def plot(self):  # type: ignore[no-untyped-def]
+    def plot(self) -> Figure:
         """The engagement timeline (a matplotlib Figure), phases shaded."""
         from ..plotting import engagement_timeline
 

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 from ..linear import Array
 from .metrics import tracking_metrics
@@ -79,7 +82,7 @@ class SimResult:
             **({} if self.displacement is None else {"displacement_m": self.displacement}),
         }
 
-    def plot(self):  # type: ignore[no-untyped-def]
+    def plot(self) -> Figure:
         """Force, reference and voltage against time (a matplotlib Figure)."""
         from ..plotting import result_overview
 

@@ -1,0 +1,67 @@
+"""Figures: built with the object API, the backend untouched, inline in a notebook."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import twostage as ts
+from twostage.plotting import ResultFigure, to_png
+from twostage.sim.references import Step
+
+NOTEBOOK = Path(__file__).resolve().parents[1] / "examples" / "quickstart.ipynb"
+
+
+def test_result_plots_are_figures_that_render_to_png(rig: ts.RigParams) -> None:
+    res = ts.simulate(rig, ts.MPC.from_rig(rig), Step(initial=1250.0, final=3500.0,
+                                                      t_step=0.01), duration=0.05)
+    fig = res.plot()
+    assert isinstance(fig, ResultFigure)
+    for png in (to_png(fig), fig._repr_png_()):
+        assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 1000
+
+
+def test_plotting_leaves_the_backend_and_pyplot_alone() -> None:
+    """In a fresh interpreter: building and saving every kind of figure neither selects a
+    backend nor imports pyplot, so the user's own figures behave as without twostage."""
+    code = (
+        "import sys, matplotlib\n"
+        "before = dict.__getitem__(matplotlib.rcParams, 'backend')\n"
+        "import twostage as ts\n"
+        "from twostage.plotting import to_png\n"
+        "from twostage.sim.references import Step\n"
+        "rig = ts.RigParams()\n"
+        "res = ts.simulate(rig, ts.MPC.from_rig(rig), Step(initial=1250.0, final=3500.0,"
+        " t_step=0.01), duration=0.05)\n"
+        "eng = ts.simulate_engagement(rig, 4000.0, hold_time=0.0, release=False)\n"
+        "to_png(res.plot()); to_png(eng.plot())\n"
+        "after = dict.__getitem__(matplotlib.rcParams, 'backend')\n"
+        "assert after is before or after == before, (before, after)\n"
+        "assert 'matplotlib.pyplot' not in sys.modules\n"
+        "print('ok')\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+
+
+def test_notebook_shows_the_result_plot_inline_and_then_pyplot() -> None:
+    """examples/quickstart.ipynb, executed: ``res.plot()`` displays as a PNG although pyplot
+    was never imported, a later ``plt.plot`` still displays, the backend is still inline."""
+    import nbclient  # the test extra brings nbclient, nbformat and ipykernel
+    import nbformat
+
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nbclient.NotebookClient(nb, timeout=120, kernel_name="python3").execute()
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert [o["data"]["text/plain"] for o in code[0].outputs] == [
+        repr(round(ts.simulate(ts.RigParams(), ts.MPC.from_rig(ts.RigParams()),
+                               ts.references.Sine(mean=3e3, amplitude=1e3, freq=10.0),
+                               duration=0.3).metrics()["rms_error_pct"], 2))]
+
+    def pngs(cell) -> list[str]:  # type: ignore[no-untyped-def]
+        return [o["data"]["image/png"] for o in cell.outputs if "image/png" in o.get("data", {})]
+
+    assert len(pngs(code[1])) == 1  # res.plot(), inline, once
+    assert len(pngs(code[2])) == 1  # the user's own pyplot figure
+    assert "matplotlib_inline" in code[3].outputs[0]["data"]["text/plain"]
