@@ -272,6 +272,13 @@ class SupervisorParams(_Section):
                                    "contact: filtered current above this at any point of the "
                                    "approach (backstop, also in the fast approach)",
                                    lo_open=True)
+    baseline_time: float = _spec(0.02, "s", 0.0, 10.0,
+                                 "time constant of the running current learned in the slow "
+                                 "approach", lo_open=True)
+    baseline_freeze: float = _spec(0.5, "", 0.0, 1.0,
+                                   "the learned running current freezes while the current is "
+                                   "more than this fraction of contact_rise above it",
+                                   lo_open=True)
     current_filter_hz: float = _spec(500.0, "Hz", 0.0, 1e5,
                                      "cut-off of the first-order current filter", lo_open=True)
     blanking: float = _spec(0.03, "s", 0.0, 10.0,
@@ -284,8 +291,15 @@ class SupervisorParams(_Section):
                                   "alone cannot exceed the trip current by more", lo_open=True)
     squeeze_time: float = _spec(0.015, "s", 0.0, 10.0,
                                 "time constant of the squeeze-voltage ramp", lo_open=True)
+    false_contact_ramps: float = _spec(5.0, "", 0.0, 1e3,
+                                       "a squeeze whose current is still below the stall level "
+                                       "after this many squeeze_time is a false contact",
+                                       lo_open=True)
     settle_time: float = _spec(0.02, "s", 0.0, 10.0,
                                "wait after the trip; the preload is measured over its end")
+    preload_samples: int = _spec(5, "", 1, 10000,
+                                 "load-cell samples averaged at the end of the settle: the "
+                                 "measured preload")
     max_travel: float = _spec(3.5e-3, "m", 0.0, 0.1,
                               "estimated travel without contact that is a fault", lo_open=True)
     stroke_timeout: float = _spec(1.0, "s", 0.0, 100.0,
@@ -311,6 +325,9 @@ class SupervisorParams(_Section):
     engaged_samples: int = _spec(10, "", 1, 10000,
                                  "consecutive samples in the band before HOLD")
     piezo_rest_voltage: float = _spec(0.0, "V", -1e4, 1e4, "stack voltage at rest")
+    unload_margin: float = _spec(0.01, "s", 0.0, 10.0,
+                                 "wait beyond the stack's swing to rest at the slew rate before "
+                                 "the motor backs off")
     release_voltage: float = _spec(24.0, "V", 0.0, 1e3, "motor voltage backing off",
                                    lo_open=True)
     home_gap: float = _spec(2.5e-3, "m", 0.0, 0.1,

@@ -13,7 +13,7 @@ STROKE runs through five steps, each logged as a transition:
 2. ``approach``: ``approach_voltage`` until *contact* is detected -- the current,
    low-pass filtered and blanked during the start-up inrush, stays
    ``contact_rise`` above the running current for ``trip_samples`` samples (the
-   current spike; :meth:`Supervisor._contact`);
+   current spike; :class:`~twostage.control.monitors.ContactDetector`);
 3. ``brake``: the motor is shorted (0 V) for ``brake_time``; the self-locking
    screw keeps whatever force the approach's impact left, below the preload;
 4. ``squeeze``: the voltage rises towards ``(1 + squeeze_margin) R I_lim`` with time
@@ -24,13 +24,16 @@ STROKE runs through five steps, each logged as a transition:
    (:meth:`~twostage.plant.stroke.ScrewModel.trip_current`). The squeeze is slow
    (quasi-static), so the preload is set by the motor torque, not by the rotor's
    kinetic energy;
-5. ``settle``: 0 V for ``settle_time``; the load cell's mean over its last 5 samples
-   is the preload, the operating point handed to the force-phase controller.
+5. ``settle``: 0 V for ``settle_time``; the load cell's mean over its last
+   ``preload_samples`` samples is the preload, the operating point handed to the
+   force-phase controller (the hand-over, :attr:`Supervisor.stroke_end_time`).
 
 A squeeze whose current stays low once the ramp is done reveals a false
 contact and resumes the approach. Only the motor current is measured in the
-stroke phase; the nut travel is
-estimated from it through eq. (2), ``omega = (U - R i - L_m di/dt) / K``.
+stroke phase; the nut travel is estimated from it through eq. (2),
+``omega = (U - R i - L_m di/dt) / K`` (:class:`~twostage.control.monitors.TravelEstimator`).
+The parts -- filter, travel estimate, contact detector, preload trip, stall and
+sensor checks -- are the small components of :mod:`twostage.control.monitors`.
 In FORCE and HOLD the force-phase controller (the paper's MPC by default)
 drives the stack so that the total force -- preload plus piezo force -- tracks
 the target.
@@ -47,11 +50,25 @@ from ..errors import ScenarioError
 from ..params import RigParams
 from ..plant.sensor import StateSensor
 from ..plant.stroke import ContactLoad, MotorModel, ScrewModel
+from .monitors import (
+    Consecutive,
+    ContactDetector,
+    CurrentFilter,
+    Phase,
+    PreloadTrip,
+    StallMonitor,
+    TravelEstimator,
+    current_out_of_range,
+    force_out_of_range,
+)
 from .mpc import MPC
 
-PHASES = ("RELEASED", "STROKE", "FORCE", "HOLD", "RELEASE", "FAULT")
+#: The phase names, in order (``Phase`` members are these strings).
+PHASES = tuple(p.value for p in Phase)
 #: Fault names, as reported in the JSON ``fault`` key.
 FAULTS = ("no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference")
+#: Tolerance of the time comparisons: sample times are k dt, rounded [s].
+_T_EPS = 1e-12
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,13 +115,15 @@ class Supervisor:
 
     Attributes
     ----------
-    phase : the current phase, one of :data:`PHASES`
+    phase : the current :class:`~twostage.control.monitors.Phase`
     step_name : the step within STROKE or RELEASE ("" otherwise)
     transitions : every change of phase or step, in order
     fault : the fault that stopped the actuator, or None
     trip_current : I_lim [A] for the wanted preload ``rig.load.preload``
     contact_time : when contact was detected [s], or None
     latch_time : when the preload was latched (voltage cut) [s], or None
+    stroke_end_time : when the stroke phase ended with the preload latched and measured --
+        the settle step left for FORCE (the hand-over) or for a fault [s], or None
     preload : the measured preload handed to the force phase [N], or None
     travel : the estimated nut travel from home [m]
     """
@@ -113,24 +132,24 @@ class Supervisor:
                  controller_factory: Callable[[RigParams], ForceController | MPC] | None = None
                  ) -> None:
         self.rig = rig
-        self.dt = rig.controller.dt
-        self.sp = rig.supervisor
+        self.dt = dt = rig.controller.dt
+        self.sp = sp = rig.supervisor
         self.motor = MotorModel.from_rig(rig)
         self.screw = ScrewModel.from_rig(rig)
         load = ContactLoad.from_rig(rig)
         self.trip_current = self.screw.trip_current(
             rig.load.preload + load.spring(rig.load.gap), self.motor.K)
-        self.squeeze_voltage = (1.0 + self.sp.squeeze_margin) * self.motor.R * self.trip_current
+        self.squeeze_voltage = (1.0 + sp.squeeze_margin) * self.motor.R * self.trip_current
         supply = rig.motor.supply_voltage
-        for key, value in (("fast_voltage", self.sp.fast_voltage),
-                           ("approach_voltage", self.sp.approach_voltage),
-                           ("release_voltage", self.sp.release_voltage)):
+        for key, value in (("fast_voltage", sp.fast_voltage),
+                           ("approach_voltage", sp.approach_voltage),
+                           ("release_voltage", sp.release_voltage)):
             if value > supply:
                 raise ScenarioError(
                     f"supervisor.{key} = {value:g} V is out of range: accepted (0, "
                     f"{supply:g}] V (motor.supply_voltage)")
         if self.squeeze_voltage > supply:
-            needed = supply / ((1.0 + self.sp.squeeze_margin) * self.motor.R)
+            needed = supply / ((1.0 + sp.squeeze_margin) * self.motor.R)
             f_max = rig.load.preload * needed / self.trip_current
             raise ScenarioError(
                 f"load.preload = {rig.load.preload:g} N needs a trip current of "
@@ -140,40 +159,48 @@ class Supervisor:
         self.controller_factory: Callable[[RigParams], ForceController | MPC] = \
             controller_factory or MPC.from_rig
         spring = self.screw.motor_torques(load.spring(rig.load.gap))[0]
-        speed = self.motor.steady_speed(self.sp.approach_voltage, spring)
+        speed = self.motor.steady_speed(sp.approach_voltage, spring)
         #: free-running current at the approach voltage, nominal model [A]
-        self.running_current = (self.sp.approach_voltage - self.motor.K * speed) / self.motor.R
-        self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.sp.current_filter_hz * self.dt)
-        self._stall_level = self.sp.stall_fraction * self.trip_current
+        self.running_current = (sp.approach_voltage - self.motor.K * speed) / self.motor.R
+        # the parts (twostage.control.monitors)
+        self.filter = CurrentFilter(sp.current_filter_hz, dt)
+        self.travel_estimate = TravelEstimator(self.motor, self.screw.travel_per_rad, dt)
+        self.contact = ContactDetector(
+            contact_current=sp.contact_current, contact_rise=sp.contact_rise,
+            running_current=self.running_current, trip_samples=sp.trip_samples,
+            baseline_time=sp.baseline_time, baseline_freeze=sp.baseline_freeze, dt=dt)
+        self.trip = PreloadTrip(self.trip_current, sp.trip_samples)
+        self.stall = StallMonitor(sp.stall_fraction * self.trip_current, sp.stall_time)
+        self.engaged = Consecutive(sp.engaged_samples)
         self.reset()
 
     # --- commands -------------------------------------------------------------
     def reset(self) -> None:
         """RELEASED at home, no history."""
-        self.phase = "RELEASED"
+        self.phase = Phase.RELEASED
         self.step_name = ""
         self.transitions: list[Transition] = []
         self.fault: Fault | None = None
         self.target: float | None = None
         self.contact_time: float | None = None
         self.latch_time: float | None = None
+        self.stroke_end_time: float | None = None
         self.preload: float | None = None
-        self.travel = 0.0
+        self.filter.reset()
+        self.travel_estimate.reset()
+        self.contact.start(slow=False)
+        self.trip.reset()
+        self.stall.reset()
+        self.engaged.reset()
         self._back_off_to = 0.0
         self._unload_time = 0.0
-        self._baseline: float | None = None
-        self._speed_estimate = 0.0
         self._reference = 0.0
-        self._i_filt = 0.0
-        self._i_prev: float | None = None
         self._u_motor = 0.0
         self._u_piezo = self.sp.piezo_rest_voltage
         self._t = 0.0
         self._step_start = 0.0
         self._stroke_start = 0.0
         self._motor_start = 0.0
-        self._count = 0
-        self._stall_since: float | None = None
         self._preload_samples: list[float] = []
         self._sensor: StateSensor | None = None
         self.controller: ForceController | MPC | None = None
@@ -191,6 +218,11 @@ class Supervisor:
         self._pending = "release"
 
     @property
+    def travel(self) -> float:
+        """The estimated nut travel from home [m]."""
+        return self.travel_estimate.travel
+
+    @property
     def reachable_range(self) -> tuple[float, float]:
         """The total force the stack can produce above the wanted preload [N]."""
         return self.force_range(self.rig.load.preload)
@@ -203,17 +235,22 @@ class Supervisor:
                 preload + kv * (self.rig.piezo.u_max - rest))
 
     # --- the state machine ----------------------------------------------------
-    def _go(self, phase: str, step_name: str, cause: str) -> None:
+    def _go(self, phase: Phase, step_name: str, cause: str) -> None:
+        if self.phase is Phase.STROKE and self.step_name == "settle":
+            self.stroke_end_time = self._t
         src = self.phase + (f"/{self.step_name}" if self.step_name else "")
         dst = phase + (f"/{step_name}" if step_name else "")
         self.transitions.append(Transition(time=self._t, source=src, target=dst, cause=cause))
         self.phase, self.step_name = phase, step_name
         self._step_start = self._t
-        self._count = 0
+        # every count of consecutive samples starts again with the new step
+        self.contact.count.reset()
+        self.trip.reset()
+        self.engaged.reset()
 
     def _trip_fault(self, name: str, message: str) -> None:
         self.fault = Fault(name=name, time=self._t, message=message)
-        self._go("FAULT", "", f"{name}: {message}")
+        self._go(Phase.FAULT, "", f"{name}: {message}")
         self._u_motor = 0.0
         self._u_piezo = self.sp.piezo_rest_voltage
 
@@ -221,7 +258,7 @@ class Supervisor:
         """Apply ``voltage``; with ``inrush`` the current checks are blanked for a while."""
         self._u_motor = voltage
         self._motor_start = self._t if inrush else self._t - self.sp.blanking
-        self._stall_since = None
+        self.stall.reset()
 
     def _unreachable(self, preload: float, when: str) -> bool:
         assert self.target is not None
@@ -239,81 +276,35 @@ class Supervisor:
 
     def _update_current(self, i_meas: float) -> bool:
         """Filter the current and integrate the travel estimate; False on a sensor fault."""
-        if not math.isfinite(i_meas) or abs(i_meas) > self.sp.current_range:
-            self._trip_fault("current_sensor",
-                             f"motor-current reading {i_meas!r} A is outside the sensor range "
-                             f"[-{self.sp.current_range:g}, {self.sp.current_range:g}] A")
+        message = current_out_of_range(i_meas, self.sp.current_range)
+        if message is not None:
+            self._trip_fault("current_sensor", message)
             return False
-        self._i_filt += self._alpha * (i_meas - self._i_filt)
-        if self._i_prev is not None:
-            # eq. (2) over the last sample: K omega = U - R i - L di/dt (L term telescopes)
-            m = self.motor
-            i_mean = 0.5 * (i_meas + self._i_prev)
-            dtheta = (self._u_motor * self.dt - m.R * i_mean * self.dt
-                      - m.L * (i_meas - self._i_prev)) / m.K
-            self.travel += dtheta * self.screw.travel_per_rad
-            self._speed_estimate = dtheta / self.dt
-        self._i_prev = i_meas
+        self.filter.update(i_meas)
+        self.travel_estimate.update(i_meas, self._u_motor)
         return True
-
-    def _consecutive(self, condition: bool, samples: int | None = None) -> bool:
-        """True once ``condition`` has held for ``samples`` (default ``trip_samples``)
-        consecutive samples of the current step (the count restarts with each step)."""
-        self._count = self._count + 1 if condition else 0
-        return self._count >= (self.sp.trip_samples if samples is None else samples)
 
     @property
     def _blanked(self) -> bool:
         """Within ``blanking`` of the motor's start (its inrush)."""
         return self._t - self._motor_start < self.sp.blanking
 
-    def _contact(self) -> bool:
-        """The current spike: ``trip_samples`` samples above the contact threshold.
-
-        In the fast approach the threshold is the backstop ``contact_current``. In
-        the slow approach it is ``contact_rise`` above the running current: the
-        larger of the nominal model's free-running current at the approach
-        voltage (:attr:`running_current`) and the current learned while running
-        (a 20 ms average, frozen while the current is above it by more than half
-        the rise). The learned value only ever raises the threshold, so the
-        approach's start-up transient, which rises from below, cannot trip it.
-        """
-        sp, i = self.sp, self._i_filt
-        if self._blanked:
-            return False
-        spike = i > sp.contact_current
-        if self.step_name == "approach":
-            if self._baseline is None:
-                self._baseline = i
-            level = max(self.running_current, self._baseline)
-            spike = spike or i - level > sp.contact_rise
-            if i - self._baseline < 0.5 * sp.contact_rise:
-                self._baseline += (1.0 - math.exp(-self.dt / 0.02)) * (i - self._baseline)
-        return self._consecutive(spike)
-
     def _check_stall(self) -> bool:
         """True (and FAULT) when the motor has been driven into a stall for too long."""
-        driven = self._u_motor != 0.0 or self.step_name == "squeeze"
-        loaded = driven and not self._blanked and self._i_filt * math.copysign(
-            1.0, self._u_motor) > self._stall_level
-        if not loaded:
-            self._stall_since = None
-            return False
-        if self._stall_since is None:
-            self._stall_since = self._t
-        if self._t - self._stall_since >= self.sp.stall_time:
+        driven = (self._u_motor != 0.0 or self.step_name == "squeeze") and not self._blanked
+        if self.stall.update(self._t, driven=driven, current=self.filter.value,
+                             voltage=self._u_motor):
             self._trip_fault("stall", (
-                f"motor current above {self._stall_level:.3g} A for {self.sp.stall_time:g} s "
+                f"motor current above {self.stall.level:.3g} A for {self.sp.stall_time:g} s "
                 f"at {self._u_motor:.3g} V (motor stalled: trip current "
                 f"{self.trip_current:.3g} A not reached)"))
             return True
         return False
 
     def _check_force(self, f_meas: float) -> bool:
-        if not math.isfinite(f_meas) or not self.sp.force_min <= f_meas <= self.sp.force_max:
-            self._trip_fault("force_sensor",
-                             f"load-cell reading {f_meas!r} N is outside "
-                             f"[{self.sp.force_min:g}, {self.sp.force_max:g}] N")
+        message = force_out_of_range(f_meas, self.sp.force_min, self.sp.force_max)
+        if message is not None:
+            self._trip_fault("force_sensor", message)
             return False
         return True
 
@@ -332,12 +323,11 @@ class Supervisor:
         """
         self._t = t
         pending, self._pending = self._pending, None
-        if self.phase == "FAULT":
+        if self.phase is Phase.FAULT:
             return 0.0, self.sp.piezo_rest_voltage
-        if self.phase != "RELEASED" and not self._update_current(current_meas):
+        if self.phase is not Phase.RELEASED and not self._update_current(current_meas):
             return self._u_motor, self._u_piezo
-        handler = _HANDLERS[self.phase]
-        handler(self, pending, current_meas, force_meas)
+        _HANDLERS[self.phase](self, pending, current_meas, force_meas)
         return self._u_motor, self._u_piezo
 
     # --- phases ---------------------------------------------------------------
@@ -346,19 +336,25 @@ class Supervisor:
             return
         if self._unreachable(self.rig.load.preload, "planned preload"):
             return
-        self.travel = 0.0
-        self._i_prev = None
-        self._i_filt = 0.0
+        self.travel_estimate.reset()
+        self.filter.reset()
         if not self._update_current(i_meas):
             return
         self._stroke_start = self._t
-        self._go("STROKE", "fast", f"engage to {self.target / 1e3:.4g} kN commanded")  # type: ignore[operator]
+        self._go(Phase.STROKE, "fast", f"engage to {self.target / 1e3:.4g} kN commanded")  # type: ignore[operator]
+        self.contact.start(slow=False)
         self._start_motor(self.sp.fast_voltage)
+
+    def _approach(self, cause: str) -> None:
+        """The slow approach: its voltage, and contact detection from a fresh baseline."""
+        self._go(Phase.STROKE, "approach", cause)
+        self._u_motor = self.sp.approach_voltage
+        self.contact.start(slow=True)
 
     def _stroke(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
         if pending == "release" and self.step_name in ("fast", "approach"):
-            self._go("RELEASE", "back_off", "release commanded during the stroke; back home")
+            self._go(Phase.RELEASE, "back_off", "release commanded during the stroke; back home")
             self._start_motor(-sp.release_voltage)
             self._back_off_to = 0.0
             return
@@ -366,14 +362,13 @@ class Supervisor:
             return
         stroke_time = self._t - self._stroke_start
         if self.step_name in ("fast", "approach"):
-            if self._contact():
+            if not self._blanked and self.contact.update(self.filter.value):
                 self.contact_time = self._t
                 self._back_off_to = self.travel - sp.home_gap
-                level = "" if self._baseline is None else (
-                    f", running current "
-                    f"{max(self.running_current, self._baseline):.3g} A")
-                self._go("STROKE", "brake",
-                         f"contact: filtered current {self._i_filt:.3g} A{level} for "
+                level = self.contact.level
+                text = "" if level is None else f", running current {level:.3g} A"
+                self._go(Phase.STROKE, "brake",
+                         f"contact: filtered current {self.filter.value:.3g} A{text} for "
                          f"{sp.trip_samples} samples")
                 self._u_motor = 0.0
                 return
@@ -385,31 +380,26 @@ class Supervisor:
                     f"{sp.stroke_timeout:g} s): pad missing or gap too large"))
                 return
             if self.step_name == "fast" and self.travel >= sp.fast_travel:
-                self._go("STROKE", "approach",
-                         f"estimated travel {self.travel * 1e3:.3g} mm >= "
-                         f"{sp.fast_travel * 1e3:g} mm")
-                self._u_motor = sp.approach_voltage
-                self._baseline = None
+                self._approach(f"estimated travel {self.travel * 1e3:.3g} mm >= "
+                               f"{sp.fast_travel * 1e3:g} mm")
         elif self.step_name == "brake":
-            if elapsed >= sp.brake_time - 1e-12:
-                self._go("STROKE", "squeeze",
+            if elapsed >= sp.brake_time - _T_EPS:
+                self._go(Phase.STROKE, "squeeze",
                          f"braked {sp.brake_time:g} s; squeeze towards "
                          f"{self.squeeze_voltage:.3g} V, trip at {self.trip_current:.3g} A")
                 self._start_motor(0.0, inrush=False)  # a ramp from 0 V: no inrush
         elif self.step_name == "squeeze":
-            if elapsed > 5.0 * sp.squeeze_time and self._i_filt < self._stall_level:
+            i_filt = self.filter.value
+            if elapsed > sp.false_contact_ramps * sp.squeeze_time and i_filt < self.stall.level:
                 # The ramp is done but the current stays low: the motor runs free.
-                self._go("STROKE", "approach",
-                         f"false contact: filtered current {self._i_filt:.3g} A after "
-                         f"{elapsed:.3g} s of squeeze (below {self._stall_level:.3g} A)")
                 self.contact_time = None
-                self._u_motor = sp.approach_voltage
-                self._baseline = None
+                self._approach(f"false contact: filtered current {i_filt:.3g} A after "
+                               f"{elapsed:.3g} s of squeeze (below {self.stall.level:.3g} A)")
                 return
-            if self._consecutive(self._i_filt > self.trip_current):
+            if self.trip.update(i_filt):
                 self.latch_time = self._t
-                self._go("STROKE", "settle",
-                         f"trip: filtered current {self._i_filt:.3g} A > {self.trip_current:.3g} A"
+                self._go(Phase.STROKE, "settle",
+                         f"trip: filtered current {i_filt:.3g} A > {self.trip_current:.3g} A"
                          f" for {sp.trip_samples} samples; voltage cut, screw latched")
                 self._u_motor = 0.0
                 self._preload_samples = []
@@ -418,8 +408,8 @@ class Supervisor:
         elif self.step_name == "settle":
             if not self._check_force(f_meas):
                 return
-            self._preload_samples = (self._preload_samples + [f_meas])[-5:]
-            if elapsed >= sp.settle_time - 1e-12:
+            self._preload_samples = (self._preload_samples + [f_meas])[-sp.preload_samples:]
+            if elapsed >= sp.settle_time - _T_EPS:
                 self._hand_over()
 
     def _hand_over(self) -> None:
@@ -440,8 +430,8 @@ class Supervisor:
                                    preload=preload, dt=self.dt)
         self.controller.reset(u_prev=self.sp.piezo_rest_voltage)
         self._reference = preload
-        self._go("FORCE", "", f"preload {preload / 1e3:.4g} kN measured; force control "
-                              f"to {self.target / 1e3:.4g} kN")  # type: ignore[operator]
+        self._go(Phase.FORCE, "", f"preload {preload / 1e3:.4g} kN measured; force control "
+                                  f"to {self.target / 1e3:.4g} kN")  # type: ignore[operator]
 
     def _force_step(self, f_meas: float) -> None:
         """One force-phase sample: the reference moves towards the target at
@@ -463,7 +453,7 @@ class Supervisor:
         assert self.preload is not None
         if self._unreachable(self.preload, "measured preload"):
             return True
-        self._go("FORCE", "", f"new target {self.target / 1e3:.4g} kN")  # type: ignore[operator]
+        self._go(Phase.FORCE, "", f"new target {self.target / 1e3:.4g} kN")  # type: ignore[operator]
         return False
 
     def _force(self, pending: str | None, i_meas: float, f_meas: float) -> None:
@@ -477,9 +467,9 @@ class Supervisor:
         self._force_step(f_meas)
         assert self.target is not None
         band = self.sp.engaged_band * self.target
-        if self._consecutive(abs(f_meas - self.target) <= band, self.sp.engaged_samples):
-            self._go("HOLD", "", f"force within {self.sp.engaged_band:.0%} of the target for "
-                                 f"{self.sp.engaged_samples} samples")
+        if self.engaged.update(abs(f_meas - self.target) <= band):
+            self._go(Phase.HOLD, "", f"force within {self.sp.engaged_band:.0%} of the target "
+                                     f"for {self.sp.engaged_samples} samples")
 
     def _hold(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         if pending == "release":
@@ -487,7 +477,7 @@ class Supervisor:
             return
         if self._new_target(pending):
             return
-        if self.phase == "FORCE":  # a new target was set: track it in FORCE
+        if self.phase is Phase.FORCE:  # a new target was set: track it in FORCE
             self._force(None, i_meas, f_meas)
             return
         if not self._check_force(f_meas):
@@ -495,38 +485,38 @@ class Supervisor:
         self._force_step(f_meas)
 
     def _begin_release(self, cause: str) -> None:
-        self._go("RELEASE", "unload", cause + "; stack to rest")
+        self._go(Phase.RELEASE, "unload", cause + "; stack to rest")
         swing = abs(self._u_piezo - self.sp.piezo_rest_voltage)
-        self._unload_time = swing / self.rig.slew_rate + 0.01
+        self._unload_time = swing / self.rig.slew_rate + self.sp.unload_margin
         self._u_piezo = self.sp.piezo_rest_voltage
 
     def _release(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
         if self.step_name == "unload":
-            if elapsed >= self._unload_time - 1e-12:
-                self._go("RELEASE", "back_off",
+            if elapsed >= self._unload_time - _T_EPS:
+                self._go(Phase.RELEASE, "back_off",
                          f"stack at rest; backing off {sp.home_gap * 1e3:g} mm")
                 self._start_motor(-sp.release_voltage)
             return
         if self._check_stall():
             return
         # Cut early by the coast of a shorted motor, omega * tau_m, so the nut stops there.
-        coast = self._speed_estimate * self.motor.mechanical_time_constant \
+        coast = self.travel_estimate.speed * self.motor.mechanical_time_constant \
             * self.screw.travel_per_rad
         if self.travel + coast <= self._back_off_to:
             self._u_motor = 0.0
-            self._go("RELEASED", "", f"home gap reached (estimated travel "
-                                     f"{self.travel * 1e3:.3g} mm)")
+            self._go(Phase.RELEASED, "", f"home gap reached (estimated travel "
+                                         f"{self.travel * 1e3:.3g} mm)")
 
     def _fault(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         """FAULT is absorbing: handled in :meth:`step`."""
 
 
-_HANDLERS: dict[str, Callable[[Supervisor, str | None, float, float], None]] = {
-    "RELEASED": Supervisor._released,
-    "STROKE": Supervisor._stroke,
-    "FORCE": Supervisor._force,
-    "HOLD": Supervisor._hold,
-    "RELEASE": Supervisor._release,
-    "FAULT": Supervisor._fault,
+_HANDLERS: dict[Phase, Callable[[Supervisor, str | None, float, float], None]] = {
+    Phase.RELEASED: Supervisor._released,
+    Phase.STROKE: Supervisor._stroke,
+    Phase.FORCE: Supervisor._force,
+    Phase.HOLD: Supervisor._hold,
+    Phase.RELEASE: Supervisor._release,
+    Phase.FAULT: Supervisor._fault,
 }

@@ -22,7 +22,8 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-from ..control.supervisor import Fault, Supervisor, Transition
+from ..control.monitors import Phase
+from ..control.supervisor import PHASES, Fault, Supervisor, Transition
 from ..errors import ScenarioError
 from ..linear import Array
 from ..params import RigParams
@@ -48,6 +49,8 @@ class SensorFault:
     def __post_init__(self) -> None:
         if self.sensor not in ("current", "force"):
             raise ScenarioError(f"sensor = {self.sensor!r}: accepted 'current', 'force'")
+        if self.phase not in PHASES:
+            raise ScenarioError(f"phase = {self.phase!r}: accepted " + ", ".join(PHASES))
         if not (math.isfinite(self.delay) and self.delay >= 0.0):
             raise ScenarioError(f"delay = {self.delay!r} is out of range: accepted [0, inf) s")
 
@@ -105,8 +108,7 @@ class EngagementResult:
         """
         touch = self.truth.get("touch_time")
         detected = self.supervisor.get("contact_time")
-        handover = next((tr.time for tr in self.transitions if tr.source == "STROKE/settle"),
-                        None)
+        handover = self.supervisor.get("stroke_end_time")
         preload = None
         if handover is not None:
             preload = float(np.interp(handover, self.t, self.force))
@@ -279,9 +281,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
                 else:
                     f_meas = fault.value
         u_motor, u_piezo = sup.step(t, i_meas, f_meas)           # supervise and control
-        entered.setdefault(sup.phase, t)
+        entered.setdefault(sup.phase.value, t)  # keyed by name: SensorFault.phase is one
         row: tuple[tuple[str, Any], ...] = (                     # log
-            ("t", t), ("phase", sup.phase), ("step", sup.step_name),
+            ("t", t), ("phase", sup.phase.value), ("step", sup.step_name),
             ("motor_voltage", u_motor), ("motor_current", plant.current),
             ("motor_current_measured", i_meas), ("position", plant.position),
             ("gap", plant.gap), ("force", plant.force), ("force_measured", f_meas),
@@ -293,14 +295,15 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
             break
         plant.advance(u_motor, u_piezo)                          # apply over one sample
         # the scenario: release after the hold, stop after the last event
-        if sup.phase == "HOLD" and release_at is None and t >= entered["HOLD"] + hold_time - 1e-12:
+        if sup.phase is Phase.HOLD and release_at is None and \
+                t >= entered[Phase.HOLD] + hold_time - 1e-12:
             if release:
                 sup.release()
                 release_at = t + dt
                 reference = 0.0
             else:
                 stop_at = min(stop_at, t + dt)
-        if sup.phase == "FAULT" or (sup.phase == "RELEASED" and release_at is not None):
+        if sup.phase is Phase.FAULT or (sup.phase is Phase.RELEASED and release_at is not None):
             stop_at = min(stop_at, t + tail)
     arrays = {k: np.asarray(v) for k, v in cols.items()}
     return EngagementResult(
@@ -310,6 +313,6 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
         truth={"touch_time": plant.touch_time, "gap": plant.load.gap,
                "energy": dict(plant.energy)},
         supervisor={"contact_time": sup.contact_time, "latch_time": sup.latch_time,
-                    "preload": sup.preload, "preload_target": rig.load.preload,
+                    "stroke_end_time": sup.stroke_end_time, "preload": sup.preload, "preload_target": rig.load.preload,
                     "trip_current": sup.trip_current, "squeeze_voltage": sup.squeeze_voltage,
                     "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage})
