@@ -313,6 +313,7 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
         truth={"touch_time": plant.touch_time, "gap": plant.load.gap,
                "energy": dict(plant.energy)},
         supervisor={"contact_time": sup.contact_time, "latch_time": sup.latch_time,
-                    "stroke_end_time": sup.stroke_end_time, "preload": sup.preload, "preload_target": rig.load.preload,
+                    "stroke_end_time": sup.stroke_end_time, "preload": sup.preload,
+                    "preload_target": rig.load.preload,
                     "trip_current": sup.trip_current, "squeeze_voltage": sup.squeeze_voltage,
                     "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage})
