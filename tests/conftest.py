@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 import twostage as ts
@@ -17,3 +21,14 @@ def rig() -> ts.RigParams:
 def linear_rig() -> ts.RigParams:
     """The default rig with the exact linear plant (noise-free, ideal amplifier)."""
     return ts.RigParams().replace_dotted({"simulation.plant": "linear"})
+
+
+@pytest.fixture(scope="session")
+def reproduction(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """One real ``twostage reproduce`` (a subprocess, the command's smoke test), shared by
+    every test that reads the report: (its output folder, its stderr)."""
+    out = tmp_path_factory.mktemp("reproduce") / "report"
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "reproduce", "--out",
+                           str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return out, proc.stderr

@@ -14,6 +14,7 @@ import pytest
 
 import twostage as ts
 from twostage.cli import main
+from twostage.control.catalog import NAMES
 
 METRIC_NAMES = {"settling_time_s", "overshoot_pct", "steady_state_error_kN", "rms_error_kN",
                 "rms_error_pct", "max_error_kN", "hysteresis_width_pct"}
@@ -119,15 +120,106 @@ def test_bad_config_gives_one_line_error(tmp_path: Path,
     assert "controller.lam = -1 is out of range: accepted (0, 1e+06]" in err
 
 
-def test_bad_option_values(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["simulate", "--lam", "0"]) == 2
-    assert "controller.lam = 0.0 is out of range" in capsys.readouterr().err
-    assert main(["simulate", "--scenario", "sine", "--freq", "-1"]) == 2
-    assert "freq = -1.0 is out of range" in capsys.readouterr().err
-    assert main(["simulate", "--duration", "0"]) == 2
-    assert "duration = 0.0 is out of range" in capsys.readouterr().err
-    assert main(["simulate", "--config", "/nonexistent/rig.toml"]) == 2
-    assert "cannot read" in capsys.readouterr().err
+def test_bad_option_values_are_told_in_the_options_terms(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """The library checks the value; the message names the option as typed, its value in
+    the option's unit and the library's range converted to it."""
+    for args, text in (
+            (["--lam", "0"], "--lam = 0.0 is out of range: accepted (0, 1e+06] "
+                             "(controller.lam)"),
+            (["--scenario", "sine", "--freq", "-1"], "--freq = -1.0 is out of range: accepted "
+                                                    "(0, inf) Hz"),
+            (["--scenario", "sine", "--freq-hz", "-1"], "--freq-hz = -1.0 is out of range"),
+            (["--duration", "0"], "--duration = 0.0 is out of range: accepted [0.002, inf) s"),
+            (["--duration-s", "0"], "--duration-s = 0.0 is out of range"),
+            (["--scenario", "engage", "--target-force-kN", "4", "--gap-mm", "200"],
+             "--gap-mm = 200.0 is out of range: accepted (0, 100] mm (load.gap)"),
+            (["--config", "/nonexistent/rig.toml"], "cannot read")):
+        assert main(["simulate", *args]) == 2
+        err = capsys.readouterr().err
+        assert text in err and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def test_an_error_in_the_config_file_is_not_blamed_on_an_option(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text("[controller]\nhorizon = 0\n")
+    assert main(["simulate", "--config", str(cfg), "--horizon", "5"]) == 2
+    assert "controller.horizon = 0 is out of range" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--scenario", "sine", "--final-kN", "3"], "--final-kN applies to --scenario step or ramp"),
+    (["--scenario", "step", "--freq", "5"], "--freq applies to --scenario sine or square"),
+    (["--scenario", "step", "--mean-kN", "3"], "--mean-kN applies to --scenario sine only"),
+    (["--controller", "open-loop", "--lam", "1e-3"],
+     "--lam does not apply to --controller open-loop"),
+    (["--controller", "pid", "--horizon", "5"], "--horizon does not apply to --controller pid"),
+    (["--hold-s", "1"], "--hold-s applies to --scenario engage only"),
+    (["--release"], "--release applies to --scenario engage only"),
+    (["--scenario", "step", "--target-force-kN", "4"],
+     "--target-force-kN applies to --scenario engage only"),
+    (["--reference", "r.csv"], "--reference applies to --scenario csv only"),
+    (["--scenario", "engage", "--target-force-kN", "4", "--controller", "pid"],
+     "--controller pid does not apply to --scenario engage"),
+])
+def test_options_that_cannot_act_are_refused(args: list[str], text: str,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["simulate", *args]) == 2
+    err = capsys.readouterr().err
+    assert text in err and err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize("command", ["params", "simulate", "compare", "tune", "sweep",
+                                     "export-c", "identify", "reproduce"])
+def test_every_subcommand_prints_its_help(command: str,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main([command, "--help"])
+    assert done.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: twostage {command}") and "--" in out
+    assert "%(" not in out  # no argparse internals in the text
+
+
+def test_one_scheme_of_option_names_and_the_earlier_names_still_work(
+        tmp_path: Path) -> None:
+    """--duration-s/--duration and --freq-hz/--freq are one option; tune --kind and
+    export-c --constrained are --controller by their earlier names."""
+    runs = {}
+    for name, args in (("new", ["--duration-s", "0.1", "--freq-hz", "5"]),
+                       ("old", ["--duration", "0.1", "--freq", "5"])):
+        out = tmp_path / f"{name}.csv"
+        assert main(["simulate", "--scenario", "sine", *args, "--csv", str(out)]) == 0
+        runs[name] = out.read_text()
+    assert runs["new"] == runs["old"]
+    for args in (["--controller", "constrained-mpc"], ["--constrained"]):
+        assert main(["export-c", "--out", str(tmp_path / args[-1]), *args]) == 0
+    new, old = tmp_path / "constrained-mpc", tmp_path / "--constrained"
+    assert (new / "twostage_mpc_data.h").read_text() == (old / "twostage_mpc_data.h").read_text()
+
+
+@pytest.mark.parametrize("name", sorted(NAMES))
+def test_simulate_runs_every_controller_of_the_catalog(tmp_path: Path, name: str) -> None:
+    out = tmp_path / "run"
+    assert main(["simulate", "--controller", name, "--duration", "0.06", "--t-step", "0.01",
+                 "--out", str(out)]) == 0
+    data = json.loads((out / "run.json").read_text())
+    assert data["scenario"]["controller"] == name
+    cols = _read_csv(out / "run.csv")
+    assert len(cols["t_s"]) == 60 and np.all(np.isfinite(cols["voltage_V"]))
+    assert (out / "run.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_compare_runs_a_chosen_subset(tmp_path: Path) -> None:
+    out = tmp_path / "cmp"
+    assert main(["compare", "--controller", "mpc", "pid", "--scenario", "step", "sine10",
+                 "--no-tune", "--out", str(out)]) == 0
+    rows = (out / "compare.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2 * 2  # controllers x scenarios x noise conditions
+    data = json.loads((out / "compare.json").read_text())
+    assert data["best_10hz"]["controller"] in ("paper MPC", "PID") and "tune" not in data
+    assert (out / "compare.html").stat().st_size > 1000
 
 
 def test_config_drives_simulate(tmp_path: Path) -> None:
@@ -155,12 +247,9 @@ def test_interrupted_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Mo
     assert list(tmp_path.iterdir()) == []
 
 
-def test_reproduce_writes_complete_report(tmp_path: Path) -> None:
-    out = tmp_path / "report"
-    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "reproduce", "--out",
-                           str(out)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    assert "[13/13]" in proc.stderr  # progress is shown
+def test_reproduce_writes_complete_report(reproduction: tuple[Path, str]) -> None:
+    out, stderr = reproduction
+    assert "[13/13]" in stderr  # progress is shown
     html = (out / "report.html").read_text()
     for number in range(8, 17):
         assert f"Fig. {number}:" in html
@@ -208,3 +297,28 @@ def test_other_scenarios_run(tmp_path: Path, args: list[str], kind: str) -> None
         assert cols["force_kN"][-1] == pytest.approx(4.0, abs=0.02)
     if kind == "step":  # open loop without hysteresis: static gain exact, offset-free
         assert cols["force_kN"][-1] == pytest.approx(3.5, abs=0.02)
+
+
+def test_params_smoke() -> None:
+    """The one real subprocess run of ``params``."""
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "params"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0 and ts.loads_toml(proc.stdout) == ts.RigParams()
+
+
+def test_compare_smoke(tmp_path: Path) -> None:
+    """The one real subprocess run of ``compare`` (one controller, one scenario)."""
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "compare", "--controller",
+                           "mpc", "--scenario", "step", "--no-tune", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert len((tmp_path / "compare.csv").read_text().splitlines()) == 1 + 2
+
+
+def test_sweep_workers_are_checked_by_the_library(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[parameters]\n"piezo.wn" = { values = [1000.0] }\n[scenario]\nkind = "step"\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--workers = 0 is out of range: accepted integers in [1, inf)" in err

@@ -282,20 +282,40 @@ def test_tuner_says_when_no_lambda_meets_the_specification() -> None:
     assert "no lambda" in result.summary()
 
 
-def test_cli_tune(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    out = tmp_path / "tune.json"
-    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "tune", "--settling-ms", "40",
-                           "--overshoot-pct", "2", "--horizons", "10", "--json", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    assert "meets settling <= 40 ms" in proc.stdout
+def test_cli_tune(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     import json
 
+    from twostage.cli import main
+
+    out = tmp_path / "tune.json"
+    assert main(["tune", "--settling-ms", "40", "--overshoot-pct", "2", "--horizons", "10",
+                 "--json", str(out)]) == 0
+    assert "meets settling <= 40 ms" in capsys.readouterr().out
     data = json.loads(out.read_text())
-    assert data["feasible"] and data["settling_time_s"] <= 0.04
-    bad = subprocess.run([sys.executable, "-m", "twostage.cli", "tune", "--settling-ms", "-1",
-                          "--overshoot-pct", "2"], capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and "--settling-ms = -1.0 is out of range" in bad.stderr
+    assert data["feasible"] and data["settling_time_s"] <= 0.04 and data["kind"] == "paper"
+    # --controller is the one way to choose; --kind its earlier name
+    assert main(["tune", "--settling-ms", "40", "--overshoot-pct", "2", "--horizons", "10",
+                 "--controller", "constrained-mpc", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["kind"] == "constrained"
+    assert main(["tune", "--settling-ms", "40", "--overshoot-pct", "2", "--controller", "mpc",
+                 "--kind", "constrained"]) == 2
+    assert "disagree" in capsys.readouterr().err
+    for args, text in ((["--settling-ms", "-1", "--overshoot-pct", "2"],
+                        "--settling-ms = -1.0 is out of range: accepted (0, inf) ms"),
+                       (["--settling-ms", "30", "--overshoot-pct", "2", "--horizons", "10", "0"],
+                        "--horizons = 0 is out of range: accepted integers in [1, inf)")):
+        assert main(["tune", *args]) == 2
+        err = capsys.readouterr().err
+        assert text in err and err.count("\n") == 1, err
+
+
+def test_cli_tune_smoke() -> None:
+    """The one real subprocess run of ``tune``: an impossible specification exits 1."""
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "tune", "--settling-ms", "1",
+                           "--overshoot-pct", "0", "--horizons", "5"], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 1, proc.stderr
+    assert "no lambda" in proc.stdout
 
 
 def test_predictive_mpc_rejects_bad_options() -> None:

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import twostage as ts
+from twostage.cli import main
 from twostage.control.supervisor import FAULTS, Supervisor
 from twostage.experiments import engage
 from twostage.sim.engage import SensorFault, simulate_engagement
@@ -199,16 +200,18 @@ def test_supervisor_rejects_voltages_above_the_supply() -> None:
         Supervisor(ts.RigParams().replace_dotted({"load.preload": 5000.0}))
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "twostage.cli", *args], capture_output=True,
-                          text=True, timeout=120)
+def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
+    """``twostage ARGS`` in this process: (exit status, stderr)."""
+    code = main(list(args))
+    return code, capsys.readouterr().err
 
 
-def test_cli_engage_contract(tmp_path: Path) -> None:
+def test_cli_engage_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     csv_path, json_path = tmp_path / "e.csv", tmp_path / "e.json"
-    proc = _cli("simulate", "--scenario", "engage", "--target-force-kN", "4", "--gap-mm", "2.8",
-                "--hold-s", "0.1", "--release", "--csv", str(csv_path), "--json", str(json_path))
-    assert proc.returncode == 0, proc.stderr
+    code, err = _cli(capsys, "simulate", "--scenario", "engage", "--target-force-kN", "4",
+                     "--gap-mm", "2.8", "--hold-s", "0.1", "--release", "--csv", str(csv_path),
+                     "--json", str(json_path))
+    assert code == 0, err
     header = csv_path.read_text().splitlines()[0].split(",")
     for column in ("t_s", "phase", "motor_voltage_V", "motor_current_A", "gap_mm", "force_kN",
                    "reference_kN", "voltage_V"):
@@ -235,37 +238,57 @@ def test_cli_engage_contract(tmp_path: Path) -> None:
                                            ("hot-winding", "stall"),
                                            ("current-sensor", "current_sensor"),
                                            ("force-sensor", "force_sensor")])
-def test_cli_fault_exits_nonzero_with_one_line(inject: str, fault: str) -> None:
-    proc = _cli("simulate", "--scenario", "engage", "--target-force-kN", "4", "--inject", inject)
+def test_cli_fault_exits_nonzero_with_one_line(inject: str, fault: str,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    code, err = _cli(capsys, "simulate", "--scenario", "engage", "--target-force-kN", "4",
+                     "--inject", inject)
+    assert code == 3
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"twostage: fault: {fault}: ")
+
+
+def test_cli_fault_smoke() -> None:
+    """The one real subprocess run of ``simulate``: a fault exits 3 with one line."""
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "simulate", "--scenario",
+                           "engage", "--target-force-kN", "4", "--inject", "pad-missing"],
+                          capture_output=True, text=True, timeout=120)
     assert proc.returncode == 3
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"twostage: fault: {fault}: ")
+    assert len(lines) == 1 and lines[0].startswith("twostage: fault: no_contact: ")
+    assert json.loads(proc.stdout)["metrics"]["fault"] == "no_contact"
 
 
 @pytest.mark.parametrize("args, text", [
     ([], "--scenario engage needs --target-force-kN"),
-    (["--target-force-kN", "-1"], "--target-force-kN = -1.0 is out of range"),
-    (["--target-force-kN", "4", "--gap-mm", "200"], "--gap-mm: load.gap = 0.2 is out of range"),
+    (["--target-force-kN", "-1"], "--target-force-kN = -1.0 is out of range: accepted (0, inf) "
+                                  "kN"),
+    (["--target-force-kN", "4", "--gap-mm", "200"], "--gap-mm = 200.0 is out of range"),
     (["--target-force-kN", "4", "--hold-s", "nan"], "--hold-s = nan is out of range"),
     (["--target-force-kN", "4", "--stiffness-scale", "0"], "--stiffness-scale = 0.0"),
+    (["--target-force-kN", "4", "--duration", "0.001"],
+     "--duration = 0.001 is out of range: accepted [0.01, inf) s"),
 ])
-def test_cli_engage_bad_input(args: list[str], text: str) -> None:
-    proc = _cli("simulate", "--scenario", "engage", *args)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and text in lines[0], proc.stderr
+def test_cli_engage_bad_input(args: list[str], text: str,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    code, err = _cli(capsys, "simulate", "--scenario", "engage", *args)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and text in lines[0], err
 
 
-def test_cli_engage_options_need_the_engage_scenario() -> None:
-    proc = _cli("simulate", "--scenario", "step", "--target-force-kN", "4")
-    assert proc.returncode == 2
-    assert "--target-force-kN applies to --scenario engage only" in proc.stderr
+def test_cli_engage_options_need_the_engage_scenario(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code, err = _cli(capsys, "simulate", "--scenario", "step", "--target-force-kN", "4")
+    assert code == 2
+    assert "--target-force-kN applies to --scenario engage only" in err
 
 
-def test_cli_rejects_a_supervisor_voltage_above_the_supply(tmp_path: Path) -> None:
+def test_cli_rejects_a_supervisor_voltage_above_the_supply(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "rig.toml"
     cfg.write_text("[supervisor]\napproach_voltage = 30.0\n")
-    proc = _cli("simulate", "--scenario", "engage", "--target-force-kN", "4", "--config", str(cfg))
-    assert proc.returncode == 2
-    assert proc.stderr.strip() == ("twostage: error: supervisor.approach_voltage = 30 V is out "
-                                   "of range: accepted (0, 24] V (motor.supply_voltage)")
+    code, err = _cli(capsys, "simulate", "--scenario", "engage", "--target-force-kN", "4",
+                     "--config", str(cfg))
+    assert code == 2
+    assert err.strip() == ("twostage: error: supervisor.approach_voltage = 30 V is out "
+                           "of range: accepted (0, 24] V (motor.supply_voltage)")

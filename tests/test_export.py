@@ -40,7 +40,7 @@ RUNS = [(Step(initial=1250.0, final=3500.0, t_step=0.05), 0.5),
         (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 1.0),
         (SATURATED, 0.4)]
 #: Shorter runs for the horizon matrix: saturation is active in the first, so the QP runs.
-SHORT_RUNS = [(SATURATED, 0.3), (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 0.2)]
+SHORT_RUNS = [(SATURATED, 0.2), (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 0.15)]
 SANITIZE = ("-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all")
 
 

@@ -12,9 +12,11 @@ import pytest
 
 import twostage as ts
 from twostage import io
+from twostage.cli import main
 from twostage.errors import DataError
 from twostage.ident import ResampleWarning, identify, prepare_log
 from twostage.ident.fit import fit_linear
+from twostage.io import csv_text
 from twostage.plant import HystereticPlant
 from twostage.sim.references import Sine, Step
 
@@ -158,27 +160,51 @@ def test_jittered_sampling_is_resampled_with_a_warning() -> None:
                      "force": np.zeros(100)})  # uniform: no warning
 
 
-def test_cli_identify_writes_a_config_every_command_accepts(tmp_path: Path) -> None:
-    def run(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "twostage.cli", *args],
-                              capture_output=True, text=True, timeout=600, cwd=tmp_path)
-
-    assert run("simulate", "--scenario", "step", "--controller", "open-loop", "--duration",
-               "0.3", "--csv", "step.csv").returncode == 0
-    assert run("simulate", "--scenario", "sine", "--freq", "1", "--controller", "open-loop",
-               "--duration", "2", "--csv", "sine.csv").returncode == 0
-    proc = run("identify", "--step", "step.csv", "--sine", "sine.csv", "--out", "rig.toml",
-               "--report", "rep")
-    assert proc.returncode == 0, proc.stderr
-    rig = ts.load_toml(tmp_path / "rig.toml")
+def test_cli_identify_writes_a_config_every_command_accepts(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--scenario", "step", "--controller", "open-loop", "--duration",
+                 "0.3", "--csv", "step.csv"]) == 0
+    assert main(["simulate", "--scenario", "sine", "--freq", "1", "--controller", "open-loop",
+                 "--duration", "2", "--csv", "sine.csv"]) == 0
+    # --out DIR: the config and the report in one folder
+    assert main(["identify", "--step", "step.csv", "--sine", "sine.csv", "--out", "idn"]) == 0
+    rig = ts.load_toml(tmp_path / "idn" / "rig.toml")
     assert rig.piezo.wn == pytest.approx(1113.0, rel=0.02)
+    assert (tmp_path / "idn" / "identify.html").stat().st_size > 1000
+    assert (tmp_path / "idn" / "figures" / "step_fit.png").stat().st_size > 1000
+    # the earlier form: --out names the config file, --report the folder (the step alone:
+    # only where the files go is checked here)
+    assert main(["identify", "--step", "step.csv", "--out", "rig.toml", "--report",
+                 "rep"]) == 0
+    assert isinstance(ts.load_toml(tmp_path / "rig.toml"), ts.RigParams)
     assert (tmp_path / "rep" / "identify.html").stat().st_size > 1000
-    assert (tmp_path / "rep" / "figures" / "step_fit.png").stat().st_size > 1000
-    sim = run("simulate", "--config", "rig.toml", "--scenario", "sine", "--freq", "10")
-    assert sim.returncode == 0, sim.stderr
-    rep = run("reproduce", "--config", "rig.toml", "--out", "report")
-    assert rep.returncode == 0, rep.stderr
+    capsys.readouterr()
+    cfg = str(tmp_path / "idn" / "rig.toml")
+    assert main(["simulate", "--config", cfg, "--scenario", "sine", "--freq", "10"]) == 0
+    assert main(["export-c", "--config", cfg, "--out", "c"]) == 0
+    capsys.readouterr()
+    assert main(["params", "--config", cfg]) == 0
+    assert ts.loads_toml(capsys.readouterr().out) == rig
+    assert main(["reproduce", "--config", cfg, "--out", "report"]) == 0
     assert (tmp_path / "report" / "report.html").exists()
-    bad = run("identify", "--step", "missing.csv", "--out", "x.toml")
-    assert bad.returncode == 2 and bad.stderr.count("\n") == 1
-    assert "missing.csv" in bad.stderr and "cannot read" in bad.stderr
+    capsys.readouterr()
+    assert main(["identify", "--step", "missing.csv", "--out", "x.toml"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing.csv" in err and "cannot read" in err
+
+
+def test_cli_identify_smoke(tmp_path: Path) -> None:
+    """The one real subprocess run of ``identify``."""
+    log = tmp_path / "step.csv"
+    res = ts.simulate(ts.RigParams(), ts.OpenLoop.from_rig(ts.RigParams()),
+                      ts.references.Step(initial=1250.0, final=3500.0, t_step=0.05),
+                      duration=0.3)
+    log.write_text(csv_text(res.columns()))
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "identify", "--step", str(log),
+                           "--out", str(tmp_path / "idn")], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert isinstance(ts.load_toml(tmp_path / "idn" / "rig.toml"), ts.RigParams)
+    assert (tmp_path / "idn" / "identify.html").stat().st_size > 1000

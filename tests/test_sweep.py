@@ -152,10 +152,9 @@ kind = "sine"
 freq = 5.0
 duration = 0.2
 """)
-    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "sweep", str(spec), "--out",
-                           str(tmp_path / "o"), "--workers", "2"], capture_output=True,
-                          text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    from twostage.cli import main
+
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "2"]) == 0
     for name in ("results.parquet", "summary.html", "summary.json", "figures/heatmap.png",
                  "figures/histograms.png"):
         assert (tmp_path / "o" / name).stat().st_size > 100

@@ -1,14 +1,74 @@
-"""Exceptions raised by twostage.
+"""Exceptions raised by twostage, and the one range check that raises them.
 
 Every error a user can cause derives from :class:`TwostageError`, so a script
 can catch them all in one place; the CLI turns them into one-line messages.
+An error about one parameter carries it (:attr:`TwostageError.parameter`, its
+``value`` and the ``accepted`` :class:`Range`), so a front end that named the
+parameter differently -- the CLI's ``--hold-s`` for ``hold_time`` -- can say it
+in its own words without checking the value a second time.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Range:
+    """An accepted interval of numbers, with its unit, as the messages print it.
+
+    ``lo``/``hi`` None means unbounded; ``lo_open``/``hi_open`` exclude the bound;
+    ``integer`` accepts integers only.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    unit: str = ""
+    integer: bool = False
+
+    def __contains__(self, value: object) -> bool:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            return False
+        if self.integer and not isinstance(value, numbers.Integral):
+            return False
+        v = float(value)
+        if not math.isfinite(v):
+            return False
+        if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):
+            return False
+        return not (self.hi is not None and (v >= self.hi if self.hi_open else v > self.hi))
+
+    def text(self, scale: float = 1.0, unit: str | None = None) -> str:
+        """``"(0, inf) N"``; with ``scale`` the bounds in units of ``scale`` (SI per unit)."""
+        def bound(v: float | None, inf: str) -> str:
+            return inf if v is None else f"{v / scale:g}"
+
+        left = "(" if self.lo_open or self.lo is None else "["
+        right = ")" if self.hi_open or self.hi is None else "]"
+        body = f"{left}{bound(self.lo, '-inf')}, {bound(self.hi, 'inf')}{right}"
+        unit = self.unit if unit is None else unit
+        kind = "integers in " if self.integer else ""
+        return f"{kind}{body}" + (f" {unit}" if unit else "")
+
 
 class TwostageError(Exception):
-    """Base class of every error twostage raises on purpose."""
+    """Base class of every error twostage raises on purpose.
+
+    Attributes
+    ----------
+    parameter : the parameter the error is about (``"hold_time"``, ``"load.gap"``), or None
+    value : the value it was given
+    accepted : the accepted :class:`Range`, when the value was out of one
+    """
+
+    parameter: str | None = None
+    value: Any = None
+    accepted: Range | None = None
 
 
 class ParameterError(TwostageError, ValueError):
@@ -25,3 +85,17 @@ class ScenarioError(TwostageError, ValueError):
 
 class DataError(TwostageError, ValueError):
     """An input data file (e.g. a reference CSV) is malformed."""
+
+
+def check_range(name: str, value: Any, accepted: Range,
+                error: type[TwostageError] = ParameterError, *, note: str = "") -> Any:
+    """``value`` if it is a number in ``accepted``; otherwise ``error``, naming all three.
+
+    The message is ``"{name} = {value!r} is out of range: accepted {range}{note}"``;
+    the exception carries ``parameter``, ``value`` and ``accepted``.
+    """
+    if value in accepted:
+        return value
+    exc = error(f"{name} = {value!r} is out of range: accepted {accepted.text()}{note}")
+    exc.parameter, exc.value, exc.accepted = name, value, accepted
+    raise exc

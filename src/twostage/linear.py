@@ -53,6 +53,13 @@ class ForceModel:
         return cls(Ac=Ac, Bc=Bc, A=A, B=B, C=C, y_offset=rig.load.preload / 1e3, dt=dt)
 
 
+    def summary(self) -> dict[str, Any]:
+        """The model as plain numbers, units in the keys (the JSON ``model`` block)."""
+        return {"A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(),
+                "output_offset_kN": self.y_offset, "sample_time_s": self.dt,
+                "Ac": self.Ac.tolist(), "Bc": self.Bc.tolist()}
+
+
 def continuous_matrices(wn: float, zeta: float, beta: float) -> tuple[Array, Array]:
     """A_c and B_c of eq. (8).
 

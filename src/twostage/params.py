@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-from .errors import ParameterError
+from .errors import ParameterError, Range, check_range
 from .units import accepted_units, parse_quantity
 
 
@@ -39,16 +39,14 @@ def _spec(
     return field(default=default, metadata=meta)
 
 
+def _range(meta: Mapping[str, Any]) -> Range:
+    return Range(meta["lo"], meta["hi"], meta["lo_open"], meta["hi_open"], meta["unit"])
+
+
 def _range_text(meta: Mapping[str, Any]) -> str:
     if meta["choices"] is not None:
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
-    lo, hi = meta["lo"], meta["hi"]
-    left = "(" if meta["lo_open"] else "["
-    right = ")" if meta["hi_open"] else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    unit = f" {meta['unit']}" if meta["unit"] else ""
-    return f"{left}{lo_s}, {hi_s}{right}{unit}"
+    return _range(meta).text()
 
 
 class _Section:
@@ -85,11 +83,7 @@ def _check_value(section: str, f: dataclasses.Field[Any], value: Any) -> None:
         raise ParameterError(f"{key} = {value!r}: expected a number in {_range_text(meta)}")
     if not math.isfinite(value):
         raise ParameterError(f"{key} = {value!r}: expected a finite number in {_range_text(meta)}")
-    lo, hi = meta["lo"], meta["hi"]
-    below = lo is not None and (value <= lo if meta["lo_open"] else value < lo)
-    above = hi is not None and (value >= hi if meta["hi_open"] else value > hi)
-    if below or above:
-        raise ParameterError(f"{key} = {value!r} is out of range: accepted {_range_text(meta)}")
+    check_range(key, value, _range(meta))
 
 
 @dataclass(frozen=True, kw_only=True)

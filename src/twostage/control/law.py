@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, Range, check_range
 from ..linear import Array, ForceModel, augment, prediction_matrices
 from ..params import RigParams
 
@@ -174,10 +174,9 @@ MPCDesign = ControlLaw
 
 
 def _check_slew_rate(slew_rate: float | None) -> None:
-    if slew_rate is not None and not (isinstance(slew_rate, (int, float))
-                                      and math.isfinite(slew_rate) and slew_rate > 0):
-        raise ParameterError(f"slew_rate = {slew_rate!r} is out of range: accepted (0, inf) "
-                             "V/s or None")
+    if slew_rate is not None:
+        check_range("slew_rate", slew_rate, Range(0.0, None, lo_open=True, unit="V/s"),
+                    note=" or None")
 
 
 def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_max: float,
@@ -192,10 +191,8 @@ def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_m
     u_min, u_max : saturation limits [V], u_min < u_max
     slew_rate : bound on |dU| / dt for the constrained variant [V/s], or None
     """
-    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
-        raise ParameterError(f"horizon = {horizon!r}: expected an integer >= 1")
-    if not (isinstance(lam, (int, float)) and math.isfinite(lam) and lam > 0):
-        raise ParameterError(f"lam = {lam!r} is out of range: accepted (0, inf)")
+    check_range("horizon", horizon, Range(1, None, integer=True))
+    check_range("lam", lam, Range(0.0, None, lo_open=True))
     if not u_min < u_max:
         raise ParameterError(f"u_min = {u_min!r} must be below u_max = {u_max!r}")
     _check_slew_rate(slew_rate)

@@ -1,11 +1,11 @@
 """Every controller on the same rig, scenarios and seeds: the comparison of ``twostage compare``.
 
-Controllers (:data:`CONTROLLERS`; the paper's MPC at lambda = 0.0005 is the
-reference row): open loop, the tuned PID, the paper's MPC, the constrained MPC
-(QP, voltage and slew bounds) with the paper's estimate, with a Kalman filter,
-with the disturbance extrapolated, with inverse Prandtl-Ishlinskii feedforward
-(identified from open-loop data of the rig), MPSMC, and the paper's and the
-constrained MPC without reference preview.
+Controllers (:data:`COMPARED`, names of :mod:`twostage.control.catalog`; the paper's
+MPC at the paper's lambda is the reference row): open loop, the tuned PID, the
+paper's MPC, the constrained MPC (QP, voltage and slew bounds) with the paper's
+estimate, with a Kalman filter, with the disturbance extrapolated, with inverse
+Prandtl-Ishlinskii feedforward (identified from open-loop data of the rig), MPSMC,
+and the paper's and the constrained MPC without reference preview.
 
 Scenarios (:data:`SCENARIOS`): the 1.25 -> 3.5 kN step, sines 2-4 kN at 1, 10,
 25 and 50 Hz, and a 2 <-> 4 kN square wave at 5 Hz, each with the load cell's
@@ -14,27 +14,53 @@ the same seed. Metrics: the standard ones (:mod:`twostage.sim.metrics`), the
 peak |dU/dt| of the command, constraint violations (commands outside the rails
 or moving faster than the slew limit, per sample) and the controller's time
 per step (median and 99th percentile, timed in the loop).
+
+:func:`run_comparison_runs` also runs the tuner on :data:`TUNE_SPEC` and judges the
+comparison against :data:`RATIO_TARGET`; it returns a :class:`ComparisonRuns` that
+:mod:`twostage.report` renders without computing anything.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..control import MPC, OpenLoop
-from ..control.compensation import Compensated, PIModel, identification_run, identify_pi
-from ..control.mpsmc import MPSMC
-from ..control.pid import PID
-from ..control.predictive import PredictiveMPC
+from ..control.catalog import entry, make_controller
+from ..control.compensation import PIModel, identification_run, identify_pi
+from ..errors import ParameterError
 from ..params import RigParams
 from ..sim import SimResult, simulate
 from ..sim.references import Reference, Sine, Square, Step
+from .paper import BEST_LAM
+from .tuning import TuneResult, step_response, tune_lambda
 
-REFERENCE = "paper MPC"  #: the reference row
-FAST_LAM = 3e-5  #: lambda of the constrained MPCs (docs/controllers.md: scan)
+#: The compared controllers (catalog names), in the table's order.
+COMPARED = ("open-loop", "pid", "mpc", "mpc-no-preview", "constrained-mpc",
+            "constrained-mpc-kalman", "constrained-mpc-extrapolated", "mpc-inverse-pi",
+            "constrained-mpc-no-preview", "mpsmc")
+#: lambda of the rows that run the paper's own MPC: the paper's choice.
+PAPER_ROWS_LAM = {"mpc": BEST_LAM, "mpc-no-preview": BEST_LAM}
+REFERENCE = entry("mpc").label  #: the reference row: the paper's MPC
+#: The headline cell: the scenario and noise condition the verdict is taken at.
+HEADLINE = ("sine10", "noise")
+#: The target of the comparison: the best controller's headline RMS error at least this
+#: many times lower than the paper's MPC's (the controllers issue).
+RATIO_TARGET = 3.0
+#: The tuner example of the report: the paper's requirement, tightened.
+TUNE_SPEC = {"settling_time": 0.03, "overshoot_pct": 2.0}
+#: The controllers drawn in the report's 10 Hz time-series figure.
+SHOWN = ("mpc", "pid", "constrained-mpc-extrapolated", "mpsmc", "mpc-inverse-pi")
+#: Columns of the comparison table: (metric key, heading, digits).
+COLUMNS = (("rms_error_pct", "RMS error [%]", 3), ("max_error_kN", "max error [kN]", 3),
+           ("settling_time_s", "settling [s]", 3), ("overshoot_pct", "overshoot [%]", 3),
+           ("hysteresis_width_pct", "loop width [%]", 3),
+           ("peak_du_dt_V_per_s", "peak dU/dt [V/s]", 3),
+           ("constraint_violations", "violations", 3),
+           ("step_time_median_us", "step median [us]", 3),
+           ("step_time_p99_us", "step p99 [us]", 3))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,6 +87,7 @@ SCENARIOS: tuple[Scenario, ...] = (
     Scenario(key="square5", label="square 5 Hz", reference=Square(low=2000.0, high=4000.0,
                                                                   freq=5.0), duration=1.0),
 )
+SCENARIO_KEYS = tuple(sc.key for sc in SCENARIOS)
 NOISE = (("noise", None), ("no noise", 0.0))  #: (label, load-cell noise override [N])
 
 
@@ -70,27 +97,15 @@ def _pi_model(rig: RigParams) -> PIModel:
                        force_per_volt=rig.force_per_volt)
 
 
-def controllers(rig: RigParams) -> dict[str, Callable[[RigParams], Any]]:
-    """Name -> factory(rig) of every compared controller (the PI model identified once)."""
-    model = _pi_model(rig)
-    lam = FAST_LAM
-    return {
-        "open loop": lambda r: OpenLoop.from_rig(r),
-        "PID": lambda r: PID.from_rig(r),
-        REFERENCE: lambda r: MPC.from_rig(r, lam=5e-4),
-        "paper MPC without preview": lambda r: PredictiveMPC.from_rig(
-            r, lam=5e-4, constrained=False, slew=False, preview="hold"),
-        "constrained MPC": lambda r: PredictiveMPC.from_rig(r, lam=lam),
-        "constrained MPC + Kalman": lambda r: PredictiveMPC.from_rig(r, lam=lam,
-                                                                     estimator="kalman"),
-        "constrained MPC + d extrapolation": lambda r: PredictiveMPC.from_rig(r, lam=lam,
-                                                                              d_order=1),
-        "MPC + inverse PI": lambda r: Compensated.from_rig(
-            r, PredictiveMPC.from_rig(r, lam=lam, constrained=False, slew=False), model),
-        "constrained MPC without preview": lambda r: PredictiveMPC.from_rig(
-            r, lam=lam, preview="extrapolate"),
-        "MPSMC": lambda r: MPSMC.from_rig(r),
-    }
+def controllers(rig: RigParams, names: Sequence[str] = COMPARED
+                ) -> dict[str, Callable[[RigParams], Any]]:
+    """Row label -> factory(rig) of the compared controllers (a PI model identified once)."""
+    model = _pi_model(rig) if "mpc-inverse-pi" in names else None
+
+    def factory(name: str) -> Callable[[RigParams], Any]:
+        return lambda r: make_controller(name, r, lam=PAPER_ROWS_LAM.get(name), pi_model=model)
+
+    return {entry(name).label: factory(name) for name in names}
 
 
 def command_metrics(res: SimResult, rig: RigParams) -> dict[str, float]:
@@ -107,21 +122,22 @@ def command_metrics(res: SimResult, rig: RigParams) -> dict[str, float]:
             "constraint_violations": rails + rate}
 
 
-def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None
+def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None, *,
+                   names: Sequence[str] = COMPARED, scenarios: Sequence[str] = SCENARIO_KEYS
                    ) -> tuple[list[dict[str, Any]], dict[str, SimResult]]:
     """Every controller x scenario x noise condition: (table rows, kept results).
 
-    Kept results: the noisy 10 Hz runs of every controller (for the plots).
+    Kept results: the noise-free 10 Hz runs of every controller (for the plots).
     """
     rows: list[dict[str, Any]] = []
     kept: dict[str, SimResult] = {}
-    factories = controllers(rig)
-    for name, make in factories.items():
+    chosen = [sc for sc in SCENARIOS if sc.key in scenarios]
+    for name, make in controllers(rig, names).items():
         if progress is not None:
             progress(name)
         for noise_label, noise in NOISE:
             r = rig if noise is None else rig.replace_dotted({"sensor.noise_std": noise})
-            for sc in SCENARIOS:
+            for sc in chosen:
                 res = simulate(r, make(r), sc.reference, duration=sc.duration, name=name,
                                time_steps=True)
                 m = res.metrics()
@@ -137,10 +153,118 @@ def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None
     return rows, kept
 
 
-def best_at(rows: list[dict[str, Any]], scenario: str = "sine10",
-            noise: str = "noise") -> tuple[str, float, float]:
+def best_at(rows: list[dict[str, Any]], scenario: str = HEADLINE[0],
+            noise: str = HEADLINE[1]) -> tuple[str, float, float]:
     """(best controller, its RMS error %, the reference row's) for one scenario."""
     sel = [r for r in rows if r["scenario"] == scenario and r["noise"] == noise]
     ref = next(r["rms_error_pct"] for r in sel if r["controller"] == REFERENCE)
     best = min(sel, key=lambda r: r["rms_error_pct"])
     return best["controller"], best["rms_error_pct"], ref
+
+
+@dataclass(frozen=True, kw_only=True)
+class Verdict:
+    """The comparison against :data:`RATIO_TARGET` at :data:`HEADLINE`."""
+
+    best: str  #: the best controller's label
+    best_rms_pct: float  #: its RMS error [%]
+    reference_rms_pct: float  #: the paper's MPC's [%]
+    ratio: float  #: reference / best
+    violations: int  #: constraint violations of the constrained MPCs over every run
+    agrees: bool  #: ratio >= RATIO_TARGET and no violation
+
+
+@dataclass(frozen=True, kw_only=True)
+class TuneCheck:
+    """The tuner on :data:`TUNE_SPEC`, and its answer simulated again."""
+
+    spec: dict[str, float]
+    result: TuneResult
+    settling_time_s: float | None
+    overshoot_pct: float | None
+    meets: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComparisonRuns:
+    """The comparison's results, with everything the report states about them.
+
+    Attributes
+    ----------
+    rig : the rig every controller met (and was designed for)
+    rows : one dict per controller x scenario x noise condition
+    kept : the noise-free 10 Hz run of each controller, by label
+    labels : the controllers' labels, in the table's order
+    shown : the labels of :data:`SHOWN` that were run, for the time-series figure
+    scenarios : the scenarios run
+    reference_lam : lambda of the paper's MPC's rows
+    verdict : the headline comparison, or None when the reference or the headline
+        scenario was not run
+    tune : the tuner example, or None when not run
+    """
+
+    rig: RigParams
+    rows: list[dict[str, Any]]
+    kept: dict[str, SimResult]
+    labels: tuple[str, ...]
+    shown: tuple[str, ...]
+    scenarios: tuple[Scenario, ...]
+    reference_lam: float
+    verdict: Verdict | None
+    tune: TuneCheck | None
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON block of the comparison (``compare.json``, ``metrics.json``)."""
+        out: dict[str, Any] = {"rows": self.rows}
+        if self.verdict is not None:
+            v = self.verdict
+            out.update({"best_10hz": {"controller": v.best, "rms_error_pct": v.best_rms_pct,
+                                      "reference_rms_error_pct": v.reference_rms_pct,
+                                      "ratio": v.ratio},
+                        "constrained_violations": v.violations, "agrees": v.agrees})
+        if self.tune is not None:
+            t = self.tune
+            out["tune"] = {"spec": t.spec, "feasible": t.result.feasible, "lam": t.result.lam,
+                           "horizon": t.result.horizon, "settling_time_s": t.settling_time_s,
+                           "overshoot_pct": t.overshoot_pct, "meets": t.meets,
+                           "summary": t.result.summary()}
+        return out
+
+
+def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None = None, *,
+                        names: Sequence[str] = COMPARED,
+                        scenarios: Sequence[str] = SCENARIO_KEYS,
+                        tune: bool = True) -> ComparisonRuns:
+    """The comparison of ``names`` on ``scenarios``, its verdict, and (``tune``) the tuner."""
+    for name in names:
+        entry(name)  # a clear error for an unknown name
+    for key in scenarios:
+        if key not in SCENARIO_KEYS:
+            raise ParameterError(f"scenario = {key!r}: accepted " + ", ".join(SCENARIO_KEYS))
+    rows, kept = run_comparison(rig, progress, names=names, scenarios=scenarios)
+    labels = tuple(entry(name).label for name in names)
+    verdict = None
+    if REFERENCE in labels and HEADLINE[0] in scenarios:
+        best, best_rms, ref_rms = best_at(rows)
+        ratio = ref_rms / best_rms if best_rms > 0 else float("inf")
+        violations = sum(r["constraint_violations"] for r in rows
+                         if r["controller"].startswith("constrained MPC"))
+        verdict = Verdict(best=best, best_rms_pct=best_rms, reference_rms_pct=ref_rms,
+                          ratio=ratio, violations=violations,
+                          agrees=ratio >= RATIO_TARGET and violations == 0)
+    check = None
+    if tune:
+        if progress is not None:
+            progress(f"tuner: settling <= {1e3 * TUNE_SPEC['settling_time']:g} ms, overshoot "
+                     f"<= {TUNE_SPEC['overshoot_pct']:g} %")
+        result = tune_lambda(rig, settling_time=TUNE_SPEC["settling_time"],
+                             overshoot_pct=TUNE_SPEC["overshoot_pct"])
+        t_ts, t_os = step_response(rig, result.kind, result.lam, result.horizon)
+        meets = result.feasible and t_ts is not None and \
+            t_ts <= TUNE_SPEC["settling_time"] and (t_os or 0.0) <= TUNE_SPEC["overshoot_pct"]
+        check = TuneCheck(spec=dict(TUNE_SPEC), result=result, settling_time_s=t_ts,
+                          overshoot_pct=t_os, meets=meets)
+    shown = tuple(entry(n).label for n in SHOWN if n in names)
+    return ComparisonRuns(rig=rig, rows=rows, kept=kept, labels=labels, shown=shown,
+                          scenarios=tuple(sc for sc in SCENARIOS if sc.key in scenarios),
+                          reference_lam=BEST_LAM, verdict=verdict, tune=check)

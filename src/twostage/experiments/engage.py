@@ -8,17 +8,25 @@
 - :func:`fault_runs` -- every fault the supervisor detects, each driven to its
   safe state.
 
-Nothing here writes files or plots (see :mod:`twostage.report`).
+Nothing here writes files or plots; :func:`run_engagements` returns an
+:class:`EngagementRuns` that :mod:`twostage.report` renders as it is.
 """
 
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from ..params import RigParams
-from ..sim.engage import INJECTIONS, EngagementResult, inject, simulate_engagement
+from ..sim.engage import (
+    INJECTIONS,
+    EngagementResult,
+    inject,
+    simulate_engagement,
+    with_contact_stiffness,
+)
 
 TARGET = 4000.0  #: the clamp force of the engagement experiments [N] ("4 kN" for a clutch)
 GAPS = (2.0e-3, 2.5e-3, 3.0e-3)  #: true gaps of the grid [m] (the paper's 2-3 mm)
@@ -45,9 +53,7 @@ def grid_runs(rig: RigParams) -> list[dict[str, Any]]:
     """One engagement per (true gap, stiffness scale): its metrics, with the grid point."""
     rows = []
     for gap, scale in itertools.product(GAPS, STIFFNESS):
-        true = rig.replace_dotted({"load.gap": gap,
-                                   "load.contact_k1": rig.load.contact_k1 * scale,
-                                   "load.contact_k3": rig.load.contact_k3 * scale})
+        true = with_contact_stiffness(rig.replace_dotted({"load.gap": gap}), scale)
         res = simulate_engagement(rig, TARGET, plant_rig=true, hold_time=0.1, release=True)
         rows.append({"gap_mm": gap * 1e3, "stiffness_scale": scale, **res.metrics()})
     return rows
@@ -101,3 +107,81 @@ def describe_case(name: str) -> str:
     if injection is None:
         return f"target {target / 1e3:g} kN, above what the stack adds to the preload"
     return INJECTIONS[injection]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FaultCase:
+    """One fault case, simulated: what it injects and what the supervisor made of it."""
+
+    name: str  #: the fault it should end in (one of the supervisor's FAULTS)
+    description: str  #: what is simulated
+    result: EngagementResult
+    fault: str | None  #: the fault detected
+    fault_time_s: float | None
+    message: str | None
+    safe_state: bool  #: motor off, stack at rest at the end
+    ok: bool  #: the expected fault, in the safe state
+
+
+@dataclass(frozen=True, kw_only=True)
+class EngagementRuns:
+    """The two-stage experiments, simulated, with the bounds they are judged by.
+
+    Attributes
+    ----------
+    rig : the nominal rig (the supervisor's)
+    target : the clamp force of the experiments [N]
+    gaps, stiffness : the grid's true gaps [m] and contact-stiffness scales
+    preload_tol : the preload tolerance, a fraction of its target
+    delay_max : the bound on the contact-detection delay [s]
+    timeline : the full engagement on the default rig
+    grid : one row of metrics per grid point
+    grid_check : the grid against the bounds
+    faults : every fault case, by name
+    report_fault : the case drawn in the report
+    """
+
+    rig: RigParams
+    target: float
+    gaps: tuple[float, ...]
+    stiffness: tuple[float, ...]
+    preload_tol: float
+    delay_max: float
+    timeline: EngagementResult
+    grid: list[dict[str, Any]]
+    grid_check: GridCheck
+    faults: dict[str, FaultCase]
+    report_fault: str
+
+    def summary(self) -> dict[str, Any]:
+        """The ``engagement`` block of ``metrics.json``."""
+        return {
+            "timeline": {**self.timeline.metrics(), "transitions": self.timeline.transition_log()},
+            "grid": self.grid,
+            "grid_check": {"agrees": self.grid_check.ok, "check": self.grid_check.text},
+            "faults": {name: {"fault": c.fault, "fault_time_s": c.fault_time_s,
+                              "message": c.message, "safe_state": c.safe_state}
+                       for name, c in self.faults.items()},
+        }
+
+
+def run_engagements(rig: RigParams, progress: Callable[[str], None] | None = None
+                    ) -> EngagementRuns:
+    """Simulate the timeline, the gap x stiffness grid and the fault cases, and judge them."""
+    say = progress or (lambda text: None)
+    say(f"engagement timeline ({TARGET / 1e3:g} kN, hold, release)")
+    timeline = timeline_run(rig)
+    say(f"gap x stiffness grid ({len(GAPS) * len(STIFFNESS)} engagements)")
+    grid = grid_runs(rig)
+    say(f"fault cases ({len(FAULT_CASES)})")
+    faults = {}
+    for name, res in fault_runs(rig).items():
+        m, safe = res.metrics(), res.safe_state()
+        faults[name] = FaultCase(name=name, description=describe_case(name), result=res,
+                                 fault=m["fault"], fault_time_s=m["fault_time_s"],
+                                 message=m["fault_message"], safe_state=safe,
+                                 ok=m["fault"] == name and safe)
+    return EngagementRuns(rig=rig, target=TARGET, gaps=GAPS, stiffness=STIFFNESS,
+                          preload_tol=PRELOAD_TOL, delay_max=DELAY_MAX, timeline=timeline,
+                          grid=grid, grid_check=check_grid(grid), faults=faults,
+                          report_fault=REPORT_FAULT)

@@ -16,11 +16,24 @@ from dataclasses import dataclass
 from ..control import MPC, OpenLoop
 from ..params import RigParams
 from ..sim import SimResult, simulate
-from ..sim.metrics import overshoot_pct, settling_time
+from ..sim.metrics import METRIC_NAMES, overshoot_pct, settling_time
 from ..sim.references import Reference, Sine, Square, Step
 
 LAMBDAS = (0.00025, 0.0005, 0.001)  #: the paper's lambda values (Fig. 10-15)
 BEST_LAM = 0.0005  #: the paper's choice
+__all__ = ["BEST_LAM", "FIGURES", "LAMBDAS", "METRIC_NAMES", "Claim", "Figure", "PaperRuns", "Run",
+           "extra_metrics", "paper_runs", "response_step_metrics", "run_all", "run_one",
+           "run_paper"]
+#: "Overshoot is present" means an overshoot above this [%] (Fig. 10's claim).
+OVERSHOOT_PRESENT_PCT = 2.0
+#: The paper's requirement: settling in less than this for a step [s].
+SETTLING_REQUIRED_S = 0.2
+#: "Offset-free": a steady-state error within this [kN].
+OFFSET_FREE_KN = 0.01
+#: The paper's open-loop hysteresis estimate, "approximately 10-15%" [%].
+HYSTERESIS_RANGE_PCT = (10.0, 15.0)
+#: Fig. 8 "follows a second order system with overshoot": an overshoot above this [%].
+FIG8_OVERSHOOT_PCT = 1.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,6 +111,8 @@ def run_all(rig: RigParams, progress: Callable[[int, int, Run], None] | None = N
 
 
 Metrics = dict[str, dict[str, float | None]]
+#: A figure's check: (metrics of every run, the rig) -> (agrees, what was compared).
+Check = Callable[[Metrics, RigParams], tuple[bool, str]]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -110,7 +125,7 @@ class Figure:
     runs: tuple[str, ...]
     claim: str
     metrics: tuple[str, ...]
-    check: Callable[[Metrics], tuple[bool, str]] | None = None
+    check: Check | None = None
     t_max: float | None = None
     zoom: tuple[float, float] | None = None  # a second panel over this time window [s]
 
@@ -143,36 +158,38 @@ def extra_metrics(key: str, res: SimResult) -> dict[str, float | None]:
     return response_step_metrics(res) if key.startswith("fig08_") else {}
 
 
-def _check_fig8(m: Metrics) -> tuple[bool, str]:
+def _check_fig8(m: Metrics, rig: RigParams) -> tuple[bool, str]:
     over = m["fig08_openloop_square"]["response_overshoot_pct"] or 0.0
     over_ideal = m["fig08_openloop_square_ideal_amp"]["response_overshoot_pct"] or 0.0
-    # Closed form for the ideal step of a second-order system with Table 1's zeta:
-    ideal = 100.0 * math.exp(-math.pi * 0.75 / math.sqrt(1.0 - 0.75**2))
-    ok = over > 1.0
+    # Closed form for the ideal step of a second-order system with the rig's zeta:
+    zeta = rig.piezo.zeta
+    ideal = 100.0 * math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1 else 0.0
+    ok = over > FIG8_OVERSHOOT_PCT
     return ok, (f"open-loop overshoot {over:.2f} % of the force step on the rig; "
-                f"{over_ideal:.2f} % with an ideal amplifier (Table 1's zeta = 0.75 alone: "
+                f"{over_ideal:.2f} % with an ideal amplifier (zeta = {zeta:g} alone: "
                 f"{ideal:.2f} %): the amplifier's slew limit turns the step into a ramp and "
                 "hides the overshoot")
 
 
-def _check_step(m: Metrics) -> tuple[bool, str]:
+def _check_step(m: Metrics, rig: RigParams) -> tuple[bool, str]:
     ts = [m[k]["rise_time_s"] for k in _lam_keys("step")]
     os_ = [m[k]["overshoot_pct"] or 0.0 for k in _lam_keys("step")]
     best = m[f"step_lam{BEST_LAM:g}"]
     faster = all(a is not None and b is not None and a <= b for a, b in zip(ts, ts[1:]))
-    settle = best["settling_time_s"] is not None and best["settling_time_s"] < 0.2
-    offset_free = abs(best["steady_state_error_kN"] or 0.0) < 0.01
-    overshoot_low_lam = os_[0] > 2.0 and os_[1] <= 2.0
+    settle = best["settling_time_s"] is not None and best["settling_time_s"] < SETTLING_REQUIRED_S
+    offset_free = abs(best["steady_state_error_kN"] or 0.0) < OFFSET_FREE_KN
+    overshoot_low_lam = os_[0] > OVERSHOOT_PRESENT_PCT and os_[1] <= OVERSHOOT_PRESENT_PCT
     ok = faster and settle and offset_free and overshoot_low_lam
     text = (f"response (10-90 % rise) faster as lambda decreases: {'yes' if faster else 'no'}; "
-            f"overshoot > 2 % only at lambda = 0.00025: {'yes' if overshoot_low_lam else 'no'}; "
-            f"lambda = 0.0005 settles under 0.2 s: {'yes' if settle else 'no'}, "
-            f"offset-free (|e_ss| < 0.01 kN): {'yes' if offset_free else 'no'}")
+            f"overshoot > {OVERSHOOT_PRESENT_PCT:g} % only at lambda = {LAMBDAS[0]:g}: "
+            f"{'yes' if overshoot_low_lam else 'no'}; lambda = {BEST_LAM:g} settles under "
+            f"{SETTLING_REQUIRED_S:g} s: {'yes' if settle else 'no'}, offset-free "
+            f"(|e_ss| < {OFFSET_FREE_KN:g} kN): {'yes' if offset_free else 'no'}")
     return ok, text
 
 
-def _check_sine(freq: float) -> Callable[[Metrics], tuple[bool, str]]:
-    def check(m: Metrics) -> tuple[bool, str]:
+def _check_sine(freq: float) -> Check:
+    def check(m: Metrics, rig: RigParams) -> tuple[bool, str]:
         rms = [m[k]["rms_error_pct"] or 0.0 for k in _lam_keys(f"sine{freq:g}hz")]
         better = all(a <= b for a, b in zip(rms, rms[1:]))
         text = f"steady-state RMS error falls as lambda decreases: {'yes' if better else 'no'}"
@@ -190,13 +207,14 @@ def _check_sine(freq: float) -> Callable[[Metrics], tuple[bool, str]]:
     return check
 
 
-def _check_hysteresis(m: Metrics) -> tuple[bool, str]:
+def _check_hysteresis(m: Metrics, rig: RigParams) -> tuple[bool, str]:
     w = m["fig09_openloop_sine_1hz"]["hysteresis_width_pct"] or 0.0
-    ok = 10.0 <= w <= 15.0
-    return ok, f"open-loop loop width {w:.1f} % (paper: about 10-15 %)"
+    lo, hi = HYSTERESIS_RANGE_PCT
+    ok = lo <= w <= hi
+    return ok, f"open-loop loop width {w:.1f} % (paper: about {lo:g}-{hi:g} %)"
 
 
-def _check_closed_loop(m: Metrics) -> tuple[bool, str]:
+def _check_closed_loop(m: Metrics, rig: RigParams) -> tuple[bool, str]:
     closed = m[f"sine1hz_lam{BEST_LAM:g}"]["hysteresis_width_pct"] or 0.0
     opened = m["fig09_openloop_sine_1hz"]["hysteresis_width_pct"] or 0.0
     ok = closed < opened
@@ -254,3 +272,51 @@ FIGURES: tuple[Figure, ...] = (
                  "10 Hz, lambda = 0.0005 (shown with the 1 Hz loop)",
            metrics=("hysteresis_width_pct", "rms_error_pct"), check=_check_closed_loop),
 )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Claim:
+    """A paper claim, and where the simulation stands on it."""
+
+    figure: str
+    claim: str
+    agrees: bool | None  #: None: not checkable from the simulation
+    check: str  #: what was compared, with the numbers
+
+
+@dataclass(frozen=True, kw_only=True)
+class PaperRuns:
+    """The paper's experiments (Fig. 8-16), simulated and judged.
+
+    Attributes
+    ----------
+    rig : the rig the runs were made on
+    runs : the run definitions, in order
+    results : every run's result, by key
+    metrics : every run's metrics (the standard ones and the figure's own), by key
+    claims : one per figure of :data:`FIGURES`, in order
+    """
+
+    rig: RigParams
+    runs: tuple[Run, ...]
+    results: dict[str, SimResult]
+    metrics: dict[str, dict[str, float | None]]
+    claims: tuple[Claim, ...]
+
+    @property
+    def labels(self) -> dict[str, str]:
+        """Run key -> its label in tables and legends."""
+        return {run.key: run.label for run in self.runs}
+
+
+def run_paper(rig: RigParams, progress: Callable[[int, int, Run], None] | None = None
+              ) -> PaperRuns:
+    """Simulate every run of :func:`paper_runs` and judge every figure's claim."""
+    results = run_all(rig, progress)
+    metrics = {k: {**r.metrics(), **extra_metrics(k, r)} for k, r in results.items()}
+    claims = []
+    for fig in FIGURES:
+        ok, text = fig.check(metrics, rig) if fig.check else (None, "")
+        claims.append(Claim(figure=fig.number, claim=fig.claim, agrees=ok, check=text))
+    return PaperRuns(rig=rig, runs=tuple(paper_runs(rig)), results=results, metrics=metrics,
+                     claims=tuple(claims))

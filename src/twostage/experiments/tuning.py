@@ -21,12 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, Range, check_range
 from ..params import RigParams
 from ..sim import simulate
 from ..sim.references import Step
 
 KINDS = ("paper", "constrained")
+#: The catalog's controller of each kind (:mod:`twostage.control.catalog`).
+KIND_CONTROLLERS = {"paper": "mpc", "constrained": "constrained-mpc"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,13 +76,9 @@ def _pct(v: float | None) -> str:
 
 
 def _controller(rig: RigParams, kind: str, lam: float, horizon: int) -> Any:
-    if kind == "paper":
-        from ..control import MPC
+    from ..control.catalog import make_controller
 
-        return MPC.from_rig(rig, lam=lam, horizon=horizon)
-    from ..control.predictive import PredictiveMPC
-
-    return PredictiveMPC.from_rig(rig, lam=lam, horizon=horizon)
+    return make_controller(KIND_CONTROLLERS[kind], rig, lam=lam, horizon=horizon)
 
 
 def step_response(rig: RigParams, kind: str, lam: float, horizon: int,
@@ -106,12 +104,10 @@ def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
     grid : lambda values per horizon on [1e-7, 1e-1], log-spaced
     refine : bisection steps on the boundary
     """
-    if not (math.isfinite(settling_time) and settling_time > 0):
-        raise ParameterError(f"settling_time = {settling_time!r} is out of range: accepted "
-                             "(0, inf) s")
-    if not (math.isfinite(overshoot_pct) and overshoot_pct >= 0):
-        raise ParameterError(f"overshoot_pct = {overshoot_pct!r} is out of range: accepted "
-                             "[0, inf) %")
+    check_range("settling_time", settling_time, Range(0.0, None, lo_open=True, unit="s"))
+    check_range("overshoot_pct", overshoot_pct, Range(0.0, None, unit="%"))
+    for horizon in horizons:
+        check_range("horizon", horizon, Range(1, None, integer=True))
     if kind not in KINDS:
         raise ParameterError(f"kind = {kind!r}: accepted " + ", ".join(KINDS))
     spec: dict[str, Any] = {"settling_time_s": settling_time, "overshoot_pct": overshoot_pct,

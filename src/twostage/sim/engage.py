@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 from ..control.monitors import Phase
 from ..control.supervisor import PHASES, Fault, Supervisor, Transition
-from ..errors import ScenarioError
+from ..errors import Range, ScenarioError, check_range
 from ..linear import Array
 from ..params import RigParams
 from ..plant.actuator import TwoStagePlant
@@ -51,8 +51,7 @@ class SensorFault:
             raise ScenarioError(f"sensor = {self.sensor!r}: accepted 'current', 'force'")
         if self.phase not in PHASES:
             raise ScenarioError(f"phase = {self.phase!r}: accepted " + ", ".join(PHASES))
-        if not (math.isfinite(self.delay) and self.delay >= 0.0):
-            raise ScenarioError(f"delay = {self.delay!r} is out of range: accepted [0, inf) s")
+        check_range("delay", self.delay, Range(0.0, None, unit="s"), ScenarioError)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -205,6 +204,13 @@ INJECTIONS = {
 }
 
 
+def with_contact_stiffness(rig: RigParams, scale: float) -> RigParams:
+    """``rig`` with the contact law's stiffness (k1 and k3) scaled by ``scale`` (0, inf)."""
+    check_range("stiffness_scale", scale, Range(0.0, None, lo_open=True), ScenarioError)
+    return rig.replace_dotted({"load.contact_k1": rig.load.contact_k1 * scale,
+                               "load.contact_k3": rig.load.contact_k3 * scale})
+
+
 def inject(name: str, rig: RigParams) -> tuple[RigParams, tuple[SensorFault, ...]]:
     """The true rig and sensor faults of the injected fault ``name`` (see :data:`INJECTIONS`)."""
     if name == "pad-missing":
@@ -244,11 +250,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     """
     for name, value, lo in (("hold_time", hold_time, 0.0), ("command_time", command_time, 0.0),
                             ("tail", tail, 0.0), ("max_duration", max_duration, 0.01)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= lo):
-            raise ScenarioError(f"{name} = {value!r} is out of range: accepted [{lo:g}, inf) s")
-    if not (isinstance(target_force, (int, float)) and math.isfinite(target_force)
-            and target_force > 0):
-        raise ScenarioError(f"target_force = {target_force!r} is out of range: accepted (0, inf) N")
+        check_range(name, value, Range(lo, None, unit="s"), ScenarioError)
+    check_range("target_force", target_force, Range(0.0, None, lo_open=True, unit="N"),
+                ScenarioError)
     plant = TwoStagePlant(plant_rig or rig)
     sup = Supervisor(rig)
     dt = rig.controller.dt

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from time import perf_counter
 from typing import Protocol
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import Range, ScenarioError, check_range
 from ..params import RigParams
 from ..plant import HystereticPlant, LinearPlant, StateSensor
 from .references import Reference
@@ -76,9 +75,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     time_steps : time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
     """
     dt = rig.controller.dt
-    if not (math.isfinite(duration) and duration >= 2 * dt):
-        raise ScenarioError(
-            f"duration = {duration!r} is out of range: accepted [{2 * dt:g}, inf) s")
+    check_range("duration", duration, Range(2 * dt, None, unit="s"), ScenarioError)
     n = int(round(duration / dt))
     if plant is None:
         plant = make_plant(rig)

@@ -11,13 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import Range, ScenarioError, check_range
 from ..linear import Array
 
 
 def _positive(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise ScenarioError(f"{name} = {value!r} is out of range: accepted (0, inf)")
+    check_range(name, value, Range(0.0, None, lo_open=True), ScenarioError)
 
 
 def _finite(name: str, value: float) -> None:
@@ -60,8 +59,7 @@ class Step(_Aperiodic):
     def __post_init__(self) -> None:
         _finite("initial", self.initial)
         _finite("final", self.final)
-        if not (np.isfinite(self.t_step) and self.t_step >= 0):
-            raise ScenarioError(f"t_step = {self.t_step!r} is out of range: accepted [0, inf) s")
+        check_range("t_step", self.t_step, Range(0.0, None, unit="s"), ScenarioError)
 
     def __call__(self, t: Array) -> Array:
         return np.where(np.asarray(t) >= self.t_step - 1e-12, self.final, self.initial)

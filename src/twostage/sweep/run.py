@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError, TwostageError
+from ..errors import Range, ScenarioError, TwostageError, check_range
 from ..params import RigParams
 from .spec import Scenario, SweepSpec, scenarios
 
@@ -274,6 +274,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
     the specification's.
     ``stop_after`` (for tests) stops after that many chunks, like an interruption.
     """
+    check_range("workers", workers, Range(1, None, integer=True))
     engine = engine or spec.engine
     if engine not in ("auto", "batch", "single"):
         raise ScenarioError(f"engine = {engine!r}: accepted 'auto', 'batch', 'single'")

@@ -1,0 +1,165 @@
+"""Every controller by name: the one way commands choose one (``--controller NAME``).
+
+==============================  =============================================  ===============
+name                            controller                                     lambda default
+==============================  =============================================  ===============
+``mpc``                         the paper's MPC, eq. (9)-(23), clipped         ``controller.lam``
+``mpc-no-preview``              the same, knowing only the present reference   ``controller.lam``
+``constrained-mpc``             eq. (19) as a QP with voltage and slew bounds  :data:`FAST_LAM`
+``constrained-mpc-kalman``      the same with a Kalman disturbance estimate    :data:`FAST_LAM`
+``constrained-mpc-extrapolated`` the same, the disturbance extrapolated        :data:`FAST_LAM`
+``constrained-mpc-no-preview``  the same, the reference extrapolated           :data:`FAST_LAM`
+``mpc-inverse-pi``              inverse Prandtl-Ishlinskii feedforward around  :data:`FAST_LAM`
+                                the unconstrained MPC (identified on the rig)
+``mpsmc``                       model predictive sliding mode control          1e-5
+``pid``                         the tuned PID                                  (none)
+``open-loop``                   the static inverse of the nominal gain         (none)
+==============================  =============================================  ===============
+
+``docs/controllers.md`` describes each and how its defaults were tuned. Every
+controller is built from the rig it is given -- the nominal one -- and never sees
+the simulated truth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import ParameterError
+from ..params import RigParams
+
+#: lambda of the constrained MPCs [kN^2/V^2] (``scripts/lambda_scan.py``, docs/controllers.md).
+FAST_LAM = 3e-5
+#: lambda of MPSMC's reaching law [kN^2/V^2] (``scripts/tune_baselines.py``).
+MPSMC_LAM = 1e-5
+
+
+@dataclass(frozen=True, kw_only=True)
+class Entry:
+    """One controller of the catalog.
+
+    Attributes
+    ----------
+    name : the command-line name
+    label : the name in tables and figures
+    summary : one line for ``--help``
+    lam : its default lambda; None: the configuration's ``controller.lam``
+    uses_lam, uses_horizon : whether ``--lam`` and ``--horizon`` act on it
+    """
+
+    name: str
+    label: str
+    summary: str
+    lam: float | None
+    uses_lam: bool
+    uses_horizon: bool
+    build: Callable[[RigParams, float | None, int | None, Any], Any]
+
+
+def _pi_inner(rig: RigParams, lam: float | None, horizon: int | None, pi_model: Any) -> Any:
+    from .compensation import Compensated
+    from .predictive import PredictiveMPC
+
+    inner = PredictiveMPC.from_rig(rig, lam=lam, horizon=horizon, constrained=False, slew=False)
+    return Compensated.from_rig(rig, inner, pi_model)
+
+
+def _predictive(**options: Any) -> Callable[[RigParams, float | None, int | None, Any], Any]:
+    def build(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
+        from .predictive import PredictiveMPC
+
+        return PredictiveMPC.from_rig(rig, lam=lam, horizon=horizon, **options)
+    return build
+
+
+def _mpc(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
+    from .mpc import MPC
+
+    return MPC.from_rig(rig, lam=lam, horizon=horizon)
+
+
+def _mpsmc(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
+    from .mpsmc import MPSMC
+
+    return MPSMC.from_rig(rig, lam=MPSMC_LAM if lam is None else lam, horizon=horizon)
+
+
+def _pid(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
+    from .pid import PID
+
+    return PID.from_rig(rig)
+
+
+def _open_loop(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
+    from .openloop import OpenLoop
+
+    return OpenLoop.from_rig(rig)
+
+
+CATALOG: dict[str, Entry] = {e.name: e for e in (
+    Entry(name="mpc", label="paper MPC", summary="the paper's MPC, eq. (9)-(23), clipped",
+          lam=None, uses_lam=True, uses_horizon=True, build=_mpc),
+    Entry(name="mpc-no-preview", label="paper MPC without preview",
+          summary="the paper's MPC knowing only the present reference", lam=None,
+          uses_lam=True, uses_horizon=True,
+          build=_predictive(constrained=False, slew=False, preview="hold")),
+    Entry(name="constrained-mpc", label="constrained MPC",
+          summary="eq. (19) as a QP with the voltage and slew bounds (DAQP)", lam=FAST_LAM,
+          uses_lam=True, uses_horizon=True, build=_predictive()),
+    Entry(name="constrained-mpc-kalman", label="constrained MPC + Kalman",
+          summary="the constrained MPC with a Kalman disturbance estimate", lam=FAST_LAM,
+          uses_lam=True, uses_horizon=True, build=_predictive(estimator="kalman")),
+    Entry(name="constrained-mpc-extrapolated", label="constrained MPC + d extrapolation",
+          summary="the constrained MPC, the disturbance extrapolated linearly", lam=FAST_LAM,
+          uses_lam=True, uses_horizon=True, build=_predictive(d_order=1)),
+    Entry(name="constrained-mpc-no-preview", label="constrained MPC without preview",
+          summary="the constrained MPC, the reference extrapolated", lam=FAST_LAM,
+          uses_lam=True, uses_horizon=True, build=_predictive(preview="extrapolate")),
+    Entry(name="mpc-inverse-pi", label="MPC + inverse PI",
+          summary="inverse Prandtl-Ishlinskii feedforward (identified on the rig) around "
+                  "the MPC", lam=FAST_LAM, uses_lam=True, uses_horizon=True, build=_pi_inner),
+    Entry(name="mpsmc", label="MPSMC", summary="model predictive sliding mode control",
+          lam=MPSMC_LAM, uses_lam=True, uses_horizon=True, build=_mpsmc),
+    Entry(name="pid", label="PID", summary="the tuned PID with feedforward and anti-windup",
+          lam=None, uses_lam=False, uses_horizon=False, build=_pid),
+    Entry(name="open-loop", label="open loop",
+          summary="the static inverse of the nominal gain (no feedback)", lam=None,
+          uses_lam=False, uses_horizon=False, build=_open_loop),
+)}
+#: The command-line names, in the catalog's order.
+NAMES = tuple(CATALOG)
+
+
+def entry(name: str) -> Entry:
+    """The catalog's entry ``name``; a clear error naming the accepted names otherwise."""
+    try:
+        return CATALOG[name]
+    except KeyError:
+        raise ParameterError(f"controller = {name!r}: accepted " + ", ".join(NAMES)) from None
+
+
+def make_controller(name: str, rig: RigParams, *, lam: float | None = None,
+                    horizon: int | None = None, pi_model: Any = None) -> Any:
+    """A fresh controller ``name`` for the (nominal) ``rig``.
+
+    Parameters
+    ----------
+    name : one of :data:`NAMES`
+    rig : the rig the controller is designed for (its nominal model)
+    lam : lambda [kN^2/V^2]; None: the entry's default (:attr:`Entry.lam`, or the
+        configuration's ``controller.lam``); refused for controllers without one
+    horizon : N; None: the configuration's ``controller.horizon``; refused likewise
+    pi_model : for ``mpc-inverse-pi``, an identified
+        :class:`~twostage.control.compensation.PIModel` to reuse (identified on ``rig``
+        otherwise)
+    """
+    e = entry(name)
+    if lam is not None and not e.uses_lam:
+        raise ParameterError(f"lam = {lam!r} does not apply to controller {name!r} "
+                             "(it has no lambda)")
+    if horizon is not None and not e.uses_horizon:
+        raise ParameterError(f"horizon = {horizon!r} does not apply to controller {name!r} "
+                             "(it has no horizon)")
+    return e.build(rig, e.lam if lam is None else lam, horizon, pi_model)

@@ -1,0 +1,55 @@
+"""``twostage reproduce``: every experiment of the report, run, in one result.
+
+:func:`reproduce` runs the paper's figures (:mod:`.paper`), the two-stage
+engagement (:mod:`.engage`) and the controller comparison (:mod:`.compare`) and
+returns a :class:`Reproduction`, which :func:`twostage.report.render_report` turns
+into files without simulating anything.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ..linear import ForceModel
+from ..params import RigParams
+from .compare import ComparisonRuns, run_comparison_runs
+from .engage import EngagementRuns, run_engagements
+from .paper import PaperRuns, Run, run_paper
+
+
+@dataclass(frozen=True, kw_only=True)
+class Reproduction:
+    """Everything the report shows.
+
+    Attributes
+    ----------
+    rig : the rig of every run (and the nominal model of every controller)
+    model : the nominal discrete model, as plain numbers (:meth:`ForceModel.summary`)
+    paper : the paper's figures (Fig. 8-16)
+    engagement : the two-stage experiments, or None when not run
+    comparison : the controller comparison, or None when not run
+    """
+
+    rig: RigParams
+    model: dict[str, Any]
+    paper: PaperRuns
+    engagement: EngagementRuns | None
+    comparison: ComparisonRuns | None
+
+
+def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
+              engagement: bool = True, comparison: bool = True) -> Reproduction:
+    """Run the report's experiments on ``rig``; ``progress`` receives one line per step."""
+    say = progress or (lambda text: None)
+
+    def paper_progress(i: int, n: int, run: Run) -> None:
+        say(f"[{i + 1:2d}/{n}] {run.key} ({run.duration:g} s simulated)")
+
+    paper = run_paper(rig, paper_progress)
+    engage = run_engagements(rig, lambda text: say(f"[engage] {text}")) if engagement else None
+    compared = run_comparison_runs(rig, lambda text: say(f"[compare] {text}")) \
+        if comparison else None
+    return Reproduction(rig=rig, model=ForceModel.from_rig(rig).summary(), paper=paper,
+                        engagement=engage, comparison=compared)

@@ -1,0 +1,83 @@
+"""The HTML reports, rendered from results that the experiments computed.
+
+Nothing here simulates: :func:`render_report` turns a
+:class:`~twostage.experiments.reproduce.Reproduction` into the files of
+``twostage reproduce`` (``report.html``, ``metrics.json``, ``figures/*.png``,
+``runs/*.csv``) as ``{relative path: bytes}``; :func:`render_comparison` and
+:func:`render_identification` do the same for ``twostage compare`` and
+``twostage identify --report``. The caller writes the files (atomically, through
+:mod:`twostage.io`). Every number in the text comes from the data rendered.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .. import __version__
+from ..io import json_text
+from ..params import to_dict
+from . import comparison, engagement, paper
+from ._html import esc, page
+from .comparison import render_comparison
+from .identification import render_identification
+
+if TYPE_CHECKING:
+    from ..experiments.reproduce import Reproduction
+
+__all__ = ["render_comparison", "render_identification", "render_report"]
+
+
+def render_report(rep: Reproduction) -> dict[str, bytes]:
+    """Every file of the ``twostage reproduce`` report (``report.html`` among them)."""
+    rig = rep.rig
+    body, files = paper.figures(rep.paper)
+    summary = {"twostage_version": __version__, **paper.summary(rep.paper), "model": rep.model,
+               "rig": to_dict(rig)}
+    extra, links = "", ""
+    if rep.engagement is not None:
+        html, more, summary["engagement"] = engagement.section(rep.engagement)
+        files.update(more)
+        extra += html
+        links += ("<p>The whole engagement (stroke phase, supervisor, faults) is in "
+                  "<a href='#engage'>the second part</a>.</p>")
+    if rep.comparison is not None:
+        html, more, summary["comparison"] = comparison.section(rep.comparison)
+        files.update(more)
+        extra += html
+        links += ("<p>Every controller beyond the paper, compared on the same rig: "
+                  "<a href='#compare'>the third part</a>.</p>")
+    files["metrics.json"] = json_text(summary).encode("utf-8")
+    checked = [c for c in rep.paper.claims if c.agrees is not None]
+    agree = sum(1 for c in checked if c.agrees)
+    rig_rows = "".join(
+        f"<tr><td class='l'>{esc(name)}</td><td>{esc(value)}</td></tr>"
+        for name, value in (
+            ("wn, zeta, beta", f"{rig.piezo.wn:g} rad/s, {rig.piezo.zeta:g}, "
+                               f"{rig.piezo.beta:g} m/(V s^2)"),
+            ("sample time, horizon", f"{rig.controller.dt:g} s, N = {rig.controller.horizon}"),
+            ("voltage range", f"[{rig.piezo.u_min:g}, {rig.piezo.u_max:g}] V"),
+            ("preload", f"{rig.load.preload / 1e3:g} kN"),
+            ("force per volt", f"{rig.force_per_volt:.4g} N/V ({rig.load.output_map} map)"),
+            ("hysteresis", rig.hysteresis.model),
+            ("amplifier slew limit", f"{rig.slew_rate:.3g} V/s"
+                                     + ("" if rig.amplifier.enabled else " (off)")),
+            ("load-cell noise", f"{rig.sensor.noise_std:g} N RMS, seed "
+                                f"{rig.simulation.seed}"),
+        ))
+    files["report.html"] = page("twostage: reproduction of the paper's force phase", (
+        "<h1>Force phase of the two-stage actuator: the paper's MPC on the simulated rig</h1>"
+        f"{links}<p>twostage {__version__}. Every figure below is a simulation of the rig "
+        "described in <code>docs/parameters.md</code>; beside each is the paper's claim and, "
+        "where it can be checked, whether the simulation agrees "
+        f"({agree} of {len(checked)} checked claims agree). The CSV of every run is in "
+        "<code>runs/</code>, every metric in <code>metrics.json</code>.</p>"
+        f"<h2>Rig</h2><table>{rig_rows}</table>"
+        "<h2>The paper's claims</h2><table><tr><th class='l'>figure</th>"
+        "<th class='l'>verdict</th><th class='l'>what was compared</th></tr>"
+        f"{paper.claims_table(rep.paper)}</table>{body}"
+        f"<h2>All runs</h2>{paper.all_runs_table(rep.paper)}"
+        "<p>Controllers: <code>*_lamX</code> runs use the paper's MPC with lambda = X and "
+        f"N = {rig.controller.horizon}; <code>fig08</code>/<code>fig09</code> are open loop "
+        "(static inverse of the nominal gain); <code>*_linear</code> runs use the exact "
+        "linear plant.</p>" + extra))
+    return files

@@ -1,0 +1,80 @@
+"""The report's first part: the paper's figures (Fig. 8-16), each beside its claim."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from .. import plotting
+from ..experiments.paper import FIGURES, METRIC_NAMES, Figure
+from ..io import csv_text
+from ._html import esc, fmt, img, verdict
+
+if TYPE_CHECKING:
+    from ..experiments.paper import PaperRuns
+
+
+def _figure_png(fig: Figure, runs: PaperRuns) -> bytes:
+    labels = runs.labels
+    shown = {labels.get(k, k): runs.results[k] for k in fig.runs}
+    title = f"Fig. {fig.number}: {fig.title}"
+    if fig.kind == "loop":
+        mpl_fig = plotting.loops(shown, title=title)
+    else:
+        mpl_fig = plotting.time_series(shown, signal=fig.kind, title=title,
+                                       reference=fig.kind == "force", t_max=fig.t_max,
+                                       zoom=fig.zoom)
+    return plotting.to_png(mpl_fig)
+
+
+def figures(runs: PaperRuns) -> tuple[str, dict[str, bytes]]:
+    """One block per figure (image, claim, verdict, metrics) and the files (PNGs, CSVs)."""
+    files: dict[str, bytes] = {}
+    labels, metrics = runs.labels, runs.metrics
+    body = []
+    for fig, claim in zip(FIGURES, runs.claims):
+        png = _figure_png(fig, runs)
+        files[f"figures/fig{int(fig.number):02d}.png"] = png
+        rows = "".join(
+            f"<tr><td class='l'>{esc(labels.get(k, k))}</td>"
+            + "".join(f"<td>{fmt(metrics[k][m])}</td>" for m in fig.metrics) + "</tr>"
+            for k in fig.runs)
+        head = "".join(f"<th>{m}</th>" for m in fig.metrics)
+        judged = "" if claim.agrees is None else verdict(claim.agrees, claim.check)
+        body.append(
+            f"<div class='fig'><h2>Fig. {fig.number}: {esc(fig.title)}</h2>"
+            f"{img(png, f'Fig. {fig.number}')}"
+            f"<p class='claim'><b>Paper:</b> {esc(fig.claim)}</p>{judged}"
+            f"<table><tr><th class='l'>run</th>{head}</tr>{rows}</table></div>")
+    for key, res in runs.results.items():
+        files[f"runs/{key}.csv"] = csv_text(res.columns()).encode("utf-8")
+    return "".join(body), files
+
+
+def claims_table(runs: PaperRuns) -> str:
+    """The summary table of every checkable claim."""
+    return "".join(
+        f"<tr><td class='l'>Fig. {c.figure}</td><td class='l {'ok' if c.agrees else 'no'}'>"
+        f"{'agrees' if c.agrees else 'differs'}</td><td class='l'>{esc(c.check)}</td></tr>"
+        for c in runs.claims if c.agrees is not None)
+
+
+def all_runs_table(runs: PaperRuns) -> str:
+    """Every run's standard metrics, one row each."""
+    head = "".join(f"<th>{m}</th>" for m in METRIC_NAMES)
+    rows = "".join(
+        f"<tr><td class='l'>{k}</td>"
+        + "".join(f"<td>{fmt(runs.metrics[k][n])}</td>" for n in METRIC_NAMES) + "</tr>"
+        for k in runs.results)
+    return (f"<div class='scroll'><table class='small'><tr><th class='l'>run</th>{head}</tr>"
+            f"{rows}</table></div>")
+
+
+def summary(runs: PaperRuns) -> dict[str, Any]:
+    """The ``runs`` and ``claims`` blocks of ``metrics.json``."""
+    return {
+        "runs": {k: {"controller": r.controller, "reference": r.ref.kind,
+                     "duration_s": r.info.get("duration_s"), "metrics": runs.metrics[k]}
+                 for k, r in runs.results.items()},
+        "claims": [{"figure": c.figure, "claim": c.claim, "agrees": c.agrees, "check": c.check}
+                   for c in runs.claims],
+    }
