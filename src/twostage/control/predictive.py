@@ -192,7 +192,7 @@ class PredictiveMPC:
         self._d = (d0, d1)
         u = self._u
         z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0])).tolist()
-        du = z[0] / self._du_scale
+        du = float(z[0]) / self._du_scale
         if self.constrained:
             if max(z) > 1.0 or min(z) < -1.0:  # a constraint is active: solve the QP
                 du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
@@ -242,4 +242,5 @@ class PredictiveMPC:
         """The unconstrained optimum of all N moves (eq. 21), without touching the memory."""
         v = np.array([float(ri) for ri in r_preview]
                      + [float(x_meas[0]), float(x_meas[1]), u_prev, d[0], d[1], 0.0, 0.0, 1.0])
-        return (self._M @ v)[:self.horizon] / self._du_scale
+        moves: Array = (self._M @ v)[:self.horizon] / self._du_scale
+        return moves

@@ -26,8 +26,10 @@ def _relax(z0: float, w: Array, alpha: float, c: float) -> Array:
     """Solution of dz/dw = alpha - c z from z0 after distance w (c >= 0)."""
     if c > 0.0:
         z_inf = alpha / c
-        return z_inf + (z0 - z_inf) * np.exp(-c * w)
-    return z0 + alpha * w
+        relaxed: Array = z_inf + (z0 - z_inf) * np.exp(-c * w)
+        return relaxed
+    ramp: Array = z0 + alpha * w
+    return ramp
 
 
 def branch_up(z0: float, w: Array, alpha: float, b: float, g: float) -> Array:

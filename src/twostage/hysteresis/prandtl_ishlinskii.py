@@ -48,4 +48,5 @@ class PrandtlIshlinskii(Hysteresis):
             y = np.minimum(self.plays[None, :], v[:, None] + self.thresholds[None, :])
         self.v = float(v[-1])
         self.plays = y[-1].copy()
-        return self.gain * (y @ self.weights)
+        out: Array = self.gain * (y @ self.weights)
+        return out

@@ -89,7 +89,8 @@ def unit_response(t: Array, u: Array, wn: float, zeta: float, *, fine: int = 1) 
     # u - u_0 from rest, which starts at 0, so the filter's zero initial state is exact.
     u0 = float(u[0])
     y = u0 / (wn * wn) + scipy.signal.lfilter(num[0], den, u - u0)
-    return y[::fine]
+    out: Array = y[::fine]
+    return out
 
 
 def fit_quality(y: Array, y_fit: Array) -> tuple[float, float]:
@@ -286,7 +287,7 @@ def fit_hysteresis(logs: Sequence[TestLog], linear: LinearFit, *, model: str, u_
     # With displacement in every log (and beta from displacement), it enters the fit too,
     # weighed as in the linear fit.
     use_x = linear.displacement_weight > 0 and all(lg.displacement is not None for lg in logs)
-    xs = np.concatenate([lg.displacement for lg in logs]) if use_x else np.zeros(0)  # type: ignore[misc]
+    xs = np.concatenate([lg.displacement for lg in logs]) if use_x else np.zeros(0)
     w = linear.displacement_weight
 
     def responses(p: Sequence[float] | Array) -> Array:

@@ -89,7 +89,8 @@ class Sine(_Periodic):
         _positive("freq", self.freq)
 
     def __call__(self, t: Array) -> Array:
-        return self.mean - self.amplitude * np.cos(2 * np.pi * self.freq * np.asarray(t))
+        out: Array = self.mean - self.amplitude * np.cos(2 * np.pi * self.freq * np.asarray(t))
+        return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,7 +134,9 @@ class Ramp(_Aperiodic):
                 f"ramp times t0 = {self.t0!r}, t1 = {self.t1!r}: need 0 <= t0 < t1 [s]")
 
     def __call__(self, t: Array) -> Array:
-        return np.interp(np.asarray(t, dtype=float), [self.t0, self.t1], [self.start, self.end])
+        out: Array = np.interp(np.asarray(t, dtype=float), [self.t0, self.t1],
+                               [self.start, self.end])
+        return out
 
     @property
     def amplitude(self) -> float:
@@ -164,7 +167,8 @@ class Tabulated(_Aperiodic):
             raise ScenarioError(f"{self.source}: time must increase strictly (row {bad + 1})")
 
     def __call__(self, t: Array) -> Array:
-        return np.interp(np.asarray(t, dtype=float), self.times, self.values)
+        out: Array = np.interp(np.asarray(t, dtype=float), self.times, self.values)
+        return out
 
     @property
     def amplitude(self) -> float:
