@@ -322,3 +322,16 @@ def test_sweep_workers_are_checked_by_the_library(tmp_path: Path,
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
     err = capsys.readouterr().err
     assert "--workers = 0 is out of range: accepted integers in [1, inf)" in err
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_outputs_are_created_with_the_users_umask(tmp_path: Path, umask: int) -> None:
+    """Every file a command writes has the mode a new file gets under the umask (0o666
+    masked), not the temporary writer's 0600."""
+    old = os.umask(umask)
+    try:
+        assert main(["simulate", "--duration", "0.02", "--out", str(tmp_path / "run")]) == 0
+    finally:
+        os.umask(old)
+    for f in (tmp_path / "run").iterdir():
+        assert f.stat().st_mode & 0o777 == 0o666 & ~umask, f

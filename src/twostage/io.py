@@ -12,7 +12,7 @@ import io as _io
 import json
 import math
 import os
-import tempfile
+import secrets
 from pathlib import Path
 from typing import Any
 
@@ -22,12 +22,28 @@ from .errors import DataError, ScenarioError, TwostageError
 from .sim.references import Tabulated
 
 
+def _create_temporary(folder: Path, name: str) -> tuple[int, str]:
+    """A new, exclusively created ``.name.XXXX.part`` in ``folder``, opened for writing.
+
+    Created with mode 0o666 so that the user's umask applies, as for any new file
+    (``tempfile.mkstemp`` would make every output 0600).
+    """
+    for _ in range(100):
+        tmp = folder / f".{name}.{secrets.token_hex(4)}.part"
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), str(tmp)
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name for {name!r} in {str(folder)!r}")
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temp file + fsync + rename)."""
+    """Write ``data`` to ``path`` atomically (temp file + fsync + rename); the file is
+    created with the permissions the user's umask gives new files."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+        fd, tmp = _create_temporary(path.parent, path.name)
     except OSError as exc:
         raise TwostageError(f"cannot write {str(path)!r}: {exc.strerror}") from None
     try:
