@@ -1,0 +1,27 @@
+"""The package as installed: one version, a light import."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from importlib import metadata
+
+import twostage as ts
+
+
+def test_the_version_has_one_source() -> None:
+    """pyproject.toml reads it from twostage/_version.py: the installed metadata agrees."""
+    assert metadata.version("twostage") == ts.__version__
+
+
+def test_import_twostage_loads_neither_scipy_signal_nor_linalg_nor_matplotlib() -> None:
+    """What made ``import twostage`` take 0.7 s: scipy.signal (for one ZOH), scipy.linalg
+    and matplotlib are imported where they are used, never at import (benchmarks/
+    bench_import.py measures the time)."""
+    code = ("import sys, twostage\n"
+            "heavy = [m for m in ('scipy.signal', 'scipy.linalg', 'scipy.optimize', "
+            "'matplotlib', 'daqp') if m in sys.modules]\n"
+            "print(','.join(heavy))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "", proc.stdout + proc.stderr
