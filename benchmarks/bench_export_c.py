@@ -68,13 +68,14 @@ int main(int argc, char **argv)
 """
 
 
-def inputs_csv(folder: Path, controller: object, runs: list[tuple[object, float]]) -> Path:
+def inputs_csv(folder: Path, controller: object, runs: list[tuple[object, float]],
+               rig: ts.RigParams | None = None) -> Path:
     """The (x_meas, r_preview [kN]) of closed-loop runs of ``controller``, as a CSV."""
-    rig = ts.RigParams()
+    rig = rig or ts.RigParams()
     rows: list[str] = []
 
     class Record:
-        horizon, disturbance = 10, None
+        horizon, disturbance = rig.controller.horizon, None
 
         def reset(self) -> None:
             controller.reset()  # type: ignore[attr-defined]
@@ -139,6 +140,23 @@ def main() -> None:
             py = python_ns(make(), path)
             print(f"  {name:34s} {ns:8.1f} ns per step over {n} inputs   "
                   f"(Python {py / 1e3:6.2f} us, {py / ns:5.0f}x)")
+        print("constrained MPC on the saturated step at longer horizons (the QP on most "
+              "samples; its dense active set costs O(N^3) per iteration):")
+        for horizon, reps in ((10, 50), (40, 5), (100, 1)):
+            hrig = rig.replace_dotted({"controller.horizon": horizon})
+            folder = Path(tmp) / f"horizon{horizon}"
+            folder.mkdir()
+            for fname, text in export_c(hrig, constrained=True, lam=3e-5).items():
+                (folder / fname).write_text(text)
+            (folder / "bench.c").write_text(DRIVER)
+            exe = compile_c([folder / "bench.c", folder / "twostage_mpc.c"], folder / "bench",
+                            flags=("-Wno-unused-result",))
+            path = inputs_csv(folder, PredictiveMPC.from_rig(hrig, lam=3e-5), saturated, hrig)
+            out = subprocess.run([str(exe), str(path), str(reps)], capture_output=True,
+                                 text=True, check=True).stdout.split()
+            py = python_ns(PredictiveMPC.from_rig(hrig, lam=3e-5), path)
+            print(f"  N = {horizon:3d}: {float(out[0]) / 1e3:9.1f} us per step over {out[1]} "
+                  f"inputs   (Python, DAQP: {py / 1e3:7.1f} us)")
 
 
 if __name__ == "__main__":
