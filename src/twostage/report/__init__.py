@@ -11,7 +11,8 @@ Nothing here simulates: :func:`render_report` turns a
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from .. import __version__
 from ..io import json_text
@@ -34,18 +35,19 @@ def render_report(rep: Reproduction) -> dict[str, bytes]:
     summary = {"twostage_version": __version__, **paper.summary(rep.paper), "model": rep.model,
                "rig": to_dict(rig)}
     extra, links = "", ""
-    if rep.engagement is not None:
-        html, more, summary["engagement"] = engagement.section(rep.engagement)
-        files.update(more)
-        extra += html
-        links += ("<p>The whole engagement (stroke phase, supervisor, faults) is in "
-                  "<a href='#engage'>the second part</a>.</p>")
-    if rep.comparison is not None:
-        html, more, summary["comparison"] = comparison.section(rep.comparison)
-        files.update(more)
-        extra += html
-        links += ("<p>Every controller beyond the paper, compared on the same rig: "
-                  "<a href='#compare'>the third part</a>.</p>")
+    parts: tuple[tuple[str, Any, Callable[[Any], Any], str], ...] = (
+        ("engagement", rep.engagement, engagement.section,
+         "The whole engagement (stroke phase, supervisor, faults) is in <a href='#engage'>the "
+         "second part</a>."),
+        ("comparison", rep.comparison, comparison.section,
+         "Every controller beyond the paper, compared on the same rig: <a href='#compare'>the "
+         "third part</a>."))
+    for key, runs, section, link in parts:
+        if runs is not None:
+            html, more, summary[key] = section(runs)
+            files.update(more)
+            extra += html
+            links += f"<p>{link}</p>"
     files["metrics.json"] = json_text(summary).encode("utf-8")
     checked = [c for c in rep.paper.claims if c.agrees is not None]
     agree = sum(1 for c in checked if c.agrees)
