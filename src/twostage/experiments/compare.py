@@ -127,7 +127,8 @@ def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None
                    ) -> tuple[list[dict[str, Any]], dict[str, SimResult]]:
     """Every controller x scenario x noise condition: (table rows, kept results).
 
-    Kept results: the noise-free 10 Hz runs of every controller (for the plots).
+    Kept results: every controller's run in the :data:`HEADLINE` cell (the 10 Hz sine with
+    the load cell's noise), for the plots.
     """
     rows: list[dict[str, Any]] = []
     kept: dict[str, SimResult] = {}
@@ -148,7 +149,7 @@ def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None
                     "step_time_median_us": float(np.median(times) * 1e6),
                     "step_time_p99_us": float(np.percentile(times, 99) * 1e6),
                 })
-                if sc.key == "sine10" and noise is None:
+                if (sc.key, noise_label) == HEADLINE:
                     kept[name] = res
     return rows, kept
 
@@ -193,7 +194,7 @@ class ComparisonRuns:
     ----------
     rig : the rig every controller met (and was designed for)
     rows : one dict per controller x scenario x noise condition
-    kept : the noise-free 10 Hz run of each controller, by label
+    kept : each controller's run in the :data:`HEADLINE` cell, by label
     labels : the controllers' labels, in the table's order
     shown : the labels of :data:`SHOWN` that were run, for the time-series figure
     scenarios : the scenarios run

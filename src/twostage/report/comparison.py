@@ -30,21 +30,21 @@ def section(runs: ComparisonRuns) -> tuple[str, dict[str, bytes], dict[str, Any]
                   f"limit, seed {seed})"))
         key = "figures/compare_rms_" + noise.replace(" ", "_") + ".png"
         files[key] = pngs[noise] = png
+    headline = next((sc.label for sc in runs.scenarios if sc.key == HEADLINE[0]), HEADLINE[0])
     shown = {label: runs.kept[label] for label in runs.shown if label in runs.kept}
     ts_html = ""
     if shown:
         ts_png = plotting.to_png(plotting.time_series(
-            shown, signal="force", title="10 Hz sine: the paper's MPC against the others",
-            t_max=0.4, zoom=(0.3, 0.4)))
+            shown, signal="force", title=f"{headline}, with {HEADLINE[1]}: the paper's MPC "
+                                         "against the others", t_max=0.4, zoom=(0.3, 0.4)))
         files["figures/compare_sine10.png"] = ts_png
-        ts_html = f"<div class='fig'>{img(ts_png, '10 Hz sine')}</div>"
+        ts_html = f"<div class='fig'>{img(ts_png, headline)}</div>"
     csv_cols: dict[str, Any] = {}
     for k in ["controller", "scenario", "noise"] + [k for k, _, _ in COLUMNS]:
         text = k in ("controller", "scenario", "noise")
         csv_cols[k] = np.array([r[k] if text else (np.nan if r[k] is None else r[k])
                                 for r in runs.rows], dtype=object if text else float)
     files["compare.csv"] = csv_text(csv_cols).encode("utf-8")
-    headline = next((sc.label for sc in runs.scenarios if sc.key == HEADLINE[0]), HEADLINE[0])
     verdict_html = ""
     if runs.verdict is not None:
         v = runs.verdict
