@@ -250,22 +250,17 @@ def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -
     """Write ``--csv``, ``--json``, ``--plot`` and, with ``--out DIR``, all three there."""
     from .io import csv_text, json_text
 
-    csv, js = csv_text(result.columns()), json_text(payload)
-    targets: list[tuple[str | None, Callable[[], bytes | str]]] = [
-        (args.csv, lambda: csv), (args.json, lambda: js)]
-    if args.plot:
+    files: dict[str, bytes | str] = {"run.csv": csv_text(result.columns()),
+                                     "run.json": json_text(payload)}
+    if args.plot or args.out:
         from .plotting import to_png
 
-        png = to_png(result.plot())
-        targets.append((args.plot, lambda: png))
-    for path, data in targets:
+        files["run.png"] = to_png(result.plot())
+    for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "run.png")):
         if path:
-            write_files(Path(path).parent, {Path(path).name: data()})
+            write_files(Path(path).parent, {Path(path).name: files[name]})
     if args.out:
-        from .plotting import to_png
-
-        write_files(args.out, {"run.csv": csv, "run.json": js, "run.png": to_png(result.plot())},
-                    last="run.json")
+        write_files(args.out, files, last="run.json")
 
 
 def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
