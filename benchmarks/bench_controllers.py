@@ -23,11 +23,11 @@ from typing import Any
 import numpy as np
 
 import twostage as ts
+from twostage.control.catalog import FAST_LAM
 from twostage.control.compensation import Compensated
 from twostage.control.mpsmc import MPSMC
 from twostage.control.pid import PID
 from twostage.control.predictive import PredictiveMPC
-from twostage.experiments.compare import FAST_LAM
 from twostage.sim.references import Sine, Step
 
 

@@ -25,3 +25,19 @@ def test_import_twostage_loads_neither_scipy_signal_nor_linalg_nor_matplotlib() 
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 0 and proc.stdout.strip() == "", proc.stdout + proc.stderr
+
+
+def test_every_benchmark_and_script_imports() -> None:
+    """Benchmarks and calibration scripts are not run by the tests (they time things or
+    take minutes), but each must at least import against the current package: a renamed
+    function would otherwise go unnoticed until someone runs them."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    for path in sorted([*root.glob("benchmarks/*.py"), *root.glob("scripts/*.py")]):
+        spec = importlib.util.spec_from_file_location(f"_check_{path.stem}", path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)  # module level only: main() is behind __name__
+        assert callable(getattr(module, "main", None)), path.name
