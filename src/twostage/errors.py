@@ -32,11 +32,14 @@ class Range:
     integer: bool = False
 
     def __contains__(self, value: object) -> bool:
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        kind = type(value)
+        if kind is not float and kind is not int:  # the common cases first: ABCs are slow
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                return False
+            kind = int if isinstance(value, numbers.Integral) else float
+        if self.integer and kind is not int:
             return False
-        if self.integer and not isinstance(value, numbers.Integral):
-            return False
-        v = float(value)
+        v = float(value)  # type: ignore[arg-type]
         if not math.isfinite(v):
             return False
         if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):

@@ -35,18 +35,15 @@ def _spec(
 ) -> Any:
     """A dataclass field with its unit, accepted range and one-line doc."""
     meta = {"unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
-            "doc": doc, "choices": choices}
+            "doc": doc, "choices": choices,
+            "range": Range(lo, hi, lo_open, hi_open, unit)}  # built once: checked often
     return field(default=default, metadata=meta)
-
-
-def _range(meta: Mapping[str, Any]) -> Range:
-    return Range(meta["lo"], meta["hi"], meta["lo_open"], meta["hi_open"], meta["unit"])
 
 
 def _range_text(meta: Mapping[str, Any]) -> str:
     if meta["choices"] is not None:
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
-    return _range(meta).text()
+    return str(meta["range"].text())
 
 
 class _Section:
@@ -83,7 +80,7 @@ def _check_value(section: str, f: dataclasses.Field[Any], value: Any) -> None:
         raise ParameterError(f"{key} = {value!r}: expected a number in {_range_text(meta)}")
     if not math.isfinite(value):
         raise ParameterError(f"{key} = {value!r}: expected a finite number in {_range_text(meta)}")
-    check_range(key, value, _range(meta))
+    check_range(key, value, meta["range"])
 
 
 @dataclass(frozen=True, kw_only=True)
