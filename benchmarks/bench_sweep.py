@@ -38,6 +38,9 @@ def main() -> None:
         })
 
     print("one-second scenarios (10 Hz sine, paper's MPC, hysteretic rig), this machine")
+    for engine in ("single", "batch"):  # warm-up: first-use imports (scipy, pyarrow) untimed
+        with tempfile.TemporaryDirectory() as tmp:
+            run_sweep(spec(4), Path(tmp) / "out", progress=False, engine=engine)
     base = None
     for label, n, backend, workers, engine in (
             ("single-run engine, 1 process", args.single, "local", 1, "single"),
