@@ -1,0 +1,50 @@
+"""The ``twostage`` command: parse, build the configuration, call the library, save.
+
+The package: :mod:`.common` (the configuration loader, the writer, errors in the options'
+terms), :mod:`.simulate`, :mod:`.commands` (the other commands) and :mod:`.parser`.
+
+Thin by design: one place loads the configuration (:func:`load_rig`), one loop writes
+the files (:func:`write_files`), and values are checked by the library alone -- an
+error about a parameter that an option set is told in the option's terms
+(``--hold-s = nan ...`` for the library's ``hold_time``), from the library's own
+range (:attr:`twostage.errors.TwostageError.accepted`). Options that do not apply
+to the chosen scenario or controller are refused.
+
+The scheme, the same in every command: ``--config FILE.toml``; ``--out DIR``, a folder
+of results; ``--controller NAME`` (names of :mod:`twostage.control.catalog`); units as
+suffixes (``--duration-s``, ``--freq-hz``, ``--hold-s``, ``--gap-mm``, ``--target-force-kN``).
+Every option name an earlier release documented is still accepted (``--duration``,
+``--freq``, ``--t-step``, ``tune --kind``, ``export-c --constrained``,
+``identify --out rig.toml``).
+
+Errors a user can cause (bad parameters, files, scenarios) end the command with a
+one-line message and exit status 2, never a traceback; a fault of a simulated
+engagement exits with 3.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import TwostageError
+from .common import in_option_terms, load_rig, write_files
+from .parser import build_parser
+from .simulate import FAULT_EXIT
+
+__all__ = ["FAULT_EXIT", "build_parser", "load_rig", "main", "write_files"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``twostage`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    args.argv = argv
+    try:
+        return int(args.func(args))
+    except TwostageError as exc:
+        print(f"twostage: error: {in_option_terms(exc, args, argv)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("twostage: interrupted", file=sys.stderr)
+        return 130

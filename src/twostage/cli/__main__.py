@@ -1,0 +1,7 @@
+"""``python -m twostage.cli``: the ``twostage`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

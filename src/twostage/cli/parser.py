@@ -1,0 +1,158 @@
+"""The argument parser of ``twostage`` and its subcommands: one scheme of option names."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Sequence
+
+from .. import __version__
+from ..control.catalog import CATALOG, NAMES
+from ..sim.engage import INJECTIONS
+from .commands import (
+    EXPORT_CONTROLLERS,
+    TUNE_CONTROLLERS,
+    cmd_compare,
+    cmd_export_c,
+    cmd_identify,
+    cmd_params,
+    cmd_reproduce,
+    cmd_sweep,
+    cmd_tune,
+)
+from .simulate import ENGAGE_OPTIONS, SCENARIO_OPTIONS, SCENARIOS, cmd_simulate
+
+
+def _config_option(p: argparse.ArgumentParser, text: str = "rig parameters (see "
+                                                          "'twostage params')") -> None:
+    p.add_argument("--config", metavar="FILE.toml", help=text)
+
+
+def _out_option(p: argparse.ArgumentParser, default: str | None, what: str) -> None:
+    p.add_argument("--out", default=default, required=default is None, metavar="DIR",
+                   help=f"folder for {what}" + (f" (default ./{default})" if default else ""))
+
+
+def _controller_help(names: Sequence[str]) -> str:
+    return "; ".join(f"{n}: {CATALOG[n].summary}" for n in names)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``twostage`` command and its subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="twostage", description="Control of two-stage (DC motor + piezo) actuators.")
+    parser.add_argument("--version", action="version", version=f"twostage {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("params", help="print the full parameter set as TOML")
+    _config_option(p)
+    p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("simulate", help="simulate one closed-loop (or open-loop) run")
+    _config_option(p)
+    p.add_argument("--scenario", choices=SCENARIOS, default="step")
+    p.add_argument("--controller", choices=NAMES, metavar="NAME",
+                   help="the controller (default mpc): " + _controller_help(NAMES))
+    p.add_argument("--lam", type=float, help="lambda of eq. (19) [kN^2/V^2] (default: "
+                                             "config's controller.lam for mpc, the tuned value "
+                                             "for the others)")
+    p.add_argument("--horizon", type=int, help="horizon N (default: config)")
+    p.add_argument("--hysteresis", choices=("bouc-wen", "prandtl-ishlinskii", "none"))
+    p.add_argument("--plant", choices=("hysteretic", "linear"))
+    p.add_argument("--duration-s", "--duration", dest="duration", type=float, metavar="S",
+                   help="simulated time [s] (engage: the longest it may run, default 5)")
+    p.add_argument("--seed", type=int, help="load-cell noise seed (default: config)")
+    p.add_argument("--no-amplifier-limit", action="store_true",
+                   help="ideal amplifier (no slew-rate limit)")
+    p.add_argument("--noise-N", type=float, dest="noise_N", metavar="N",
+                   help="load-cell noise standard deviation [N]")
+    for flags, dest, _, scenarios, text in SCENARIO_OPTIONS:
+        p.add_argument(*flags, type=float, dest=dest, help=f"{text}; --scenario "
+                                                           f"{'/'.join(scenarios)}")
+    p.add_argument("--reference", metavar="FILE.csv",
+                   help="reference for --scenario csv (columns t_s, reference_kN)")
+    g = p.add_argument_group("engage scenario (the whole two-stage engagement)")
+    for flags, dest, _, text in ENGAGE_OPTIONS:
+        g.add_argument(*flags, type=float, dest=dest, metavar="X", help=text)
+    g.add_argument("--release", action="store_const", const=True, default=None,
+                   help="release after the hold and back off to the home gap")
+    g.add_argument("--inject", choices=tuple(INJECTIONS),
+                   help="simulate a fault: " + "; ".join(
+                       f"{k}: {v}" for k, v in INJECTIONS.items()).replace("%", "%%"))
+    p.add_argument("--csv", metavar="OUT.csv", help="write the time series")
+    p.add_argument("--json", metavar="OUT.json", help="write metrics and the model")
+    p.add_argument("--plot", metavar="OUT.png", help="write a plot of the run")
+    p.add_argument("--out", metavar="DIR", help="write run.csv, run.json and run.png there")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("compare", help="the controllers on the same scenarios: table, plots")
+    _config_option(p)
+    _out_option(p, "twostage-compare", "compare.html, compare.csv, compare.json, figures")
+    p.add_argument("--controller", nargs="+", choices=NAMES, metavar="NAME",
+                   help="the controllers to compare (default: all of " + ", ".join(NAMES) + ")")
+    from ..experiments.compare import SCENARIO_KEYS
+
+    p.add_argument("--scenario", nargs="+", choices=SCENARIO_KEYS, metavar="KEY",
+                   help="the scenarios (default: all of " + ", ".join(SCENARIO_KEYS) + ")")
+    p.add_argument("--no-tune", action="store_true", help="skip the tuner example")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("tune", help="find lambda (and the horizon) for a settling time and "
+                                    "overshoot")
+    _config_option(p)
+    p.add_argument("--settling-ms", type=float, required=True, metavar="MS",
+                   help="longest 2 %% settling time of the step preload -> 3.5 kN [ms]")
+    p.add_argument("--overshoot-pct", type=float, required=True, metavar="PCT",
+                   help="largest overshoot [%%]")
+    p.add_argument("--horizons", type=int, nargs="+", metavar="N",
+                   help="horizons to try (default 5 10 20)")
+    p.add_argument("--controller", choices=tuple(TUNE_CONTROLLERS), metavar="NAME",
+                   help="mpc (the paper's, clipped; default) or constrained-mpc (the QP)")
+    p.add_argument("--kind", choices=("paper", "constrained"),
+                   help="the same as --controller mpc / constrained-mpc (earlier name)")
+    p.add_argument("--json", metavar="OUT.json", help="write the answer and every candidate")
+    p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("sweep", help="run a parameter sweep or Monte Carlo study (resumable)")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep specification")
+    _out_option(p, None, "the results (resumed if it holds finished parts)")
+    p.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1),
+                   help="local processes, or Dask workers (default: the CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
+    p.add_argument("--dask", action="store_true", help="a Dask local cluster of --workers")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("export-c", help="write the MPC as a dependency-free C99 module")
+    _config_option(p)
+    p.add_argument("--lam", type=float, help="lambda of eq. (19) [kN^2/V^2] (default: config)")
+    p.add_argument("--horizon", type=int, help="horizon N (default: config)")
+    _out_option(p, None, "the C files and export.json")
+    p.add_argument("--controller", choices=tuple(EXPORT_CONTROLLERS), metavar="NAME",
+                   help="mpc (the paper's; default) or constrained-mpc (voltage and slew "
+                        "bounds, an embedded QP)")
+    p.add_argument("--constrained", action="store_true",
+                   help="the same as --controller constrained-mpc (earlier name)")
+    p.add_argument("--float32", action="store_true", help="compute in float instead of double")
+    p.set_defaults(func=cmd_export_c)
+
+    p = sub.add_parser("identify", help="fit the model to bench logs and write a rig config")
+    _config_option(p, "base parameters for what the logs do not determine")
+    p.add_argument("--step", required=True, metavar="STEP.csv",
+                   help="step or square-wave test: time, voltage on the stack, load cell "
+                        "(optional displacement)")
+    p.add_argument("--sine", action="append", metavar="SINE.csv",
+                   help="sine test for the hysteresis fit (repeatable)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for rig.toml and the report (identify.html, identify.json, "
+                        "figures); a path ending in .toml is the earlier form: the config "
+                        "file alone")
+    p.add_argument("--report", metavar="DIR", help="write the report into DIR instead")
+    p.add_argument("--units", nargs="+", metavar="QUANTITY=UNIT",
+                   help="units of columns without one, e.g. t=ms force=kN voltage=V")
+    p.set_defaults(func=cmd_identify)
+
+    p = sub.add_parser("reproduce", help="run the paper's experiments and write a report")
+    _config_option(p)
+    _out_option(p, "twostage-report", "the report")
+    p.set_defaults(func=cmd_reproduce)
+    return parser

@@ -1,0 +1,219 @@
+"""``twostage simulate``: one run, or a whole engagement; its options and what they apply to."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..control.catalog import entry, make_controller
+from ..params import RigParams, to_dict
+from .common import OptionError, load_rig, typed, write_files
+
+SCENARIOS = ("step", "square", "sine", "ramp", "csv", "engage")
+
+#: Exit status of a run that ended in a fault (bad input exits with 2).
+FAULT_EXIT = 3
+
+#: simulate's scenario options: (flags, destination, default, scenarios, help).
+SCENARIO_OPTIONS: tuple[tuple[tuple[str, ...], str, Any, tuple[str, ...], str], ...] = (
+    (("--freq-hz", "--freq"), "freq", 1.0, ("sine", "square"),
+     "sine or square frequency [Hz] (default 1)"),
+    (("--initial-kN",), "initial_kN", None, ("step", "ramp"),
+     "step/ramp start [kN] (default: the preload)"),
+    (("--final-kN",), "final_kN", 3.5, ("step", "ramp"), "step/ramp end [kN] (default 3.5)"),
+    (("--t-step-s", "--t-step"), "t_step", 0.05, ("step", "ramp"),
+     "step/ramp start time [s] (default 0.05)"),
+    (("--ramp-s",), "ramp_s", 0.2, ("ramp",), "ramp duration [s] (default 0.2)"),
+    (("--mean-kN",), "mean_kN", 3.0, ("sine",), "sine mean [kN] (default 3)"),
+    (("--amplitude-kN",), "amplitude_kN", 1.0, ("sine",), "sine amplitude [kN] (default 1)"),
+    (("--low-kN",), "low_kN", 2.0, ("square",), "square low level [kN] (default 2)"),
+    (("--high-kN",), "high_kN", 4.0, ("square",), "square high level [kN] (default 4)"),
+)
+#: simulate's engage options: (flags, destination, default, help); engage only.
+ENGAGE_OPTIONS: tuple[tuple[tuple[str, ...], str, Any, str], ...] = (
+    (("--target-force-kN",), "target_force_kN", None, "clamp force to reach [kN]"),
+    (("--gap-mm",), "gap_mm", None, "the rig's true pad-rotor gap [mm] (the supervisor is "
+                                    "not told; default: load.gap)"),
+    (("--stiffness-scale",), "stiffness_scale", None,
+     "scale the true contact stiffness (k1 and k3) by X (default 1)"),
+    (("--hold-s",), "hold_s", 0.3, "time to hold the clamp before releasing [s] (default 0.3)"),
+)
+
+
+def _given(args: argparse.Namespace, dest: str) -> bool:
+    value = getattr(args, dest, None)
+    return value is not None and value is not False
+
+
+def _option(args: argparse.Namespace, dest: str, default: Any) -> Any:
+    value = getattr(args, dest, None)
+    return default if value is None else value
+
+
+def _refuse_unused(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Refuse options that do not act on the chosen scenario or controller."""
+    scenario = args.scenario
+    for flags, dest, _, scenarios, _ in SCENARIO_OPTIONS:
+        if _given(args, dest) and scenario not in scenarios:
+            raise OptionError(f"{typed(flags, argv) or flags[0]} applies to --scenario "
+                              f"{' or '.join(scenarios)} only (got --scenario {scenario})")
+    engage_only = [(flags, d) for flags, d, _, _ in ENGAGE_OPTIONS] + [
+        (("--release",), "release"), (("--inject",), "inject")]
+    for flags, dest in engage_only:
+        if _given(args, dest) and scenario != "engage":
+            raise OptionError(f"{flags[0]} applies to --scenario engage only (got --scenario "
+                              f"{scenario})")
+    if _given(args, "reference") and scenario != "csv":
+        raise OptionError(f"--reference applies to --scenario csv only (got --scenario "
+                                  f"{scenario})")
+    name = args.controller or "mpc"
+    if scenario == "engage" and name != "mpc":
+        raise OptionError(f"--controller {name} does not apply to --scenario engage: "
+                                  "its force phase runs the paper's MPC (mpc)")
+    e = entry(name)
+    for dest, acts in (("lam", e.uses_lam), ("horizon", e.uses_horizon)):
+        if _given(args, dest) and not acts:
+            raise OptionError(f"--{dest} does not apply to --controller {name} "
+                                      f"(it has no {'lambda' if dest == 'lam' else 'horizon'})")
+
+
+def _reference(args: argparse.Namespace, rig: RigParams) -> tuple[Any, float]:
+    """The scenario's reference [N] and its duration [s]."""
+    from ..sim.references import Ramp, Reference, Sine, Square, Step
+
+    kN = 1e3
+    opt = {dest: _option(args, dest, default) for _, dest, default, _, _ in SCENARIO_OPTIONS}
+    start = (opt["initial_kN"] if opt["initial_kN"] is not None else rig.load.preload / kN) * kN
+    if args.scenario == "step":
+        ref: Reference = Step(initial=start, final=opt["final_kN"] * kN, t_step=opt["t_step"])
+        default = 0.5
+    elif args.scenario == "sine":
+        ref = Sine(mean=opt["mean_kN"] * kN, amplitude=opt["amplitude_kN"] * kN,
+                   freq=opt["freq"])
+        default = max(1.0, 3.0 / opt["freq"])
+    elif args.scenario == "square":
+        ref = Square(low=opt["low_kN"] * kN, high=opt["high_kN"] * kN, freq=opt["freq"])
+        default = max(1.0, 2.0 / opt["freq"])
+    elif args.scenario == "ramp":
+        ref = Ramp(start=start, end=opt["final_kN"] * kN, t0=opt["t_step"],
+                   t1=opt["t_step"] + opt["ramp_s"])
+        default = opt["t_step"] + opt["ramp_s"] + 0.2
+    else:
+        if args.reference is None:
+            raise OptionError("--scenario csv needs --reference FILE.csv "
+                                      "(columns t_s, reference_kN)")
+        from ..io import read_reference_csv
+
+        ref = read_reference_csv(args.reference)
+        default = float(ref.times[-1])
+    return ref, args.duration if args.duration is not None else default
+
+
+def _model_block(rig: RigParams, ctl: Any = None) -> dict[str, Any]:
+    """The JSON ``model`` block: the nominal model and the controller's design."""
+    from ..linear import ForceModel
+
+    law = getattr(ctl, "law", None)
+    return {
+        "state": ["x_m", "xdot_m_per_s"],
+        **ForceModel.from_rig(rig).summary(),
+        "C_units": "kN per state unit (kN/m, kN s/m)",
+        "horizon": law.horizon if law is not None else rig.controller.horizon,
+        "lam": law.lam if law is not None else rig.controller.lam,
+        "u_min_V": rig.piezo.u_min,
+        "u_max_V": rig.piezo.u_max,
+        "cost": "J = ||R - Y||^2 + lam ||dU||^2, Y in kN, U in V (eq. 19)",
+    }
+
+
+def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -> None:
+    """Write ``--csv``, ``--json``, ``--plot`` and, with ``--out DIR``, all three there."""
+    from ..io import csv_text, json_text
+
+    files: dict[str, bytes | str] = {"run.csv": csv_text(result.columns()),
+                                     "run.json": json_text(payload)}
+    if args.plot or args.out:
+        from ..plotting import to_png
+
+        files["run.png"] = to_png(result.plot())
+    for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "run.png")):
+        if path:
+            write_files(Path(path).parent, {Path(path).name: files[name]})
+    if args.out:
+        write_files(args.out, files, last="run.json")
+
+
+def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
+    """``twostage simulate --scenario engage``: a whole engagement, RELEASED to RELEASED."""
+    from ..sim.engage import inject, simulate_engagement, with_contact_stiffness
+
+    if args.target_force_kN is None:
+        raise OptionError("--scenario engage needs --target-force-kN F (the clamp "
+                                  "force, kN)")
+    target = args.target_force_kN
+    plant_rig = rig.replace_dotted({"load.gap": args.gap_mm * 1e-3}) \
+        if args.gap_mm is not None else rig
+    if args.stiffness_scale is not None:
+        plant_rig = with_contact_stiffness(plant_rig, args.stiffness_scale)
+    faults: tuple[Any, ...] = ()
+    if args.inject is not None:
+        plant_rig, faults = inject(args.inject, plant_rig)
+    hold = _option(args, "hold_s", 0.3)
+    result = simulate_engagement(rig, target * 1e3, plant_rig=plant_rig, hold_time=hold,
+                                 release=bool(args.release), faults=faults,
+                                 max_duration=args.duration if args.duration is not None else 5.0)
+    metrics = result.metrics()
+    _run_files(args, result, {
+        "twostage_version": __version__,
+        "scenario": {"name": "engage", "target_force_kN": target, "hold_s": hold,
+                     "release": bool(args.release), "inject": args.inject,
+                     "true_gap_mm": plant_rig.load.gap * 1e3,
+                     "stiffness_scale": args.stiffness_scale or 1.0,
+                     "seed": rig.simulation.seed},
+        "metrics": metrics,
+        "transitions": result.transition_log(),
+        "model": _model_block(rig, result),
+        "rig": to_dict(rig),
+        "true_rig": to_dict(plant_rig),
+    })
+    summary = {k: metrics[k] for k in ("contact_time_s", "detection_delay_s", "preload_kN",
+                                       "engagement_time_s", "release_time_s", "fault")}
+    print(json.dumps({"metrics": summary}, indent=2))
+    if result.fault is not None:
+        print(f"twostage: fault: {result.fault.name}: {result.fault.message}", file=sys.stderr)
+        return FAULT_EXIT
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``twostage simulate``: one run; writes --csv, --json, --plot (or --out DIR)."""
+    from ..sim import simulate
+
+    _refuse_unused(args, args.argv)
+    rig = load_rig(args)
+    if args.scenario == "engage":
+        return cmd_engage(args, rig)
+    ref, duration = _reference(args, rig)
+    name = args.controller or "mpc"
+    ctl = make_controller(name, rig, lam=args.lam, horizon=args.horizon)
+    law = getattr(ctl, "law", None)
+    label = entry(name).label if law is None else \
+        f"{entry(name).label} (lambda = {law.lam:g}, N = {law.horizon})"
+    result = simulate(rig, ctl, ref, duration=duration, name=label)
+    metrics = result.metrics()
+    _run_files(args, result, {
+        "twostage_version": __version__,
+        "scenario": {"name": args.scenario, "duration_s": duration,
+                     "plant": rig.simulation.plant, "controller": name,
+                     "seed": rig.simulation.seed},
+        "metrics": metrics,
+        "model": _model_block(rig, ctl),
+        "rig": to_dict(rig),
+    })
+    print(json.dumps({"metrics": metrics}, indent=2))
+    return 0
