@@ -99,6 +99,7 @@ def write_files(out: str | Path, files: Mapping[str, bytes | str], *, last: str 
 
 
 def say_to_stderr(prefix: str = "") -> Callable[[str], None]:
+    """A progress callback: each line to stderr, after ``prefix``, at once."""
     def say(text: str) -> None:
         print(f"{prefix}{text}", file=sys.stderr, flush=True)
     return say
