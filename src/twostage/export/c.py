@@ -169,8 +169,6 @@ def export_c(rig: RigParams, *, lam: float | None = None, horizon: int | None = 
 
 def model_summary(rig: RigParams) -> dict[str, Any]:
     """What the exported code was designed for (for ``export.json``)."""
-    model = ForceModel.from_rig(rig)
-    return {"A": model.A.tolist(), "B": model.B.tolist(), "C": model.C.tolist(),
-            "output_offset_kN": model.y_offset, "sample_time_s": model.dt,
+    return {**ForceModel.from_rig(rig).summary(),
             "force_per_displacement_N_per_m": rig.force_per_displacement,
             "preload_N": rig.load.preload}
