@@ -216,3 +216,106 @@ def test_an_engagement_sweep_runs_on_the_single_engine(tmp_path: Path) -> None:
     preloads = table.column("preload_kN").to_pylist()
     assert all(abs(p - 1.25) < 0.125 for p in preloads)
     assert table.column("meets_spec").to_pylist() == [True, True]
+
+
+def _small(**sweep_changes: object) -> dict:  # type: ignore[type-arg]
+    spec = {"sweep": {"name": "fp", "sampling": "grid", "seed": 1, "engine": "batch"},
+            "parameters": {"piezo.wn": {"low": 900.0, "high": 1000.0, "points": 2}},
+            "scenario": {"kind": "step", "duration": 0.05}}
+    for section, values in sweep_changes.items():
+        spec[section] = values  # type: ignore[assignment]
+    return spec
+
+
+@pytest.mark.parametrize("change, named", [
+    ({"parameters": {"piezo.wn": {"low": 1200.0, "high": 1300.0, "points": 2}}},
+     "spec.axes.piezo.wn.low: 900.0 -> 1200.0"),
+    ({"parameters": {"piezo.wn": {"low": 900.0, "high": 1000.0, "points": 3}}},
+     "spec.axes.piezo.wn.points: 2 -> 3"),
+    ({"parameters": {"piezo.zeta": {"low": 0.6, "high": 0.8, "points": 2}}},
+     "spec.axes.piezo.wn: removed; spec.axes.piezo.zeta: added"),
+    ({"sweep": {"name": "fp", "sampling": "grid", "seed": 2, "engine": "batch"}},
+     "spec.seed: 1 -> 2"),
+    ({"sweep": {"name": "fp", "sampling": "random", "samples": 2, "seed": 1,
+                "engine": "batch"}}, "spec.sampling: 'grid' -> 'random'"),
+])
+def test_another_specification_in_a_used_folder_is_refused(tmp_path: Path, change: dict,  # type: ignore[type-arg]
+                                                           named: str) -> None:
+    """Results of two sweeps are never mixed: a resume must be the same sweep."""
+    first = run_sweep(parse_spec(_small()), tmp_path, progress=False)
+    before = first.read_bytes()
+    with pytest.raises(ts.ScenarioError, match="holds another sweep's results") as err:
+        run_sweep(parse_spec(_small(**change)), tmp_path, progress=False)
+    assert named in str(err.value)
+    assert first.read_bytes() == before  # untouched
+    # the same sweep again resumes: nothing to do, the same results
+    assert run_sweep(parse_spec(_small()), tmp_path, progress=False).read_bytes() == before
+
+
+def test_results_without_a_fingerprint_are_refused(tmp_path: Path) -> None:
+    run_sweep(parse_spec(_small()), tmp_path, progress=False)
+    (tmp_path / "sweep.json").unlink()
+    with pytest.raises(ts.ScenarioError, match="holds results without sweep.json"):
+        run_sweep(parse_spec(_small()), tmp_path, progress=False)
+
+
+def test_a_second_writer_is_refused_and_a_dead_runs_lock_is_taken_over(tmp_path: Path) -> None:
+    import json
+    import socket
+
+    from twostage.sweep.folder import _start_time
+
+    lock = tmp_path / ".lock"
+    tmp_path.mkdir(exist_ok=True)
+    me = {"pid": os.getpid(), "host": socket.gethostname(), "start": _start_time(os.getpid())}
+    lock.write_text(json.dumps(me))  # a live writer: this very process
+    with pytest.raises(ts.ScenarioError, match="being written by another sweep"):
+        run_sweep(parse_spec(_small()), tmp_path, progress=False)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # its pid is now free
+    lock.write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname(), "start": "1"}))
+    assert run_sweep(parse_spec(_small()), tmp_path, progress=False).exists()
+    assert not lock.exists()  # released at the end
+    # a live pid whose start time differs is another process that reused the id: stale
+    lock.write_text(json.dumps({**me, "start": "1"}))
+    assert run_sweep(parse_spec(_small()), tmp_path, progress=False).exists()
+
+
+def _tagged_processes(tag: str) -> list[int]:
+    """Processes whose environment carries ``TWOSTAGE_TEST_TAG=tag``."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            env = (proc / "environ").read_bytes()
+        except OSError:
+            continue
+        if f"TWOSTAGE_TEST_TAG={tag}".encode() in env.split(b"\0"):
+            found.append(int(proc.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(),
+                    reason="needs /proc to find the workers (Linux)")
+def test_a_killed_sweep_leaves_no_worker_running(tmp_path: Path) -> None:
+    """SIGKILL the sweep with two workers: the workers and the resource tracker exit too."""
+    import uuid
+
+    tag = uuid.uuid4().hex
+    spec_path = _write_spec(tmp_path / "spec.toml", duration=0.3, points=200)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "twostage.cli", "sweep", str(spec_path),
+                             "--out", str(out), "--workers", "2"],
+                            env={**os.environ, "TWOSTAGE_TEST_TAG": tag},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((out / "parts").glob("part-*.parquet")):
+        time.sleep(0.05)
+    assert len(_tagged_processes(tag)) >= 3  # the sweep, its workers, the resource tracker
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10  # measured: gone within a second
+    while time.time() < deadline and _tagged_processes(tag):
+        time.sleep(0.1)
+    assert _tagged_processes(tag) == []

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..errors import Range, ScenarioError, TwostageError, check_range
 from ..params import RigParams
+from .folder import SweepFolder
 from .spec import Scenario, SweepSpec, scenarios
 
 METRIC_KEYS = ("rms_error_pct", "rms_error_kN", "max_error_kN", "settling_time_s",
@@ -263,6 +264,36 @@ class Progress:
         self.stream.flush()
 
 
+def exit_with_parent(parent: int) -> None:
+    """In a worker process: exit as soon as the process that started it (``parent``) dies.
+
+    A killed sweep (``kill -9``) must not leave its workers -- and through them the
+    resource tracker -- running. On Linux the kernel sends SIGKILL at the parent's death
+    (``prctl(PR_SET_PDEATHSIG)``); elsewhere, and for the parent that died before this
+    ran, a daemon thread checks the parent every 0.5 s.
+    """
+    import signal
+    import threading
+
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: the thread below does it
+        pass
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(0.5)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, name="twostage-exit-with-parent", daemon=True).start()
+
+
 def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", workers: int = 1,
               scheduler: str | None = None, chunk: int | None = None,
               progress: bool = True, stop_after: int | None = None,
@@ -283,12 +314,20 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
     if engine == "batch" and not batchable(spec):
         raise ScenarioError("engine = 'batch': this sweep (engagement, or a swept horizon, "
                             "plant or estimator) needs engine = 'single'")
-    import pyarrow.parquet as pq
 
     out = Path(out)
-    (out / "parts").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "parts").glob(".part-*"):  # temporaries of an interrupted write
-        stale.unlink()
+    with SweepFolder(out, spec, engine):
+        return _run_locked(spec, out, engine=engine, backend=backend, workers=workers,
+                           scheduler=scheduler, chunk=chunk, progress=progress,
+                           stop_after=stop_after)
+
+
+def _run_locked(spec: SweepSpec, out: Path, *, engine: str, backend: str, workers: int,
+                scheduler: str | None, chunk: int | None, progress: bool,
+                stop_after: int | None) -> Path:
+    """:func:`run_sweep` inside its locked, fingerprinted folder."""
+    import pyarrow.parquet as pq
+
     todo_all = scenarios(spec)
     done = finished_ids(out)
     todo = [s for s in todo_all if s.id not in done]
@@ -323,7 +362,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
 
             # spawn: fresh interpreters that read the thread limits above at import
             context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                     initializer=exit_with_parent,
+                                     initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(run_chunk, spec, c, engine) for c in chunks]
                 for f in as_completed(futures):
                     store(f.result())
