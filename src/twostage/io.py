@@ -12,7 +12,10 @@ import io as _io
 import json
 import math
 import os
+import re
 import secrets
+import stat
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -21,29 +24,69 @@ import numpy as np
 from .errors import DataError, ScenarioError, TwostageError
 from .sim.references import Tabulated
 
+#: The temporaries of :func:`atomic_write_bytes`: ``.NAME.XXXXXXXX.part``.
+TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{8}\.part$")
 
-def _create_temporary(folder: Path, name: str) -> tuple[int, str]:
-    """A new, exclusively created ``.name.XXXX.part`` in ``folder``, opened for writing.
 
-    Created with mode 0o666 so that the user's umask applies, as for any new file
-    (``tempfile.mkstemp`` would make every output 0600).
-    """
+def _create_temporary(folder: Path, name: str, mode: int) -> tuple[int, str]:
+    """A new, exclusively created ``.name.XXXXXXXX.part`` in ``folder``, opened for writing
+    with ``mode`` (0o666 for a new file: the user's umask applies, as for any new file;
+    ``tempfile.mkstemp`` would make every output 0600)."""
     for _ in range(100):
         tmp = folder / f".{name}.{secrets.token_hex(4)}.part"
         try:
-            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), str(tmp)
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode), str(tmp)
         except FileExistsError:
             continue
     raise FileExistsError(f"no free temporary name for {name!r} in {str(folder)!r}")
 
 
+def remove_temporaries(folder: str | Path) -> list[Path]:
+    """Delete the temporaries an interrupted :func:`atomic_write_bytes` left in ``folder``
+    (only names of the form ``.NAME.XXXXXXXX.part``); the paths removed."""
+    folder = Path(folder)
+    removed = []
+    if folder.is_dir():
+        for item in folder.iterdir():
+            if TEMPORARY.match(item.name) and item.is_file() and not item.is_symlink():
+                item.unlink(missing_ok=True)
+                removed.append(item)
+    return removed
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temp file + fsync + rename); the file is
-    created with the permissions the user's umask gives new files."""
+    """Write ``data`` to ``path``: atomically for a regular file, through for a special one.
+
+    - ``"-"``: standard output.
+    - A regular file (or none yet): a temporary beside it, flushed to disk and renamed over
+      it, so an interrupted write never leaves a half-written file that looks complete. A
+      file being replaced keeps its permissions; a new one gets those the user's umask gives.
+    - A symbolic link is followed: its target is replaced, the link kept.
+    - A FIFO, a terminal or another device (``/dev/stdout``, ``/dev/null``): written
+      through, never replaced by a regular file.
+    """
+    if str(path) == "-":
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+        return Path("-")
     path = Path(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = _create_temporary(path.parent, path.name)
+        target = Path(os.path.realpath(path)) if path.is_symlink() else path
+        try:
+            st = os.stat(target)
+        except FileNotFoundError:
+            st = None
+        if st is not None and stat.S_ISDIR(st.st_mode):
+            raise TwostageError(f"cannot write {str(path)!r}: it is a folder")
+        if st is not None and not stat.S_ISREG(st.st_mode):  # a FIFO, a device ...
+            with open(target, "wb") as fh:
+                fh.write(data)
+            return path
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = _create_temporary(target.parent, target.name,
+                                    0o666 if st is None else stat.S_IMODE(st.st_mode))
+        if st is not None:
+            os.fchmod(fd, stat.S_IMODE(st.st_mode))  # the mode it had, whatever the umask
     except OSError as exc:
         raise TwostageError(f"cannot write {str(path)!r}: {exc.strerror}") from None
     try:
@@ -51,7 +94,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

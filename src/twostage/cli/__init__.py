@@ -27,7 +27,7 @@ from __future__ import annotations
 import sys
 
 from ..errors import TwostageError
-from .common import in_option_terms, load_rig, write_files
+from .common import check_outputs, in_option_terms, load_rig, write_files
 from .parser import build_parser
 from .simulate import FAULT_EXIT
 
@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.argv = argv
     try:
+        check_outputs(args)
         return int(args.func(args))
     except TwostageError as exc:
         print(f"twostage: error: {in_option_terms(exc, args, argv)}", file=sys.stderr)

@@ -3,14 +3,21 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from .. import __version__
 from ..params import dumps_toml, to_dict
-from .common import OptionError, load_rig, say_to_stderr, write_files
+from .common import (
+    OptionError,
+    input_paths,
+    load_rig,
+    print_summary,
+    say_to_stderr,
+    write_file,
+    write_files,
+)
 
 
 def cmd_params(args: argparse.Namespace) -> int:
@@ -29,7 +36,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rep = reproduce(rig, say_to_stderr())
     print(f"simulated in {time.perf_counter() - start:.1f} s; writing the report",
           file=sys.stderr, flush=True)
-    write_files(args.out, render_report(rep), last="report.html")
+    write_files(args.out, render_report(rep), last="report.html",
+                protect=input_paths(args))
     print(f"report: {Path(args.out) / 'report.html'} ({time.perf_counter() - start:.1f} s)",
           file=sys.stderr)
     return 0
@@ -44,7 +52,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     runs = run_comparison_runs(rig, say_to_stderr("[compare] "), names=args.controller or COMPARED,
                                scenarios=args.scenario or SCENARIO_KEYS, tune=not args.no_tune)
-    write_files(args.out, render_comparison(runs), last="compare.html")
+    write_files(args.out, render_comparison(runs), last="compare.html",
+                protect=input_paths(args))
     line = []
     if runs.verdict is not None:
         v = runs.verdict
@@ -79,10 +88,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
     print(result.summary())
     if args.json:
         check = step_response(rig, result.kind, result.lam, result.horizon)
-        io.write_json(args.json, {
+        write_file(args.json, io.json_text({
             "twostage_version": __version__, "feasible": result.feasible, "lam": result.lam,
             "horizon": result.horizon, "kind": result.kind, "spec": result.spec,
-            "settling_time_s": check[0], "overshoot_pct": check[1], "table": result.table})
+            "settling_time_s": check[0], "overshoot_pct": check[1], "table": result.table}),
+            protect=input_paths(args))
     return 0 if result.feasible else 1
 
 
@@ -113,13 +123,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
     report = Path(args.report) if args.report else (None if legacy else Path(args.out))
     text = ("# identified by 'twostage identify' from " + ", ".join([args.step, *(args.sine or [])])
             + "\n" + dumps_toml(idn.rig))
-    write_files(toml_path.parent, {toml_path.name: text})
+    write_file(toml_path, text, protect=input_paths(args))
     if report is not None:
         from ..report import render_identification
 
-        write_files(report, render_identification(idn, str(toml_path)), last="identify.html")
+        write_files(report, render_identification(idn, str(toml_path)), last="identify.html",
+                    protect=input_paths(args))
     s = idn.summary()
-    print(json.dumps({k: v for k, v in s.items() if not k.startswith("hysteresis_")}, indent=2))
+    print_summary(args, {k: v for k, v in s.items() if not k.startswith("hysteresis_")})
     print(f"wrote {toml_path}" + (f" and {report / 'identify.html'}" if report else ""),
           file=sys.stderr)
     return 0
@@ -146,7 +157,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
         "twostage_version": __version__, "horizon": rig.controller.horizon,
         "lam": rig.controller.lam, "float32": args.float32, "constrained": constrained,
         "model": model_summary(rig), "rig": to_dict(rig)})
-    write_files(args.out, files, last="export.json")
+    write_files(args.out, files, last="export.json", protect=input_paths(args))
     print(f"wrote {', '.join(str(Path(args.out) / n) for n in files)}")
     return 0
 
@@ -168,6 +179,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     final = run_sweep(spec, args.out, backend=backend, workers=args.workers,
                       scheduler=args.scheduler)
     table = pq.read_table(final)
-    write_files(args.out, dict(summary_files(spec, table)))
-    print(json.dumps(summarise(spec, table), indent=2))
+    write_files(args.out, dict(summary_files(spec, table)), protect=input_paths(args))
+    print_summary(args, summarise(spec, table))
     return 0

@@ -4,6 +4,7 @@ in the terms of the option that set the parameter."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -86,16 +87,114 @@ def load_rig(args: argparse.Namespace) -> RigParams:
     return rig.replace_dotted(overrides) if overrides else rig
 
 
-def write_files(out: str | Path, files: Mapping[str, bytes | str], *, last: str | None = None
-                ) -> None:
-    """Write ``files`` (relative path -> content) into ``out``, each atomically; ``last``
-    is written last, so that its presence means the rest is complete."""
+#: Destinations that name files the command reads, and those it writes.
+INPUTS = ("config", "reference", "step", "sine", "spec")
+OUTPUT_FILES = ("csv", "json", "plot")
+OUTPUT_FOLDERS = ("out", "report")
+
+
+def _paths(args: argparse.Namespace, dests: Sequence[str]) -> list[tuple[str, str]]:
+    """(option, path) of every given ``dests`` (list-valued ones, each)."""
+    found = []
+    for dest in dests:
+        value = getattr(args, dest, None)
+        for item in value if isinstance(value, list) else [value]:
+            if item is not None:
+                found.append((f"--{dest}" if dest != "spec" else "SPEC", str(item)))
+    return found
+
+
+def _same(a: str, b: str) -> bool:
+    if a == "-" or b == "-":
+        return a == b
+    pa, pb = Path(a), Path(b)
+    if pa.exists() and pb.exists():
+        return os.path.samefile(pa, pb)
+    return pa.resolve() == pb.resolve()
+
+
+def input_paths(args: argparse.Namespace) -> list[Path]:
+    """The files the command reads (never to be written)."""
+    return [Path(p) for _, p in _paths(args, INPUTS) if p != "-"]
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before any work, an output that is an input or another output.
+
+    A folder output that is an input file is refused too (``identify --step s.csv --out
+    s.csv``); files written inside an output folder are checked as they are written
+    (:func:`write_files`).
+    """
+    inputs = _paths(args, INPUTS)
+    files = _paths(args, OUTPUT_FILES)
+    folders = _paths(args, OUTPUT_FOLDERS)
+    if getattr(args, "command", "") == "identify" and str(args.out).endswith(".toml"):
+        files.append(("--out", str(args.out)))  # its earlier form: the config file itself
+        folders = [f for f in folders if f[0] != "--out"]
+    for i, (flag, path) in enumerate(files):
+        for other, other_path in files[:i]:
+            if _same(path, other_path):
+                raise OptionError(f"{other} and {flag} are the same file {path!r}: one would "
+                                  "overwrite the other")
+        for source, source_path in inputs:
+            if _same(path, source_path):
+                raise OptionError(f"{flag} {path!r} is the input {source}: writing it would "
+                                  "destroy it")
+    for flag, path in folders:
+        for source, source_path in inputs:
+            if _same(path, source_path):
+                raise OptionError(f"{flag} {path!r} is the input {source}: give a folder for "
+                                  "the results")
+
+
+def write_file(path: str | Path, data: bytes | str, *, protect: Sequence[Path] = ()) -> None:
+    """Write one output file (``-``: standard output); see :func:`write_files`."""
+    if str(path) == "-":
+        from .. import io
+
+        io.atomic_write_bytes("-", data.encode("utf-8") if isinstance(data, str) else data)
+        return
+    path = Path(path)
+    write_files(path.parent, {path.name: data}, protect=protect)
+
+
+def write_files(out: str | Path, files: Mapping[str, bytes | str], *, last: str | None = None,
+                protect: Sequence[Path] = ()) -> None:
+    """Write ``files`` (relative path -> content) into ``out``, each atomically.
+
+    ``last`` is written last, after the old one is removed, so that its presence means the
+    rest is complete (an interrupted run leaves no ``last`` beside new files). The
+    temporaries an earlier interrupted run left in the folders written are removed. A
+    file in ``protect`` (the command's inputs) is never written: refused before any write.
+    """
     from .. import io
 
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OptionError(f"{str(out)!r} is a file, not a folder for the results")
+    targets = {name: out / name for name in files}
+    for target in targets.values():
+        for source in protect:
+            if _same(str(target), str(source)):
+                raise OptionError(f"writing {str(target)!r} would destroy the input "
+                                  f"{str(source)!r}: give another folder")
+    for folder in sorted({t.parent for t in targets.values()}):
+        io.remove_temporaries(folder)
+    if last is not None and last in targets:
+        targets[last].unlink(missing_ok=True)
     for name in sorted(files, key=lambda n: n == last):
         data = files[name]
-        io.atomic_write_bytes(Path(out) / name, data.encode("utf-8") if isinstance(data, str)
+        io.atomic_write_bytes(targets[name], data.encode("utf-8") if isinstance(data, str)
                               else data)
+
+
+def print_summary(args: argparse.Namespace, data: dict[str, Any]) -> None:
+    """The command's summary as JSON (non-finite numbers as null: valid JSON) on standard
+    output -- on standard error when an output file is standard output (``-``)."""
+    from ..io import json_text
+
+    to_stdout = all(path != "-" for _, path in _paths(args, OUTPUT_FILES))
+    print(json_text(data), end="", file=sys.stdout if to_stdout else sys.stderr)
 
 
 def say_to_stderr(prefix: str = "") -> Callable[[str], None]:

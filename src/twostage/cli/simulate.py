@@ -3,16 +3,22 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from .. import __version__
 from ..control.catalog import entry, make_controller
 from ..params import RigParams, to_dict
-from .common import OptionError, load_rig, typed, write_files
+from .common import (
+    OptionError,
+    input_paths,
+    load_rig,
+    print_summary,
+    typed,
+    write_file,
+    write_files,
+)
 
 SCENARIOS = ("step", "square", "sine", "ramp", "csv", "engage")
 
@@ -141,11 +147,12 @@ def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -
         from ..plotting import to_png
 
         files["run.png"] = to_png(result.plot())
+    protect = input_paths(args)
     for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "run.png")):
         if path:
-            write_files(Path(path).parent, {Path(path).name: files[name]})
+            write_file(path, files[name], protect=protect)
     if args.out:
-        write_files(args.out, files, last="run.json")
+        write_files(args.out, files, last="run.json", protect=protect)
 
 
 def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
@@ -183,7 +190,7 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
     })
     summary = {k: metrics[k] for k in ("contact_time_s", "detection_delay_s", "preload_kN",
                                        "engagement_time_s", "release_time_s", "fault")}
-    print(json.dumps({"metrics": summary}, indent=2))
+    print_summary(args, {"metrics": summary})
     if result.fault is not None:
         print(f"twostage: fault: {result.fault.name}: {result.fault.message}", file=sys.stderr)
         return FAULT_EXIT
@@ -215,5 +222,5 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "model": _model_block(rig, ctl),
         "rig": to_dict(rig),
     })
-    print(json.dumps({"metrics": metrics}, indent=2))
+    print_summary(args, {"metrics": metrics})
     return 0
