@@ -88,7 +88,9 @@ class PiezoParams(_Section):
     """Force-phase model of eq. (8) and the stack of the paper's rig (Table 1)."""
 
     section: ClassVar[str] = "piezo"
-    wn: float = _spec(1113.0, "rad/s", 0.0, 1e6, "natural frequency, Table 1", lo_open=True)
+    wn: float = _spec(1113.0, "rad/s", 1.0, 1e6,
+                      "natural frequency, Table 1 (below 1 rad/s no stack: the static gain "
+                      "beta / wn^2 overflows)")
     zeta: float = _spec(0.75, "", 0.0, 10.0, "damping ratio, Table 1", lo_open=True)
     beta: float = _spec(0.132, "m/(V s^2)", 0.0, 1e3, "input gain of eq. (8), Table 1",
                         lo_open=True)
@@ -100,8 +102,7 @@ class PiezoParams(_Section):
                                "large-signal stack capacitance (sets the amplifier slew rate)",
                                lo_open=True)
     u_min: float = _spec(-200.0, "V", -1e4, 0.0, "minimum control voltage, Table 1")
-    u_max: float = _spec(1000.0, "V", 0.0, 1e4, "maximum control voltage, Table 1",
-                         lo_open=True)
+    u_max: float = _spec(1000.0, "V", 1.0, 1e4, "maximum control voltage, Table 1")
 
     def _check_consistency(self) -> None:
         if not self.u_min < self.u_max:

@@ -193,6 +193,8 @@ def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_m
     """
     check_range("horizon", horizon, Range(1, None, integer=True))
     check_range("lam", lam, Range(0.0, None, lo_open=True))
+    for name, value in (("u_min", u_min), ("u_max", u_max)):
+        check_range(name, value, Range(None, None, unit="V"), note=" (a finite voltage)")
     if not u_min < u_max:
         raise ParameterError(f"u_min = {u_min!r} must be below u_max = {u_max!r}")
     _check_slew_rate(slew_rate)
@@ -210,11 +212,19 @@ def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_m
     k_d = gain @ L @ held
     y0 = model.y_offset
     moves = np.hstack([G, -G @ P, -G @ L @ held, -(G @ np.full(N, y0))[:, None]])
+    k_u = float(k_z[n] - k_d @ B)
+    offset = float(gain.sum() * y0)
+    for name, values in (("gain", gain), ("k_z", k_z), ("k_d", k_d), ("offset", [offset]),
+                         ("k_u", [k_u]), ("moves", moves)):
+        if not np.all(np.isfinite(values)):
+            raise ParameterError(
+                f"the MPC design is degenerate: its {name} is not finite (model A = "
+                f"{model.A.tolist()}, B = {model.B.tolist()}, horizon = {N}, lam = {lam!r}); "
+                "check piezo.wn, piezo.zeta, piezo.beta and controller.dt")
     return ControlLaw(
         model=model, horizon=N, lam=float(lam), u_min=float(u_min), u_max=float(u_max),
         slew_rate=None if slew_rate is None else float(slew_rate),
         Ahat=Ahat, Bhat=Bhat, Chat=Chat, Dhat=Dhat, P=P, H=H, L=L, G=G, gain=gain,
-        k_z=k_z, k_d=k_d, offset=float(gain.sum() * y0), k_x=k_z[:n] + k_d,
-        k_u=float(k_z[n] - k_d @ B), k_prev=k_d @ A,
+        k_z=k_z, k_d=k_d, offset=offset, k_x=k_z[:n] + k_d, k_u=k_u, k_prev=k_d @ A,
         hessian=2.0 * (H.T @ H + lam * np.eye(N)), moves=moves, moves_ramp=-G @ L @ ramp,
         cumulative=np.tril(np.ones((N, N))))

@@ -248,14 +248,15 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     seed : seed of the sensor noise (default ``rig.simulation.seed``)
     faults : injected sensor faults
     """
+    dt = rig.controller.dt
     for name, value, lo in (("hold_time", hold_time, 0.0), ("command_time", command_time, 0.0),
-                            ("tail", tail, 0.0), ("max_duration", max_duration, 0.01)):
+                            ("tail", tail, 0.0), ("max_duration", max_duration,
+                                                   max(0.01, 2 * dt))):
         check_range(name, value, Range(lo, None, unit="s"), ScenarioError)
     check_range("target_force", target_force, Range(0.0, None, lo_open=True, unit="N"),
                 ScenarioError)
     plant = TwoStagePlant(plant_rig or rig)
     sup = Supervisor(rig)
-    dt = rig.controller.dt
     n_max = int(round(max_duration / dt))
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
     noise_i = (rng.standard_normal(n_max) * rig.sensor.current_noise_std).tolist()
