@@ -64,3 +64,48 @@ def test_an_engagement_shorter_than_two_samples_is_refused(
     code, err = _cli(capsys, "simulate", "--scenario", "engage", "--target-force-kN", "3",
                      "--duration", "0.05", "--config", str(cfg))
     assert code == 2 and "--duration = 0.05 is out of range: accepted [2, inf) s" in err
+
+
+# --- 7. bytes and numbers that broke the readers ----------------------------------------
+NOT_UTF8 = b"[controller]\nlam = 0.001\n# caf\xe9\n"
+
+
+@pytest.mark.parametrize("name, content, command, text", [
+    ("rig.toml", NOT_UTF8, ["simulate", "--config", "{f}"], "line 3: not UTF-8 text (byte 0xe9"),
+    ("rig.toml", b"[piezo]\nwn = " + b"9" * 400 + b"\n", ["simulate", "--config", "{f}"],
+     "piezo.wn = a 400-digit integer is out of range"),
+    ("rig.toml", b"x = " + b"[" * 3000 + b"]" * 3000 + b"\n", ["params", "--config", "{f}"],
+     "nested too deeply"),
+    ("spec.toml", b"[parameters]\n\"piezo.wn\" = { values = [" + b"9" * 400 + b"] }\n",
+     ["sweep", "{f}", "--out", "{d}/o"], "expected a finite number"),
+    ("spec.toml", b"[sweep]\nname = \"caf\xe9\"\n", ["sweep", "{f}", "--out", "{d}/o"],
+     "line 2: not UTF-8 text"),
+    ("spec.toml", b"a = " + b"{b = " * 2000 + b"1" + b"}" * 2000 + b"\n",
+     ["sweep", "{f}", "--out", "{d}/o"], "nested too deeply"),
+    ("log.csv", b"t_s,voltage_V,force_N\n0,0,1250\n0.001,\xff,1250\n",
+     ["identify", "--step", "{f}", "--out", "{d}/o"], "not UTF-8 text"),
+    ("ref.csv", b"t_s,reference_kN\n0,1.25\n1,\xff\n",
+     ["simulate", "--scenario", "csv", "--reference", "{f}"], "not UTF-8 text"),
+    ("ref.csv", b"t_s,reference_kN\n0,1.25\n1," + b"9" * 400 + b"\n",
+     ["simulate", "--scenario", "csv", "--reference", "{f}"], "NaN or infinite value"),
+])
+def test_files_that_broke_the_readers_give_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, content: bytes,
+        command: list[str], text: str) -> None:
+    f = tmp_path / name
+    f.write_bytes(content)
+    args = [a.format(f=f, d=tmp_path) for a in command]
+    code, err = _cli(capsys, *args)
+    assert code == 2 and text in _one_line(err), err
+
+
+def test_a_log_longer_than_the_limit_is_refused_while_streaming(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from twostage import textfiles
+
+    monkeypatch.setattr(textfiles, "MAX_CSV_ROWS", 100)  # the limit, scaled down
+    f = tmp_path / "ref.csv"
+    f.write_text("t_s,reference_kN\n" + "".join(f"{k * 1e-3},2\n" for k in range(150)))
+    code, err = _cli(capsys, "simulate", "--scenario", "csv", "--reference", str(f))
+    assert code == 2 and "more than 100 rows: accepted up to 100" in _one_line(err)

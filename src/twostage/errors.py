@@ -39,7 +39,10 @@ class Range:
             kind = int if isinstance(value, numbers.Integral) else float
         if self.integer and kind is not int:
             return False
-        v = float(value)  # type: ignore[arg-type]
+        try:
+            v = float(value)  # type: ignore[arg-type]
+        except OverflowError:  # an integer beyond any float: out of every range
+            return False
         if not math.isfinite(v):
             return False
         if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):
@@ -90,6 +93,16 @@ class DataError(TwostageError, ValueError):
     """An input data file (e.g. a reference CSV) is malformed."""
 
 
+def shown(value: Any, most: int = 40) -> str:
+    """``repr(value)``, shortened when long (a 400-digit integer, a long string)."""
+    text = repr(value)
+    if len(text) <= most:
+        return text
+    if isinstance(value, int) and not isinstance(value, bool):
+        return f"a {len(str(abs(value)))}-digit integer"
+    return text[:most - 3] + "..."
+
+
 def check_range(name: str, value: Any, accepted: Range,
                 error: type[TwostageError] = ParameterError, *, note: str = "") -> Any:
     """``value`` if it is a number in ``accepted``; otherwise ``error``, naming all three.
@@ -99,6 +112,6 @@ def check_range(name: str, value: Any, accepted: Range,
     """
     if value in accepted:
         return value
-    exc = error(f"{name} = {value!r} is out of range: accepted {accepted.text()}{note}")
+    exc = error(f"{name} = {shown(value)} is out of range: accepted {accepted.text()}{note}")
     exc.parameter, exc.value, exc.accepted = name, value, accepted
     raise exc

@@ -7,8 +7,6 @@ half-written file that looks complete.
 
 from __future__ import annotations
 
-import csv
-import io as _io
 import json
 import math
 import os
@@ -16,6 +14,7 @@ import re
 import secrets
 import stat
 import sys
+from array import array
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from .errors import DataError, ScenarioError, TwostageError
 from .sim.references import Tabulated
+from .textfiles import csv_rows
 
 #: The temporaries of :func:`atomic_write_bytes`: ``.NAME.XXXXXXXX.part``.
 TEMPORARY = re.compile(r"^\..+\.[0-9a-f]{8}\.part$")
@@ -205,15 +205,13 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
     from .ident.data import prepare_log
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DataError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
-    rows = [r for r in csv.reader(_io.StringIO(text)) if r and any(c.strip() for c in r)]
-    if not rows:
+    stream = csv_rows(path, DataError)
+    first = next(stream, None)
+    if first is None:
         raise DataError(f"{str(path)!r}: empty file; expected columns like t_s, voltage_V, "
                         "force_kN")
-    header = [_split_header(c) for c in rows[0]]
+    heads = first[1]
+    header = [_split_header(c) for c in heads]
     units = dict(units or {})
     for q, u in units.items():
         if q not in LOG_UNITS:
@@ -231,29 +229,30 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
                 unit = units.get(quantity) or header[i][1]
                 if unit is None:
                     raise DataError(
-                        f"{str(path)!r}: column {rows[0][i].strip()!r} has no unit; name it "
+                        f"{str(path)!r}: column {heads[i].strip()!r} has no unit; name it "
                         f"like {wanted}_{next(iter(LOG_UNITS[quantity]))} or pass --units "
                         f"{quantity}=UNIT ({', '.join(LOG_UNITS[quantity])})")
                 if unit not in LOG_UNITS[quantity]:
-                    raise DataError(f"{str(path)!r}: column {rows[0][i].strip()!r}: unit "
+                    raise DataError(f"{str(path)!r}: column {heads[i].strip()!r}: unit "
                                     f"{unit!r} is not one of {', '.join(LOG_UNITS[quantity])}")
                 picked[quantity] = (i, LOG_UNITS[quantity][unit])
                 break
     for quantity in ("t", "voltage", "force"):
         if quantity not in picked:
             raise DataError(f"{str(path)!r}: no {quantity} column among "
-                            f"{[c.strip() for c in rows[0]]}; accepted names: "
+                            f"{[c.strip() for c in heads]}; accepted names: "
                             + ", ".join(LOG_COLUMNS[quantity]) + " (with a unit suffix)")
-    columns: dict[str, list[float]] = {q: [] for q in picked}
-    for r, row in enumerate(rows[1:], start=2):
+    columns: dict[str, array[float]] = {q: array("d") for q in picked}
+    for r, row in stream:
         for q, (i, factor) in picked.items():
             try:
                 columns[q].append(float(row[i]) * factor)
-            except (ValueError, IndexError):
+            except (ValueError, IndexError, OverflowError):
                 cell = row[i] if i < len(row) else "<missing>"
-                raise DataError(f"{str(path)!r}, row {r}, column {rows[0][i].strip()!r}: not a "
+                raise DataError(f"{str(path)!r}, row {r}, column {heads[i].strip()!r}: not a "
                                 f"number: {cell!r}") from None
-    return prepare_log({q: np.array(v) for q, v in columns.items()}, source=str(path))
+    return prepare_log({q: np.frombuffer(v, dtype=float).copy() for q, v in columns.items()},
+                       source=str(path))
 
 
 def read_reference_csv(path: str | Path) -> Tabulated:
@@ -262,15 +261,11 @@ def read_reference_csv(path: str | Path) -> Tabulated:
     Raises :class:`DataError` naming the file, the row and the problem.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DataError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
-    rows = list(csv.reader(_io.StringIO(text)))
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
-    if not rows:
+    stream = csv_rows(path, DataError)
+    first = next(stream, None)
+    if first is None:
         raise DataError(f"{str(path)!r}: empty file; expected columns t_s, reference_kN")
-    header = [c.strip() for c in rows[0]]
+    header = [c.strip() for c in first[1]]
     if "t_s" not in header:
         raise DataError(f"{str(path)!r}: no column 't_s' in header {header}")
     if "reference_kN" in header:
@@ -281,17 +276,19 @@ def read_reference_csv(path: str | Path) -> Tabulated:
         raise DataError(
             f"{str(path)!r}: no column 'reference_kN' (or 'reference_N') in header {header}")
     tcol = header.index("t_s")
-    times, values = [], []
-    for i, row in enumerate(rows[1:], start=2):
+    times, values, lines = array("d"), array("d"), []
+    for line, row in stream:
         try:
             times.append(float(row[tcol]))
             values.append(float(row[col]) * scale)
-        except (ValueError, IndexError):
-            raise DataError(f"{str(path)!r}, row {i}: not a number: {row}") from None
-    t, v = np.array(times), np.array(values)
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        bad = int(np.argmin(np.isfinite(t) & np.isfinite(v))) + 2
-        raise DataError(f"{str(path)!r}, row {bad}: NaN or infinite value")
+        except (ValueError, IndexError, OverflowError):
+            raise DataError(f"{str(path)!r}, row {line}: not a number: {row}") from None
+        lines.append(line)
+    t, v = np.frombuffer(times, dtype=float).copy(), np.frombuffer(values, dtype=float).copy()
+    finite = np.isfinite(t) & np.isfinite(v)
+    if not np.all(finite):
+        raise DataError(f"{str(path)!r}, row {lines[int(np.argmin(finite))]}: NaN or infinite "
+                        "value")
     try:
         return Tabulated(times=t, values=v, source=str(path))
     except ScenarioError as exc:

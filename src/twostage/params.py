@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 from .errors import ParameterError, Range, check_range
+from .textfiles import parse_toml, read_text
 from .units import accepted_units, parse_quantity
 
 
@@ -78,7 +78,7 @@ def _check_value(section: str, f: dataclasses.Field[Any], value: Any) -> None:
             raise ParameterError(f"{key} = {value!r}: expected an integer in {_range_text(meta)}")
     elif isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{key} = {value!r}: expected a number in {_range_text(meta)}")
-    if not math.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         raise ParameterError(f"{key} = {value!r}: expected a finite number in {_range_text(meta)}")
     check_range(key, value, meta["range"])
 
@@ -488,21 +488,13 @@ def from_dict(data: dict[str, Any]) -> RigParams:
 
 def loads_toml(text: str, source: str = "<string>") -> RigParams:
     """Parse rig parameters from TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{source}: not valid TOML: {exc}") from None
-    return from_dict(data)
+    return from_dict(parse_toml(text, source, ParameterError))
 
 
 def load_toml(path: str | Path) -> RigParams:
     """Read rig parameters from a TOML file (see ``twostage params``)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"--config {str(path)!r}: cannot read: {exc.strerror}") from None
-    return loads_toml(text, str(path))
+    return loads_toml(read_text(path, ParameterError), str(path))
 
 
 def _toml_value(value: Any) -> str:

@@ -33,15 +33,15 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, Range
 from ..params import RigParams
+from ..textfiles import parse_toml, read_text
 
 SAMPLINGS = ("grid", "random", "lhs")
 KINDS = ("step", "sine", "square", "engage")
@@ -113,7 +113,8 @@ class Scenario:
 
 
 def _number(where: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            (value not in Range(None, None)):  # NaN, inf, and integers beyond any float
         raise ParameterError(f"{where} = {value!r}: expected a finite number")
     return float(value)
 
@@ -238,12 +239,7 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a specification file."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{str(path)!r}: not valid TOML: {exc}") from None
+    data = parse_toml(read_text(path, ParameterError), repr(str(path)), ParameterError)
     return parse_spec(data, source=str(path))
 
 
