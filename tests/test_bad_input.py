@@ -63,7 +63,7 @@ def test_an_engagement_shorter_than_two_samples_is_refused(
     cfg.write_text("[controller]\ndt = 1.0\n")
     code, err = _cli(capsys, "simulate", "--scenario", "engage", "--target-force-kN", "3",
                      "--duration", "0.05", "--config", str(cfg))
-    assert code == 2 and "--duration = 0.05 is out of range: accepted [2, inf) s" in err
+    assert code == 2 and "--duration = 0.05 is out of range: accepted [2, 2e+06] s" in err
 
 
 # --- 7. bytes and numbers that broke the readers ----------------------------------------
@@ -109,3 +109,55 @@ def test_a_log_longer_than_the_limit_is_refused_while_streaming(
     f.write_text("t_s,reference_kN\n" + "".join(f"{k * 1e-3},2\n" for k in range(150)))
     code, err = _cli(capsys, "simulate", "--scenario", "csv", "--reference", str(f))
     assert code == 2 and "more than 100 rows: accepted up to 100" in _one_line(err)
+
+
+# --- 6. sizes that cannot fit; 10. silently accepted nonsense ---------------------------
+@pytest.mark.parametrize("args, text", [
+    (["--duration", "1e6"], "--duration = 1000000.0 is out of range: accepted [0.002, 2000] s "
+                            "(1e+09 samples at dt = 0.001 s, about 250 GB"),
+    (["--scenario", "square", "--freq", "1e9"], "--freq = 1000000000.0 is out of range: "
+                                               "accepted (0, 500] Hz (the Nyquist frequency"),
+    (["--scenario", "sine", "--freq", "1e-9"], "its default duration (a few periods) is 3e+09 s"),
+    (["--scenario", "sine", "--freq", "600"], "accepted (0, 500] Hz (the Nyquist frequency"),
+    (["--scenario", "square", "--low-kN", "4", "--high-kN", "2"],
+     "square low = 4000 N is not below high = 2000 N"),
+    (["--final-kN", "-1"], "the reference is -1000 N at t = 0.05 s: a clamp force is in "
+                           "[0, 1e+06] N"),
+    (["--final-kN", "1e300"], "the reference is 1e+303 N"),
+    (["--t-step", "0.6"], "--t-step = 0.6 is out of range: accepted [0, 0.5) s (the run is "
+                          "0.5 s long: the step would never happen)"),
+    (["--scenario", "ramp", "--t-step", "1", "--duration", "0.5"], "the ramp would never happen"),
+    (["--horizon", "100000"], "--horizon = 100000 is out of range: accepted [1, 500] "
+                              "(controller.horizon)"),
+])
+def test_requests_that_cannot_fit_or_mean_nothing_are_refused(
+        capsys: pytest.CaptureFixture[str], args: list[str], text: str) -> None:
+    code, err = _cli(capsys, "simulate", *args)
+    assert code == 2 and text in _one_line(err), err
+
+
+def test_the_library_refuses_too_long_runs_and_too_long_horizons() -> None:
+    rig = ts.RigParams()
+    with pytest.raises(ts.ParameterError, match=r"horizon = 1000000 is out of range"):
+        ts.MPC.from_rig(rig, horizon=10**6)
+    with pytest.raises(ts.ScenarioError, match=r"duration = 10000000.0 is out of range.*about"):
+        ts.simulate(rig, ts.MPC.from_rig(rig), ts.references.Sine(mean=3e3, amplitude=1e3,
+                                                                  freq=1.0), duration=1e7)
+    with pytest.raises(ts.ScenarioError, match=r"max_duration = 10000000.0 is out of range"):
+        ts.simulate_engagement(rig, 4000.0, max_duration=1e7)
+
+
+def test_a_tuner_horizon_beyond_the_limit_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    code, err = _cli(capsys, "tune", "--settling-ms", "30", "--overshoot-pct", "2",
+                     "--horizons", "100000")
+    assert code == 2 and "--horizons = 100000 is out of range: accepted integers in [1, 500]" \
+        in _one_line(err)
+
+
+def test_summaries_are_valid_json(capsys: pytest.CaptureFixture[str]) -> None:
+    """A metric that is infinite or NaN prints as null, never as Infinity."""
+    import json
+
+    assert main(["simulate", "--controller", "open-loop", "--duration", "0.1", "--t-step",
+                 "0.01", "--final-kN", "1.25"]) == 0  # a zero-size step: overshoot undefined
+    json.loads(capsys.readouterr().out)

@@ -130,7 +130,7 @@ def test_bad_option_values_are_told_in_the_options_terms(
             (["--scenario", "sine", "--freq", "-1"], "--freq = -1.0 is out of range: accepted "
                                                     "(0, inf) Hz"),
             (["--scenario", "sine", "--freq-hz", "-1"], "--freq-hz = -1.0 is out of range"),
-            (["--duration", "0"], "--duration = 0.0 is out of range: accepted [0.002, inf) s"),
+            (["--duration", "0"], "--duration = 0.0 is out of range: accepted [0.002, 2000] s"),
             (["--duration-s", "0"], "--duration-s = 0.0 is out of range"),
             (["--scenario", "engage", "--target-force-kN", "4", "--gap-mm", "200"],
              "--gap-mm = 200.0 is out of range: accepted (0, 100] mm (load.gap)"),
@@ -330,7 +330,8 @@ def test_outputs_are_created_with_the_users_umask(tmp_path: Path, umask: int) ->
     masked), not the temporary writer's 0600."""
     old = os.umask(umask)
     try:
-        assert main(["simulate", "--duration", "0.02", "--out", str(tmp_path / "run")]) == 0
+        assert main(["simulate", "--duration", "0.02", "--t-step", "0.01", "--out",
+                     str(tmp_path / "run")]) == 0
     finally:
         os.umask(old)
     for f in (tmp_path / "run").iterdir():

@@ -68,7 +68,7 @@ def test_constrained_move_equals_a_reference_qp_solver() -> None:
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.floats(min_value=-3000.0, max_value=9000.0), min_size=3, max_size=8),
+@given(st.lists(st.floats(min_value=0.0, max_value=9000.0), min_size=3, max_size=8),  # >= 0 N
        st.sampled_from(["delayed", "kalman"]), st.sampled_from([0, 1]),
        st.sampled_from(["full", "extrapolate"]))
 def test_constrained_mpc_never_violates_its_bounds(levels, estimator, d_order, preview) -> None:  # type: ignore[no-untyped-def]
@@ -303,7 +303,7 @@ def test_cli_tune(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     for args, text in ((["--settling-ms", "-1", "--overshoot-pct", "2"],
                         "--settling-ms = -1.0 is out of range: accepted (0, inf) ms"),
                        (["--settling-ms", "30", "--overshoot-pct", "2", "--horizons", "10", "0"],
-                        "--horizons = 0 is out of range: accepted integers in [1, inf)")):
+                        "--horizons = 0 is out of range: accepted integers in [1, 500]")):
         assert main(["tune", *args]) == 2
         err = capsys.readouterr().err
         assert text in err and err.count("\n") == 1, err

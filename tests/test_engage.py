@@ -266,7 +266,7 @@ def test_cli_fault_smoke() -> None:
     (["--target-force-kN", "4", "--hold-s", "nan"], "--hold-s = nan is out of range"),
     (["--target-force-kN", "4", "--stiffness-scale", "0"], "--stiffness-scale = 0.0"),
     (["--target-force-kN", "4", "--duration", "0.001"],
-     "--duration = 0.001 is out of range: accepted [0.01, inf) s"),
+     "--duration = 0.001 is out of range: accepted [0.01, 2000] s"),
 ])
 def test_cli_engage_bad_input(args: list[str], text: str,
                               capsys: pytest.CaptureFixture[str]) -> None:

@@ -68,7 +68,7 @@ def test_an_output_folder_never_overwrites_an_input_inside_it(
 
 
 def test_dash_is_standard_output(here: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["simulate", "--duration", "0.02", "--csv", "-"]) == 0
+    assert main(["simulate", "--duration", "0.02", "--t-step", "0.01", "--csv", "-"]) == 0
     out, err = capsys.readouterr()
     assert out.startswith("t_s,reference_kN,") and len(out.splitlines()) == 21
     assert '"metrics"' in err  # the summary moves out of the way, to stderr

@@ -98,7 +98,7 @@ def test_estimate_recovers_constant_input_disturbance(linear_rig: ts.RigParams) 
 
 
 @settings(max_examples=15, deadline=None)
-@given(levels=st.lists(st.floats(-2000.0, 8000.0), min_size=2, max_size=5),
+@given(levels=st.lists(st.floats(0.0, 8000.0), min_size=2, max_size=5),  # forces >= 0 N
        lam=st.sampled_from([2.5e-4, 5e-4, 1e-3]),
        model=st.sampled_from(["bouc-wen", "prandtl-ishlinskii", "none"]))
 def test_saturation_is_never_exceeded(levels: list[float], lam: float, model: str) -> None:

@@ -70,11 +70,13 @@ class TwostageError(Exception):
     parameter : the parameter the error is about (``"hold_time"``, ``"load.gap"``), or None
     value : the value it was given
     accepted : the accepted :class:`Range`, when the value was out of one
+    note : the rest of the message after the range (an estimate, a hint)
     """
 
     parameter: str | None = None
     value: Any = None
     accepted: Range | None = None
+    note: str = ""  #: what the message adds after the range (an estimate, a hint)
 
 
 class ParameterError(TwostageError, ValueError):
@@ -113,5 +115,5 @@ def check_range(name: str, value: Any, accepted: Range,
     if value in accepted:
         return value
     exc = error(f"{name} = {shown(value)} is out of range: accepted {accepted.text()}{note}")
-    exc.parameter, exc.value, exc.accepted = name, value, accepted
+    exc.parameter, exc.value, exc.accepted, exc.note = name, value, accepted, note
     raise exc

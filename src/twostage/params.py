@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from .errors import ParameterError, Range, check_range
+from .limits import MAX_HORIZON
 from .textfiles import parse_toml, read_text
 from .units import accepted_units, parse_quantity
 
@@ -241,7 +242,7 @@ class ControllerParams(_Section):
 
     section: ClassVar[str] = "controller"
     dt: float = _spec(1e-3, "s", 1e-6, 1.0, "sample time T, Table 1")
-    horizon: int = _spec(10, "", 1, 500, "prediction horizon N")
+    horizon: int = _spec(10, "", 1, MAX_HORIZON, "prediction horizon N")
     lam: float = _spec(5e-4, "", 0.0, 1e6, "weight lambda on dU in eq. (19), cost in kN and V",
                        lo_open=True)
 

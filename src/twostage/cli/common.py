@@ -65,9 +65,9 @@ def in_option_terms(exc: TwostageError, args: argparse.Namespace, argv: Sequence
             continue
         if isinstance(value, list):  # --horizons N ...: the one that failed
             value = exc.value
-        note = f" ({exc.parameter})" if "." in (exc.parameter or "") else ""
+        name = f" ({exc.parameter})" if "." in (exc.parameter or "") else ""
         return (f"{flag} = {value!r} is out of range: accepted "
-                f"{exc.accepted.text(scale, unit)}{note}")
+                f"{exc.accepted.text(scale, unit)}{name}{exc.note}")
     return str(exc)
 
 

@@ -9,6 +9,7 @@ from typing import Any
 
 from .. import __version__
 from ..control.catalog import entry, make_controller
+from ..limits import MAX_SAMPLES
 from ..params import RigParams, to_dict
 from .common import (
     OptionError,
@@ -117,6 +118,11 @@ def _reference(args: argparse.Namespace, rig: RigParams) -> tuple[Any, float]:
 
         ref = read_reference_csv(args.reference)
         default = float(ref.times[-1])
+    longest = MAX_SAMPLES * rig.controller.dt
+    if args.duration is None and default > longest:
+        raise OptionError(f"--scenario {args.scenario}: its default duration (a few periods) is "
+                          f"{default:g} s, beyond the longest run, {longest:g} s: give "
+                          "--duration-s")
     return ref, args.duration if args.duration is not None else default
 
 

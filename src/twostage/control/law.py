@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, Range, check_range
+from ..limits import MAX_HORIZON
 from ..linear import Array, ForceModel, augment, prediction_matrices
 from ..params import RigParams
 
@@ -191,7 +192,7 @@ def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_m
     u_min, u_max : saturation limits [V], u_min < u_max
     slew_rate : bound on |dU| / dt for the constrained variant [V/s], or None
     """
-    check_range("horizon", horizon, Range(1, None, integer=True))
+    check_range("horizon", horizon, Range(1, MAX_HORIZON, integer=True))
     check_range("lam", lam, Range(0.0, None, lo_open=True))
     for name, value in (("u_min", u_min), ("u_max", u_max)):
         check_range(name, value, Range(None, None, unit="V"), note=" (a finite voltage)")

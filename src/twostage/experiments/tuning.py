@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, Range, check_range
+from ..limits import MAX_HORIZON
 from ..params import RigParams
 from ..sim import simulate
 from ..sim.references import Step
@@ -107,7 +108,7 @@ def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
     check_range("settling_time", settling_time, Range(0.0, None, lo_open=True, unit="s"))
     check_range("overshoot_pct", overshoot_pct, Range(0.0, None, unit="%"))
     for horizon in horizons:
-        check_range("horizon", horizon, Range(1, None, integer=True))
+        check_range("horizon", horizon, Range(1, MAX_HORIZON, integer=True))
     if kind not in KINDS:
         raise ParameterError(f"kind = {kind!r}: accepted " + ", ".join(KINDS))
     spec: dict[str, Any] = {"settling_time_s": settling_time, "overshoot_pct": overshoot_pct,

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 from ..control.monitors import Phase
 from ..control.supervisor import PHASES, Fault, Supervisor, Transition
 from ..errors import Range, ScenarioError, check_range
+from ..limits import check_duration
 from ..linear import Array
 from ..params import RigParams
 from ..plant.actuator import TwoStagePlant
@@ -249,10 +250,10 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     faults : injected sensor faults
     """
     dt = rig.controller.dt
-    for name, value, lo in (("hold_time", hold_time, 0.0), ("command_time", command_time, 0.0),
-                            ("tail", tail, 0.0), ("max_duration", max_duration,
-                                                   max(0.01, 2 * dt))):
-        check_range(name, value, Range(lo, None, unit="s"), ScenarioError)
+    for name, value in (("hold_time", hold_time), ("command_time", command_time),
+                        ("tail", tail)):
+        check_range(name, value, Range(0.0, None, unit="s"), ScenarioError)
+    check_duration("max_duration", max_duration, dt, ScenarioError, shortest=max(0.01, 2 * dt))
     check_range("target_force", target_force, Range(0.0, None, lo_open=True, unit="N"),
                 ScenarioError)
     plant = TwoStagePlant(plant_rig or rig)

@@ -9,6 +9,7 @@ from typing import Protocol
 import numpy as np
 
 from ..errors import Range, ScenarioError, check_range
+from ..limits import MAX_FORCE, check_duration
 from ..params import RigParams
 from ..plant import HystereticPlant, LinearPlant, StateSensor
 from .references import Reference
@@ -52,6 +53,28 @@ def make_plant(rig: RigParams) -> HystereticPlant | LinearPlant:
     return HystereticPlant(rig)
 
 
+def _check_reference(reference: Reference, duration: float, dt: float) -> None:
+    """Refuse a reference the run cannot follow or measure: above the Nyquist frequency, a
+    step (or ramp) after the end of the run, a force outside [0, MAX_FORCE]."""
+    freq = getattr(reference, "freq", None)
+    if freq is not None:
+        check_range("freq", freq, Range(0.0, 0.5 / dt, lo_open=True, unit="Hz"), ScenarioError,
+                    note=f" (the Nyquist frequency of dt = {dt:g} s: above it the samples alias)")
+    for name in ("t_step", "t0"):
+        start = getattr(reference, name, None)
+        if start is not None and reference.kind in ("step", "ramp"):
+            check_range(name, start, Range(0.0, duration, hi_open=True, unit="s"), ScenarioError,
+                        note=f" (the run is {duration:g} s long: the {reference.kind} would never "
+                             "happen)")
+    grid = np.arange(int(round(duration / dt)) + 1) * dt
+    values = reference(grid)
+    outside = ~((values >= 0.0) & (values <= MAX_FORCE))
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        raise ScenarioError(f"the reference is {values[k]:g} N at t = {grid[k]:g} s: a clamp force "
+                            f"is in [0, {MAX_FORCE:g}] N")
+
+
 def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
              duration: float, plant: Plant | None = None, seed: int | None = None,
              name: str | None = None, time_steps: bool = False) -> SimResult:
@@ -75,8 +98,8 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     time_steps : time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
     """
     dt = rig.controller.dt
-    check_range("duration", duration, Range(2 * dt, None, unit="s"), ScenarioError)
-    n = int(round(duration / dt))
+    n = check_duration("duration", duration, dt, ScenarioError)
+    _check_reference(reference, duration, dt)
     if plant is None:
         plant = make_plant(rig)
     exact = isinstance(plant, LinearPlant)

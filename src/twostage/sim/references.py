@@ -106,6 +106,9 @@ class Square(_Periodic):
         _finite("low", self.low)
         _finite("high", self.high)
         _positive("freq", self.freq)
+        if not self.low < self.high:
+            raise ScenarioError(f"square low = {self.low:g} N is not below high = "
+                                f"{self.high:g} N: the wave starts at low and rises to high")
 
     def __call__(self, t: Array) -> Array:
         phase = np.mod(np.asarray(t) * self.freq + 1e-9, 1.0)
