@@ -161,3 +161,108 @@ def test_summaries_are_valid_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["simulate", "--controller", "open-loop", "--duration", "0.1", "--t-step",
                  "0.01", "--final-kN", "1.25"]) == 0  # a zero-size step: overshoot undefined
     json.loads(capsys.readouterr().out)
+
+
+# --- 9. sweep validation; 6. sweep sizes; 14. distributed ------------------------------
+def _spec(parameters: dict, **sections: dict) -> dict:  # type: ignore[type-arg]
+    spec = {"sweep": {"name": "v", "sampling": "grid", "engine": "single"},
+            "parameters": parameters, "scenario": {"kind": "step", "duration": 0.08}}
+    spec.update(sections)
+    return spec
+
+
+def test_invalid_combinations_are_fault_rows_and_the_sweep_finishes(tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    from twostage.sweep.run import run_sweep
+    from twostage.sweep.spec import parse_spec
+
+    spec = parse_spec(_spec({"supervisor.force_min": {"values": [-1000.0, 20000.0]},
+                             "supervisor.force_max": {"values": [15000.0, 30000.0]}}))
+    table = pq.read_table(run_sweep(spec, tmp_path, progress=False)).to_pylist()
+    bad = [r for r in table if r["fault"]]
+    assert len(table) == 4 and len(bad) == 1  # (20000, 15000): force_min above force_max
+    assert "force_min = 20000.0 must be below" in bad[0]["fault"]
+    assert bad[0]["stable"] is False and bad[0]["meets_spec"] is False
+    assert run_sweep(spec, tmp_path, progress=False).exists()  # a resume: nothing to redo
+
+
+def test_axes_are_checked_together_not_against_each_others_default() -> None:
+    from twostage.sweep.spec import parse_spec
+
+    # each force_min is valid with some force_max, though not with the default 15 kN
+    parse_spec(_spec({"supervisor.force_min": {"values": [-1000.0, 20000.0]},
+                      "supervisor.force_max": {"values": [30000.0, 40000.0]}}))
+    with pytest.raises(ts.ParameterError, match="no combination of the swept values is a "
+                                                 "valid rig"):
+        parse_spec(_spec({"supervisor.force_min": {"values": [20000.0, 25000.0]},
+                          "supervisor.force_max": {"values": [15000.0, 18000.0]}}))
+
+
+@pytest.mark.parametrize("parameters, sweep, text", [
+    ({"controller.horizon": {"values": [1.5, 2.5]}}, {}, "controller.horizon takes integers"),
+    ({"controller.horizon": {"low": 2.5, "high": 8.0}}, {"sampling": "random"},
+     "controller.horizon takes integers"),
+    ({"simulation.seed": {"values": [1.0, 2.0]}}, {}, "the noise seed is set per scenario"),
+    ({"piezo.wn": {"low": 900.0, "high": 1000.0}}, {"sampling": "random",
+                                                   "samples": 1_000_000_000},
+     "samples = 1000000000: accepted up to 1000000"),
+    ({"piezo.wn": {"low": 900.0, "high": 1000.0, "points": 10**10},
+      "piezo.zeta": {"low": 0.5, "high": 0.9, "points": 10**10}}, {}, "'piezo.wn'.points = "
+                                                                       "10000000000"),
+    ({"piezo.wn": {"low": 900.0, "high": 1000.0, "points": 1000},
+      "piezo.zeta": {"low": 0.5, "high": 0.9, "points": 1001}}, {},
+     "the sweep has 1e+06 scenarios"),
+])
+def test_sweep_specifications_that_cannot_mean_what_they_say_are_refused(
+        parameters: dict, sweep: dict, text: str) -> None:  # type: ignore[type-arg]
+    import time
+
+    from twostage.sweep.spec import parse_spec
+
+    spec = _spec(parameters, sweep={"name": "v", "sampling": "grid", **sweep})
+    t0 = time.perf_counter()
+    with pytest.raises(ts.ParameterError, match=re_escape(text)):
+        parse_spec(spec)
+    assert time.perf_counter() - t0 < 5.0  # refused before anything is made
+
+
+def re_escape(text: str) -> str:
+    import re
+
+    return re.escape(text)
+
+
+def test_integer_parameters_are_recorded_as_run() -> None:
+    from twostage.sweep.run import rigs
+    from twostage.sweep.spec import parse_spec, scenarios
+
+    spec = parse_spec(_spec({"controller.horizon": {"low": 2.0, "high": 9.0}},
+                            sweep={"name": "v", "sampling": "random", "samples": 20}))
+    for sc in scenarios(spec):
+        assert float(sc.values["controller.horizon"]).is_integer()
+        assert rigs(spec, sc)[0].controller.horizon == sc.values["controller.horizon"]
+
+
+def test_a_sweep_above_the_nyquist_frequency_is_refused() -> None:
+    from twostage.sweep.spec import parse_spec
+
+    with pytest.raises(ts.ParameterError, match=r"\[scenario\]: freq = 600.0 is out of range"):
+        parse_spec(_spec({"piezo.wn": {"values": [1000.0]}},
+                         scenario={"kind": "sine", "freq": 600.0, "duration": 0.1}))
+
+
+def test_a_scheduler_that_is_no_address_or_does_not_answer(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from twostage.sweep import run
+
+    monkeypatch.setattr(run, "SCHEDULER_TIMEOUT", 1.0)
+    spec = tmp_path / "s.toml"
+    spec.write_text('[parameters]\n"piezo.wn" = { values = [1000.0] }\n'
+                    '[scenario]\nkind = "step"\nduration = 0.08\n')
+    for address, text in (("not-an-address", "not a scheduler address"),
+                          ("tcp://127.0.0.1:9", "no Dask scheduler answered within 1 s")):
+        code, err = _cli(capsys, "sweep", str(spec), "--out", str(tmp_path / "o"),
+                         "--scheduler", address)
+        assert code == 2 and text in _one_line(err), err

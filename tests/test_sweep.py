@@ -221,7 +221,7 @@ def test_an_engagement_sweep_runs_on_the_single_engine(tmp_path: Path) -> None:
 def _small(**sweep_changes: object) -> dict:  # type: ignore[type-arg]
     spec = {"sweep": {"name": "fp", "sampling": "grid", "seed": 1, "engine": "batch"},
             "parameters": {"piezo.wn": {"low": 900.0, "high": 1000.0, "points": 2}},
-            "scenario": {"kind": "step", "duration": 0.05}}
+            "scenario": {"kind": "step", "duration": 0.08}}
     for section, values in sweep_changes.items():
         spec[section] = values  # type: ignore[assignment]
     return spec

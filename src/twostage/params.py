@@ -433,6 +433,23 @@ _SECTIONS: dict[str, type] = {
 }
 
 
+def check_dotted(key: str, value: Any) -> None:
+    """Check one dotted key's value (``"piezo.wn"``) against its own type and range -- not
+    against its section's cross-field rules; :class:`ParameterError` naming it otherwise."""
+    *path, name = key.split(".")
+    cls: Any = RigParams
+    for part in path:
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        factory = fields[part].default_factory if part in fields else dataclasses.MISSING
+        if factory is dataclasses.MISSING:
+            raise ParameterError(f"unknown parameter {key!r}")
+        cls = type(factory())
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if name not in fields or not fields[name].metadata:
+        raise ParameterError(f"unknown parameter {key!r}")
+    _check_value(".".join(path), fields[name], value)
+
+
 def to_dict(obj: Any) -> dict[str, Any]:
     """Parameters as a nested dict of plain values (SI), the TOML layout."""
     out: dict[str, Any] = {}

@@ -53,7 +53,7 @@ def make_plant(rig: RigParams) -> HystereticPlant | LinearPlant:
     return HystereticPlant(rig)
 
 
-def _check_reference(reference: Reference, duration: float, dt: float) -> None:
+def check_reference(reference: Reference, duration: float, dt: float) -> None:
     """Refuse a reference the run cannot follow or measure: above the Nyquist frequency, a
     step (or ramp) after the end of the run, a force outside [0, MAX_FORCE]."""
     freq = getattr(reference, "freq", None)
@@ -99,7 +99,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     """
     dt = rig.controller.dt
     n = check_duration("duration", duration, dt, ScenarioError)
-    _check_reference(reference, duration, dt)
+    check_reference(reference, duration, dt)
     if plant is None:
         plant = make_plant(rig)
     exact = isinstance(plant, LinearPlant)

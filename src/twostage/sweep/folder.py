@@ -182,6 +182,9 @@ class SweepFolder:
         except (OSError, ValueError, KeyError, AttributeError) as exc:
             raise ScenarioError(f"{str(path)!r} is damaged ({exc}): its results cannot be "
                                 "matched to a specification; use another --out") from None
+        if theirs != mine and not any((self.out / "parts").glob("part-*.parquet")):
+            write_json(path, {**self.record, "fingerprint": mine})  # no results to mix yet
+            return
         if theirs != mine:
             changes = differences(stored, self.record)
             raise ScenarioError(

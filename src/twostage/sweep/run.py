@@ -22,11 +22,12 @@ Every scenario is deterministic in its seed, so all backends give identical rows
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import os
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
@@ -36,7 +37,7 @@ import numpy as np
 from ..errors import Range, ScenarioError, TwostageError, check_range
 from ..params import RigParams
 from .folder import SweepFolder
-from .spec import Scenario, SweepSpec, scenarios
+from .spec import Scenario, SweepSpec, iter_scenarios
 
 METRIC_KEYS = ("rms_error_pct", "rms_error_kN", "max_error_kN", "settling_time_s",
                "overshoot_pct", "rise_time_s", "steady_state_error_kN", "hysteresis_width_pct")
@@ -72,14 +73,14 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     from ..sim import simulate, simulate_engagement
     from ..sim.loop import make_plant
 
-    nominal, true = rigs(spec, sc)
-    # The measurement: the nominal conversion from force to state, the true sensor's noise.
-    meas = dataclasses.replace(nominal, sensor=true.sensor, simulation=true.simulation)
     s = spec.scenario
     kind = s.get("kind", "step")
     row: dict[str, Any] = {"id": sc.id, "seed": sc.seed, **sc.values}
     kN = 1e3
-    try:
+    try:  # an invalid combination of swept values is a fault row, never a failed sweep
+        nominal, true = rigs(spec, sc)
+        # The measurement: the nominal conversion from force to state, the true sensor's noise.
+        meas = dataclasses.replace(nominal, sensor=true.sensor, simulation=true.simulation)
         if kind == "engage":
             eng = simulate_engagement(nominal, s.get("target_kN", 4.0) * kN, plant_rig=true,
                                       hold_time=0.1, release=True, seed=sc.seed)
@@ -99,9 +100,15 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
             span = _span(res.reference)
         stable = _stable(forces, span)
     except TwostageError as exc:  # a bad combination of parameters: recorded, not fatal
-        row["fault"] = f"error: {exc}"
-        stable = False
+        return _fault_row(spec, row, exc)
     row["stable"] = stable
+    return _criteria(spec, row)
+
+
+def _fault_row(spec: SweepSpec, row: dict[str, Any], exc: TwostageError) -> dict[str, Any]:
+    """The row of a scenario that could not run: its values, the error, not stable."""
+    row["fault"] = f"error: {exc}"
+    row["stable"] = False
     return _criteria(spec, row)
 
 
@@ -139,15 +146,23 @@ def run_chunk_batch(spec: SweepSpec, chunk: Sequence[Scenario]) -> list[dict[str
     from ..sim.result import SimResult
     from .batch import simulate_batch
 
-    pairs = [rigs(spec, sc) for sc in chunk]
+    rows = []
+    valid, pairs = [], []
+    for sc in chunk:
+        try:
+            pairs.append(rigs(spec, sc))
+            valid.append(sc)
+        except TwostageError as exc:  # an invalid combination: a fault row
+            rows.append(_fault_row(spec, {"id": sc.id, "seed": sc.seed, **sc.values}, exc))
+    if not valid:
+        return rows
     noms = [nominal for nominal, _ in pairs]
     trues = [true for _, true in pairs]
     refs = [_reference(spec, nominal) for nominal in noms]
     duration = spec.scenario.get("duration", 1.0)
-    res = simulate_batch(trues, noms, refs, duration=duration, seeds=[sc.seed for sc in chunk])
-    rows = []
+    res = simulate_batch(trues, noms, refs, duration=duration, seeds=[sc.seed for sc in valid])
     zeros = np.zeros(len(res.t))
-    for i, sc in enumerate(chunk):
+    for i, sc in enumerate(valid):
         one = SimResult(t=res.t, reference=res.reference[i], force=res.force[i],
                         force_measured=zeros, voltage=res.voltage[i], voltage_applied=zeros,
                         disturbance=np.zeros((len(res.t), 2)), ref=refs[i], controller="MPC")
@@ -233,11 +248,6 @@ def finished_ids(out: Path) -> set[int]:
     return done
 
 
-def _chunks(items: list[Scenario], size: int) -> Iterable[list[Scenario]]:
-    for i in range(0, len(items), size):
-        yield items[i:i + size]
-
-
 class Progress:
     """A one-line progress report on stderr: done / total, rate, ETA."""
 
@@ -262,6 +272,31 @@ class Progress:
         if self.done >= self.total:
             self.stream.write("\n")
         self.stream.flush()
+
+
+def _dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
+    """A Dask client: to ``scheduler``, or to a local cluster of ``workers``; a
+    :class:`ScenarioError` naming the address when it cannot be reached."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        return Client(cluster), cluster
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"--scheduler {scheduler!r}: not a scheduler address ({exc}); "
+                            "expected tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786") from None
+    except (OSError, TimeoutError) as exc:
+        raise ScenarioError(f"--scheduler {scheduler!r}: no Dask scheduler answered within "
+                            f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__}: {exc}); check that "
+                            "it runs ('dask scheduler'), the host and port, and the firewall") \
+            from None
+
+
+#: How long to wait for a Dask scheduler to answer [s].
+SCHEDULER_TIMEOUT = 10.0
 
 
 def exit_with_parent(parent: int) -> None:
@@ -328,61 +363,73 @@ def _run_locked(spec: SweepSpec, out: Path, *, engine: str, backend: str, worker
     """:func:`run_sweep` inside its locked, fingerprinted folder."""
     import pyarrow.parquet as pq
 
-    todo_all = scenarios(spec)
+    total = spec.size
     done = finished_ids(out)
-    todo = [s for s in todo_all if s.id not in done]
     limit = 1000 if engine == "batch" else 50  # batches want many scenarios per chunk
-    size = chunk or max(1, min(limit, math.ceil(len(todo_all) / (4 * max(workers, 1)))))
-    bar = Progress(len(todo_all), len(done)) if progress else None
-    written = 0
+    size = chunk or max(1, min(limit, math.ceil(total / (4 * max(workers, 1)))))
+    bar = Progress(total, len(done)) if progress else None
 
     def store(rows: list[dict[str, Any]]) -> None:
-        nonlocal written
         ids = [r["id"] for r in rows]
         _write_atomic(_table(spec, rows), out / "parts" / f"part-{min(ids):09d}-{max(ids):09d}"
                                                           ".parquet")
-        written += 1
         if bar is not None:
             bar.update(len(rows))
 
-    chunks = list(_chunks(todo, size))
-    if stop_after is not None:
-        chunks = chunks[:stop_after]
+    def chunks() -> Iterator[list[Scenario]]:
+        """The missing scenarios, made chunk by chunk (a large sweep never sits in memory)."""
+        todo = (i for i in range(total) if i not in done)
+        made = 0
+        while stop_after is None or made < stop_after:
+            batch = list(iter_scenarios(spec, itertools.islice(todo, size)))
+            if not batch:
+                return
+            made += 1
+            yield batch
+
     if backend == "dask" or workers > 1:
         # One BLAS thread per worker process: with several, their thread pools fight over the
         # cores (measured here: 2 processes 0.9x one, against 1.3x with this).
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")
+    window = 2 * max(workers, 1)  #: chunks in flight at once
     if backend == "local":
         if workers <= 1:
-            for c in chunks:
+            for c in chunks():
                 store(run_chunk(spec, c, engine))
         else:
             import multiprocessing
+            from concurrent.futures import FIRST_COMPLETED, wait
 
             # spawn: fresh interpreters that read the thread limits above at import
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                      initializer=exit_with_parent,
                                      initargs=(os.getpid(),)) as pool:
-                futures = [pool.submit(run_chunk, spec, c, engine) for c in chunks]
-                for f in as_completed(futures):
+                pending: set[Any] = set()
+                for c in chunks():
+                    pending.add(pool.submit(run_chunk, spec, c, engine))
+                    if len(pending) >= window:
+                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                        for f in finished:
+                            store(f.result())
+                for f in as_completed(pending):
                     store(f.result())
     elif backend == "dask":
-        from dask.distributed import Client, LocalCluster
-        from dask.distributed import as_completed as dask_completed
-
-        cluster = None
-        if scheduler is None:
-            cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
-            client = Client(cluster)
-        else:
-            client = Client(scheduler)
+        client, cluster = _dask_client(scheduler, workers)
         try:
-            pending = [client.submit(run_chunk, spec, c, engine, pure=False) for c in chunks]
-            for done_future in dask_completed(pending):
-                store(done_future.result())
+            from dask.distributed import wait as dask_wait
+
+            flying: set[Any] = set()
+            for c in chunks():
+                flying.add(client.submit(run_chunk, spec, c, engine, pure=False))
+                if len(flying) >= window:
+                    result = dask_wait(list(flying), return_when="FIRST_COMPLETED")
+                    for f in result.done:
+                        store(f.result())
+                    flying = set(result.not_done)
+            for f in dask_wait(list(flying)).done:
+                store(f.result())
         finally:
             client.close()
             if cluster is not None:
@@ -391,7 +438,7 @@ def _run_locked(spec: SweepSpec, out: Path, *, engine: str, backend: str, worker
         raise ScenarioError(f"backend = {backend!r}: accepted 'local', 'dask'")
     final = out / "results.parquet"
     present = finished_ids(out)
-    expected = {s.id for s in todo_all}
+    expected = set(range(total))
     if present == expected:
         import pyarrow as pa
 

@@ -31,16 +31,19 @@ and :func:`scenarios` expands it into the deterministic list of scenarios.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError, Range
-from ..params import RigParams
+from ..errors import ParameterError, Range, TwostageError
+from ..limits import MAX_SCENARIOS, SECONDS_PER_SAMPLE
+from ..params import RigParams, check_dotted
 from ..textfiles import parse_toml, read_text
 
 SAMPLINGS = ("grid", "random", "lhs")
@@ -59,6 +62,12 @@ class Axis:
     high: float | None = None
     points: int | None = None
     scale: str = "linear"
+    integer: bool = False  #: an integer parameter: values are rounded (and recorded so)
+
+    @property
+    def count(self) -> int:
+        """How many values a grid takes (without making them)."""
+        return len(self.values) if self.values else int(self.points or 0)
 
     def grid(self) -> tuple[float, ...]:
         """The values of a grid sweep."""
@@ -66,8 +75,10 @@ class Axis:
             return self.values
         assert self.low is not None and self.high is not None and self.points is not None
         if self.scale == "log":
-            return tuple(float(v) for v in np.geomspace(self.low, self.high, self.points))
-        return tuple(float(v) for v in np.linspace(self.low, self.high, self.points))
+            values = np.geomspace(self.low, self.high, self.points)
+        else:
+            values = np.linspace(self.low, self.high, self.points)
+        return tuple(float(round(v)) if self.integer else float(v) for v in values)
 
     def from_unit(self, q: float) -> float:
         """The value at ``q`` in [0, 1) of the range (random / lhs)."""
@@ -75,9 +86,19 @@ class Axis:
             return self.values[min(int(q * len(self.values)), len(self.values) - 1)]
         assert self.low is not None and self.high is not None
         if self.scale == "log":
-            return float(math.exp(math.log(self.low) + q * (math.log(self.high)
-                                                             - math.log(self.low))))
-        return float(self.low + q * (self.high - self.low))
+            v = math.exp(math.log(self.low) + q * (math.log(self.high) - math.log(self.low)))
+        else:
+            v = self.low + q * (self.high - self.low)
+        return float(round(v)) if self.integer else float(v)
+
+    @property
+    def ends(self) -> tuple[float, float]:
+        """The smallest and the largest value the axis takes."""
+        if self.values:
+            return min(self.values), max(self.values)
+        assert self.low is not None and self.high is not None
+        return (float(round(self.low)), float(round(self.high))) if self.integer \
+            else (self.low, self.high)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,11 +117,15 @@ class SweepSpec:
     engine: str = "auto"  #: "batch", "single" or "auto" (batch when possible)
 
     @property
-    def size(self) -> int:
-        """Number of scenarios."""
-        points = math.prod(len(a.grid()) for a in self.axes) if self.sampling == "grid" \
+    def points(self) -> int:
+        """Number of parameter points (scenarios without the repetitions)."""
+        return math.prod(a.count for a in self.axes) if self.sampling == "grid" \
             else self.samples
-        return points * self.repetitions
+
+    @property
+    def size(self) -> int:
+        """Number of scenarios (computed, never made: a 1e20-point grid is refused fast)."""
+        return self.points * self.repetitions
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -151,10 +176,18 @@ def _axis(key: str, data: Any, rig: RigParams) -> Axis:
             raise ParameterError(f"{where}.points = {points!r}: expected an integer >= 2")
         axis = Axis(key=key, low=low, high=high, points=points, scale=scale)
     current = getattr_dotted(rig, key)
-    ends = axis.values or (float(axis.low or 0.0), float(axis.high or 0.0))
-    for value in ends:
-        try:
-            rig.replace_dotted({key: int(value) if isinstance(current, int) else value})
+    if key == "simulation.seed":
+        raise ParameterError(f"{where}: the noise seed is set per scenario, from [sweep] seed and "
+                             "the scenario's id; sweep repetitions = K for K seeds instead")
+    if isinstance(current, int):
+        given = axis.values or (axis.low, axis.high)
+        for value in given:
+            if value is not None and not float(value).is_integer():
+                raise ParameterError(f"{where} = {value!r}: {key} takes integers only")
+        axis = dataclasses.replace(axis, integer=True)
+    for value in axis.values or (axis.low, axis.high):
+        try:  # the key's own type and range; cross-field rules are checked on corners
+            check_dotted(key, int(value) if axis.integer else value)  # type: ignore[arg-type]
         except ParameterError as exc:
             raise ParameterError(f"{where}: {exc}") from None
     return axis
@@ -232,8 +265,59 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
         if key not in CRITERIA:
             raise ParameterError(f"[criteria] {key!r}: accepted " + ", ".join(CRITERIA))
         criteria[key] = _number(f"[criteria] {key}", value)
-    return SweepSpec(name=str(sw.get("name", "sweep")), sampling=sampling, axes=axes,
+    spec = SweepSpec(name=str(sw.get("name", "sweep")), sampling=sampling, axes=axes,
                      scenario=sc, criteria=criteria, base=dict(base), engine=engine, **ints)
+    _check_size(spec)
+    _check_corners(spec, rig)
+    if kind != "engage":  # the reference the base rig would follow: Nyquist, forces, times
+        from ..sim.loop import check_reference
+        from ..sweep.run import _reference
+
+        try:
+            check_reference(_reference(spec, rig), sc.get("duration", 1.0), rig.controller.dt)
+        except TwostageError as exc:
+            raise ParameterError(f"[scenario]: {exc}") from None
+    return spec
+
+
+#: Corners of the parameter box checked at validation (all of them up to 8 axes).
+MAX_CORNERS = 256
+
+
+def _check_size(spec: SweepSpec) -> None:
+    """Refuse a sweep too large to run before anything is made (docs/limits.md)."""
+    for a in spec.axes:
+        if a.count > MAX_SCENARIOS:
+            raise ParameterError(f"[parameters] {a.key!r}.points = {a.count}: accepted up to "
+                                 f"{MAX_SCENARIOS} (the most scenarios of a sweep)")
+    if spec.sampling != "grid" and spec.samples > MAX_SCENARIOS:
+        raise ParameterError(f"[sweep] samples = {spec.samples}: accepted up to {MAX_SCENARIOS}")
+    if spec.size > MAX_SCENARIOS:
+        per_run = spec.scenario.get("duration", 1.0) / 1e-3 * SECONDS_PER_SAMPLE
+        raise ParameterError(
+            f"the sweep has {spec.size:.3g} scenarios ({spec.points:.3g} points x "
+            f"{spec.repetitions} repetitions; about {spec.size * per_run / 3600:.3g} core-hours "
+            f"at {per_run:.3g} s each): accepted up to {MAX_SCENARIOS:.0e}")
+
+
+def _check_corners(spec: SweepSpec, rig: RigParams) -> None:
+    """The swept values together: each corner of the parameter box is a rig, checked with
+    every cross-field rule. A sweep none of whose corners is a valid rig is refused; one
+    with some invalid combinations runs, and records each as a fault row."""
+    ends = [a.ends for a in spec.axes]
+    corners = list(itertools.product(*ends)) if len(ends) <= 8 else [
+        tuple(e[(i >> j) & 1] for j, e in enumerate(ends)) for i in range(MAX_CORNERS)]
+    first: ParameterError | None = None
+    for corner in corners:
+        values = {a.key: (int(v) if a.integer else v) for a, v in zip(spec.axes, corner)}
+        try:
+            rig.replace_dotted(values)
+            return
+        except ParameterError as exc:
+            first = first or exc
+    raise ParameterError(f"[parameters]: no combination of the swept values is a valid rig "
+                         f"(at the corner {dict(zip([a.key for a in spec.axes], corners[0]))}: "
+                         f"{first})")
 
 
 def load_spec(path: str | Path) -> SweepSpec:
@@ -243,24 +327,40 @@ def load_spec(path: str | Path) -> SweepSpec:
     return parse_spec(data, source=str(path))
 
 
+def point_of(spec: SweepSpec) -> Callable[[int], dict[str, float]]:
+    """The function from a point's index to its parameter values (nothing made in advance
+    for a grid; the unit samples of random / lhs, once)."""
+    keys = [a.key for a in spec.axes]
+    if spec.sampling == "grid":
+        grids = [a.grid() for a in spec.axes]
+        counts = [len(g) for g in grids]
+
+        def grid_point(i: int) -> dict[str, float]:
+            values = []
+            for g, n in zip(reversed(grids), reversed(counts)):  # the last axis fastest
+                i, j = divmod(i, n)
+                values.append(g[j])
+            return dict(zip(keys, reversed(values)))
+        return grid_point
+    d = len(spec.axes)
+    if spec.sampling == "lhs":
+        from scipy.stats import qmc
+
+        unit = qmc.LatinHypercube(d=d, seed=spec.seed).random(spec.samples)
+    else:
+        unit = np.random.default_rng(spec.seed).random((spec.samples, d))
+    return lambda i: {a.key: a.from_unit(float(q)) for a, q in zip(spec.axes, unit[i])}
+
+
+def iter_scenarios(spec: SweepSpec, ids: Iterable[int]) -> Iterator[Scenario]:
+    """The scenarios of ``ids``, made one at a time (deterministic: the same as
+    :func:`scenarios` gives for them)."""
+    point = point_of(spec)
+    points = spec.points
+    for sid in ids:
+        yield Scenario(id=sid, values=point(sid % points), seed=spec.seed * 1_000_003 + sid)
+
+
 def scenarios(spec: SweepSpec) -> list[Scenario]:
     """Every scenario of the sweep, in id order (deterministic)."""
-    if spec.sampling == "grid":
-        points = [dict(zip([a.key for a in spec.axes], combo))
-                  for combo in itertools.product(*(a.grid() for a in spec.axes))]
-    else:
-        d = len(spec.axes)
-        if spec.sampling == "lhs":
-            from scipy.stats import qmc
-
-            unit = qmc.LatinHypercube(d=d, seed=spec.seed).random(spec.samples)
-        else:
-            unit = np.random.default_rng(spec.seed).random((spec.samples, d))
-        points = [{a.key: a.from_unit(float(q)) for a, q in zip(spec.axes, row)}
-                  for row in unit]
-    out = []
-    for rep in range(spec.repetitions):
-        for i, values in enumerate(points):
-            sid = rep * len(points) + i
-            out.append(Scenario(id=sid, values=values, seed=spec.seed * 1_000_003 + sid))
-    return out
+    return list(iter_scenarios(spec, range(spec.size)))
