@@ -266,3 +266,76 @@ def test_a_scheduler_that_is_no_address_or_does_not_answer(
         code, err = _cli(capsys, "sweep", str(spec), "--out", str(tmp_path / "o"),
                          "--scheduler", address)
         assert code == 2 and text in _one_line(err), err
+
+
+# --- 11. controllers and the API --------------------------------------------------------
+def _controllers() -> list[str]:
+    from twostage.control.catalog import NAMES
+
+    return [n for n in NAMES if n != "mpc-inverse-pi"] + ["mpc-inverse-pi"]
+
+
+@pytest.fixture(scope="module")
+def pi_model():  # type: ignore[no-untyped-def]
+    from twostage.experiments.compare import _pi_model
+
+    return _pi_model(ts.RigParams())
+
+
+@pytest.mark.parametrize("name", _controllers())
+def test_every_controller_refuses_malformed_steps_with_its_own_errors(name: str,
+                                                                      pi_model) -> None:  # type: ignore[no-untyped-def]
+    import numpy as np
+
+    from twostage.control.catalog import make_controller
+    from twostage.control.inputs import NonFiniteInput
+
+    rig = ts.RigParams()
+    ctl = make_controller(name, rig, pi_model=pi_model)
+    n = ctl.horizon
+    good = [2000.0] * n
+    bad_states = [None, "ab", (1.0,), (1.0, 2.0, 3.0), np.ones((2, 1)), ["a", "b"], 3.0]
+    bad_previews = [None, "x" * n, [2000.0] * (n + 1), [[2000.0]] * n, [None] * n]
+    for x in bad_states:
+        with pytest.raises(ts.ParameterError):
+            ctl.step(x, good)
+    for r in bad_previews:
+        with pytest.raises(ts.ParameterError):
+            ctl.step((0.0, 0.0), r)
+    # a rejected non-finite step leaves the memory as it was: the next steps equal a fresh
+    # controller's on the same valid inputs
+    fresh = make_controller(name, rig, pi_model=pi_model)
+    xs = [(1e-5 * k, 1e-3) for k in range(1, 6)]
+    ctl.reset()
+    for k, x in enumerate(xs):
+        if k == 2:
+            for bad in ((math.nan, 0.0), (0.0, math.inf)):
+                with pytest.raises(NonFiniteInput):
+                    ctl.step(bad, good)
+            with pytest.raises(NonFiniteInput):
+                ctl.step(x, [math.nan] * n)
+        assert ctl.step(x, good) == pytest.approx(fresh.step(x, good), abs=1e-12)
+
+
+@pytest.mark.parametrize("call, text", [
+    (lambda: ts.simulate(ts.RigParams(), ts.MPC.from_rig(ts.RigParams()),
+                         ts.references.Step(initial=1250.0, final=3000.0, t_step=0.01),
+                         duration=0.05, seed=-1), "seed = -1 is out of range"),
+    (lambda: _pid(dt=0.0), "dt = 0.0 is out of range: accepted (0, inf) s"),
+    (lambda: _pid(u_min=100.0, u_max=-100.0), "u_min = 100.0 must be below u_max = -100.0"),
+    (lambda: ts.OpenLoop(force_per_volt=0.0, preload=1250.0, u_min=-200.0, u_max=1000.0),
+     "force_per_volt = 0.0 is out of range"),
+    (lambda: ts.RigParams(piezo=None), "RigParams(piezo=None): expected a PiezoParams"),
+])
+def test_api_arguments_get_the_packages_errors_naming_them(call, text: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ts.TwostageError, match=re_escape(text)):
+        call()
+
+
+def _pid(**changes: float):  # type: ignore[no-untyped-def]
+    from twostage.control.pid import PID
+
+    args = dict(kp=0.7, ti=0.032, td=0.0, tf=0.001, dt=0.001, force_per_volt=3.1,
+                preload=1250.0, force_per_displacement=2.9e7, u_min=-200.0, u_max=1000.0)
+    args.update(changes)
+    return PID(**args)

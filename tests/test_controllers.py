@@ -327,5 +327,6 @@ def test_predictive_mpc_rejects_bad_options() -> None:
     ctl = PredictiveMPC.from_rig(rig)
     with pytest.raises(ts.control.NonFiniteInput):
         ctl.step((math.nan, 0.0), [2000.0] * 10)
-    with pytest.raises(ts.ParameterError, match="r_preview has 3 values"):
+    with pytest.raises(ts.ParameterError,
+                       match=r"r_preview = \[2000.0, 2000.0, 2000.0\]: expected .* horizon = 10"):
         ctl.step((0.0, 0.0), [2000.0] * 3)

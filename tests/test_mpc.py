@@ -143,5 +143,6 @@ def test_bad_design_arguments(rig: ts.RigParams) -> None:
         ts.MPC.from_rig(rig, horizon=0)
     with pytest.raises(ParameterError, match=r"lam = -1\.0 is out of range"):
         ts.MPC.from_rig(rig, lam=-1.0)
-    with pytest.raises(ParameterError, match="r_preview has 3 values: expected horizon = 10"):
+    with pytest.raises(ParameterError, match=r"r_preview = \[1.0, 2.0, 3.0\]: expected the "
+                                             r"state .* horizon = 10 samples"):
         ts.MPC.from_rig(rig).step((0.0, 0.0), [1.0, 2.0, 3.0])

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-from .errors import ParameterError, Range, check_range
+from .errors import ParameterError, Range, check_range, shown
 from .limits import MAX_HORIZON
 from .textfiles import parse_toml, read_text
 from .units import accepted_units, parse_quantity
@@ -367,6 +367,13 @@ class RigParams:
     controller: ControllerParams = field(default_factory=ControllerParams)
     supervisor: SupervisorParams = field(default_factory=SupervisorParams)
     simulation: SimulationParams = field(default_factory=SimulationParams)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            section = _SECTIONS[f.name]
+            if not isinstance(getattr(self, f.name), section):
+                raise ParameterError(f"RigParams({f.name}={shown(getattr(self, f.name))}): "
+                                     f"expected a {section.__name__}")
 
     # --- derived quantities -------------------------------------------------
     @property

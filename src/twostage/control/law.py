@@ -49,6 +49,7 @@ from ..errors import ParameterError, Range, check_range
 from ..limits import MAX_HORIZON
 from ..linear import Array, ForceModel, augment, prediction_matrices
 from ..params import RigParams
+from .inputs import check_limits
 
 
 def move_gains(H: Array, lam: float) -> Array:
@@ -194,10 +195,7 @@ def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_m
     """
     check_range("horizon", horizon, Range(1, MAX_HORIZON, integer=True))
     check_range("lam", lam, Range(0.0, None, lo_open=True))
-    for name, value in (("u_min", u_min), ("u_max", u_max)):
-        check_range(name, value, Range(None, None, unit="V"), note=" (a finite voltage)")
-    if not u_min < u_max:
-        raise ParameterError(f"u_min = {u_min!r} must be below u_max = {u_max!r}")
+    check_limits(u_min, u_max)
     _check_slew_rate(slew_rate)
     N = int(horizon)
     A, B = model.A, model.B

@@ -15,18 +15,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from ..errors import ParameterError, TwostageError
+from ..errors import ParameterError, shown
 from ..params import RigParams
+from .inputs import NonFiniteInput
 from .law import ControlLaw, MPCDesign, design_mpc
 
 __all__ = ["MPC", "ControlLaw", "MPCDesign", "NonFiniteInput", "design_mpc"]
 
 #: kN per N: the law's reference is in kN, the controllers' in N.
 KN_PER_N = 1e-3
-
-
-class NonFiniteInput(TwostageError, ValueError):
-    """A controller was given a NaN or infinite measurement or reference."""
 
 
 def _step_source(law: ControlLaw) -> str:
@@ -54,22 +51,27 @@ def make(u, p0, p1, first):
 
     def step(x_meas, r_preview):
         nonlocal u, p0, p1, first, pp0, pp1, up
-        x0, x1 = x_meas
         try:
+            x0, x1 = x_meas
             {rs} = r_preview
+            if first:  # no X_(k-1): d = 0
+                du = ({preview} - {c0!r}
+                      - ({kz[0]!r} * x0 + {kz[1]!r} * x1 + {kz[2]!r} * u))
+            else:
+                du = ({preview} - {c0!r}
+                      - ({cx0!r} * x0 + {cx1!r} * x1 + {cu!r} * u)
+                      + ({cp0!r} * p0 + {cp1!r} * p1))
         except (TypeError, ValueError):
-            raise ParameterError(f"r_preview has {{len(r_preview)}} values: expected "
-                                 "horizon = {N}") from None
-        if first:  # no X_(k-1): d = 0
-            du = ({preview} - {c0!r}
-                  - ({kz[0]!r} * x0 + {kz[1]!r} * x1 + {kz[2]!r} * u))
-        else:
-            du = ({preview} - {c0!r}
-                  - ({cx0!r} * x0 + {cx1!r} * x1 + {cu!r} * u)
-                  + ({cp0!r} * p0 + {cp1!r} * p1))
+            raise ParameterError(f"MPC.step: x_meas = {{shown(x_meas)}}, r_preview = "
+                                 f"{{shown(r_preview)}}: expected the state [x, x'] (2 numbers) "
+                                 "and the reference for the next horizon = {N} samples") from None
+        if not isinstance(du, float):
+            raise ParameterError(f"MPC.step: x_meas and r_preview must hold plain numbers, got "
+                                 f"{{type(du).__name__}}")
         if du - du != 0.0:
-            raise NonFiniteInput(f"MPC.step got a non-finite input (x_meas = {{x_meas!r}}); "
-                                 "state unchanged")
+            raise NonFiniteInput(f"MPC.step got a non-finite input (x_meas = {{shown(x_meas)}}, "
+                                 "or a reference), or one so large the move overflows; state "
+                                 "unchanged")
         v = u + du  # eq. (22), then saturation
         if v > {law.u_max!r}:
             v = {law.u_max!r}
@@ -107,7 +109,7 @@ class MPC:
         self.u_initial = float(u_initial)
         self.source = _step_source(law)
         namespace: dict[str, Any] = {"ParameterError": ParameterError,
-                                     "NonFiniteInput": NonFiniteInput}
+                                     "NonFiniteInput": NonFiniteInput, "shown": shown}
         exec(compile(self.source, "<twostage.MPC.step>", "exec"), namespace)
         self._make = namespace["make"]
         A, B = law.model.A, law.model.B

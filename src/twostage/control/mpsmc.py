@@ -28,8 +28,8 @@ from ..errors import ParameterError
 from ..linear import ForceModel
 from ..params import RigParams
 from .estimators import DelayedEstimate
+from .inputs import NonFiniteInput, checked_step_inputs
 from .law import design_mpc
-from .mpc import NonFiniteInput
 
 
 class MPSMC:
@@ -99,10 +99,8 @@ class MPSMC:
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """One step: d (eq. 23), the first move of eq. (21) on the surface's cost, saturated [V]."""
-        x0, x1, d0, d1 = self.estimator.update(x_meas)
-        if len(r_preview) != self.horizon:
-            raise ParameterError(f"r_preview has {len(r_preview)} values: expected horizon = "
-                                 f"{self.horizon}")
+        xm = checked_step_inputs("MPSMC", x_meas, r_preview, self.horizon)
+        x0, x1, d0, d1 = self.estimator.update(xm)
         self._d = (d0, d1)
         kz0, kz1, kz2, kd0, kd1 = self._k
         du = (sum(g * r for g, r in zip(self._g_r, r_preview)) - self._g_0

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..errors import Range, check_range
 from ..params import RigParams
+from .inputs import check_limits, checked_step_inputs
 
 
 class OpenLoop:
@@ -24,6 +26,9 @@ class OpenLoop:
 
     def __init__(self, *, force_per_volt: float, preload: float, u_min: float,
                  u_max: float) -> None:
+        check_range("force_per_volt", force_per_volt, Range(0.0, None, lo_open=True, unit="N/V"))
+        check_range("preload", preload, Range(None, None, unit="N"))
+        check_limits(u_min, u_max)
         self.force_per_volt = float(force_per_volt)
         self.preload = float(preload)
         self.u_min, self.u_max = float(u_min), float(u_max)
@@ -40,5 +45,6 @@ class OpenLoop:
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """The voltage for the next reference sample [V]; ``x_meas`` is ignored."""
-        u = (r_preview[0] - self.preload) / self.force_per_volt
+        checked_step_inputs("OpenLoop", x_meas, r_preview, 1)
+        u = (float(r_preview[0]) - self.preload) / self.force_per_volt
         return min(max(u, self.u_min), self.u_max)

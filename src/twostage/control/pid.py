@@ -15,8 +15,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from ..errors import ParameterError
+from ..errors import ParameterError, Range, check_range
 from ..params import RigParams
+from .inputs import check_limits, checked_step_inputs
 
 #: Gains found by ``python scripts/tune_pid.py`` on the default rig (see docs/controllers.md):
 #: proportional [V/N], integral time [s], derivative time [s].
@@ -52,6 +53,12 @@ class PID:
             if not value > lo or math.isnan(value):
                 raise ParameterError(f"{name} = {value!r} is out of range: accepted "
                                      f"{'(0, inf]' if lo == 0.0 else '[0, inf)'}")
+        check_range("dt", dt, Range(0.0, None, lo_open=True, unit="s"))
+        for name, value in (("force_per_volt", force_per_volt),
+                            ("force_per_displacement", force_per_displacement)):
+            check_range(name, value, Range(0.0, None, lo_open=True))
+        check_range("preload", preload, Range(None, None, unit="N"))
+        check_limits(u_min, u_max)
         self.kp, self.ti, self.td, self.tf, self.dt = kp, ti, td, tf, dt
         self.fpv, self.preload, self.kf = force_per_volt, preload, force_per_displacement
         self.u_min, self.u_max = u_min, u_max
@@ -78,12 +85,9 @@ class PID:
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """The voltage for the next sample [V]."""
-        force = self.preload + self.kf * float(x_meas[0])
+        x0, _ = checked_step_inputs("PID", x_meas, r_preview, 1)
+        force = self.preload + self.kf * x0
         r = float(r_preview[0])
-        if not math.isfinite(force + r):
-            from .mpc import NonFiniteInput
-
-            raise NonFiniteInput(f"PID.step got a non-finite input (x_meas = {tuple(x_meas)!r})")
         e = r - force
         if self._f_prev is not None and self.td > 0:
             a = self.tf / (self.tf + self.dt)

@@ -30,7 +30,6 @@ Options:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -40,8 +39,9 @@ from ..errors import ParameterError, TwostageError
 from ..linear import Array
 from ..params import RigParams
 from .estimators import DelayedEstimate, KalmanDisturbance
+from .inputs import checked_step_inputs
 from .law import ControlLaw
-from .mpc import KN_PER_N, NonFiniteInput
+from .mpc import KN_PER_N
 
 PREVIEWS = ("full", "hold", "extrapolate")
 ESTIMATORS = ("delayed", "kalman")
@@ -177,14 +177,10 @@ class PredictiveMPC:
         -------
         U_k [V]
         """
-        if not math.isfinite(x_meas[0] + x_meas[1] + sum(r_preview)):
-            raise NonFiniteInput(f"PredictiveMPC.step got a non-finite input (x_meas = "
-                                 f"{tuple(x_meas)!r}); state unchanged")
-        r = list(r_preview) if self.preview == "full" else self._reference(r_preview)
-        if len(r) != self.horizon:
-            raise ParameterError(f"r_preview has {len(r)} values: expected horizon = "
-                                 f"{self.horizon}")
-        x0, x1, d0, d1 = self.estimator.update(x_meas)
+        xm = checked_step_inputs("PredictiveMPC", x_meas, r_preview, self.horizon)
+        r = [float(v) for v in r_preview] if self.preview == "full" else \
+            self._reference(r_preview)
+        x0, x1, d0, d1 = self.estimator.update(xm)
         if self.d_order:
             dd0, dd1 = d0 - self._d[0], d1 - self._d[1]
         else:

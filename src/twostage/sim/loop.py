@@ -99,6 +99,8 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     """
     dt = rig.controller.dt
     n = check_duration("duration", duration, dt, ScenarioError)
+    if seed is not None:
+        check_range("seed", seed, Range(0, 2**63 - 1, integer=True), ScenarioError)
     check_reference(reference, duration, dt)
     if plant is None:
         plant = make_plant(rig)
