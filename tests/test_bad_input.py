@@ -339,3 +339,66 @@ def _pid(**changes: float):  # type: ignore[no-untyped-def]
                 preload=1250.0, force_per_displacement=2.9e7, u_min=-200.0, u_max=1000.0)
     args.update(changes)
     return PID(**args)
+
+
+# --- 5. identify: logs it cannot fit ------------------------------------------------------
+def _logs(tmp_path: Path) -> dict[str, Path]:
+    import numpy as np
+
+    from twostage.io import csv_text
+
+    rig = ts.RigParams()
+    rng = np.random.default_rng(0)
+
+    def sim(ref, duration, r=rig):  # type: ignore[no-untyped-def]
+        res = ts.simulate(r, ts.OpenLoop.from_rig(r), ref, duration=duration)
+        return res.t, res.voltage_applied, res.force_measured
+
+    t, v, f = sim(ts.references.Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3)
+    logs = {"step": (t, v, f), "noise": (t, v, 1250.0 + 5.0 * rng.standard_normal(len(t)))}
+    y, first = 0.0, np.empty(len(t))  # a first-order system with a 5-sample dead time
+    for k in range(len(t)):
+        y += 0.1 * (3.144 * v[max(k - 5, 0)] - y)
+        first[k] = 1250.0 + y + 5.0 * rng.standard_normal()
+    logs["first_order"] = (t, v, first)
+    logs["sine"] = sim(ts.references.Sine(mean=3000.0, amplitude=1000.0, freq=1.0), 2.0)
+    ideal = rig.replace_dotted({"amplifier.enabled": False, "hysteresis.model": "none"})
+    logs["ideal"] = sim(ts.references.Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3,
+                        ideal)
+    paths = {}
+    for name, (tt, vv, ff) in logs.items():
+        paths[name] = tmp_path / f"{name}.csv"
+        paths[name].write_text(csv_text({"t_s": tt, "voltage_V": vv, "force_N": ff}))
+    return paths
+
+
+@pytest.mark.parametrize("step, sine, code_wanted, text", [
+    ("noise", None, 2, "the force does not follow the voltage"),
+    ("sine", None, 2, "eq. (8) does not describe this log: 89"),
+    ("first_order", None, 0, "the step's residual is correlated (lag-1 autocorrelation 0.8"),
+    ("step", None, 0, "With a step alone, hysteresis along the amplifier's slew ramp"),
+])
+def test_identify_refuses_logs_it_cannot_fit_and_warns_of_what_it_may_miss(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], step: str, sine: str | None,
+        code_wanted: int, text: str) -> None:
+    logs = _logs(tmp_path)
+    out = tmp_path / "idn"
+    args = ["identify", "--step", str(logs[step]), "--out", str(out)]
+    code, err = _cli(capsys, *args, *(["--sine", str(logs[sine])] if sine else []))
+    assert code == code_wanted and text in err, err
+    assert (out / "rig.toml").exists() == (code == 0)  # a refused log writes no config
+    if code == 0:
+        assert text in (out / "identify.html").read_text().replace("&#x27;", "'")
+
+
+def test_a_step_through_an_ideal_amplifier_identifies_wn_exactly(tmp_path: Path) -> None:
+    """The input path of an amplifier that jumps is a jump (it was a one-sample ramp, which
+    biased wn 2.6x): wn and zeta within 0.5 % (a few standard errors of the 5 N noise), and
+    no slew limit in the identified rig."""
+    from twostage import io
+    from twostage.ident import identify
+
+    idn = identify(io.read_log(_logs(tmp_path)["ideal"]), base=ts.RigParams())
+    assert idn.linear.wn == pytest.approx(1113.0, rel=5e-3)
+    assert idn.linear.zeta == pytest.approx(0.75, rel=5e-3)
+    assert idn.rig.amplifier.enabled is False and not idn.warnings

@@ -118,6 +118,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"twostage: warning: {w.message}", file=sys.stderr)
     idn = identify(step, sines, base=base)
+    for text in idn.warnings:
+        print(f"twostage: warning: {text}", file=sys.stderr)
     legacy = str(args.out).endswith(".toml")  # the earlier form: --out names the config file
     toml_path = Path(args.out) if legacy else Path(args.out) / "rig.toml"
     report = Path(args.report) if args.report else (None if legacy else Path(args.out))

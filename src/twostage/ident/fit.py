@@ -44,23 +44,39 @@ def input_path(v: Array, fine: int = FINE, slew: float | None = None) -> Array:
 
     With ``slew`` (the amplifier's slew rate times the sample time [V per sample]) the
     voltage moves from each sample towards the next at that rate and holds: what a
-    slew-limited amplifier driven by a sample-and-hold command does. Without it the
-    voltage is linear between samples.
+    slew-limited amplifier driven by a sample-and-hold command does; with ``slew = inf``
+    it jumps to the next value at once. Without it the voltage is linear between samples.
     """
     v = np.asarray(v, dtype=float)
     frac = np.arange(fine) / fine
     dv = np.diff(v)
     if slew is None:
         steps = dv[:, None] * frac[None, :]
+    elif not np.isfinite(slew):  # an ideal amplifier: the new voltage from the sample on
+        # (the point at the sample halfway, so the linear pieces around it are symmetric
+        # about the jump: no net delay of the input)
+        steps = np.where(frac[None, :] > 0, 1.0, 0.5) * dv[:, None]
     else:
         steps = np.sign(dv)[:, None] * np.minimum(np.abs(dv)[:, None], slew * frac[None, :])
     return np.concatenate([(v[:-1, None] + steps).ravel(), v[-1:]])
 
 
 def slew_of(log: TestLog) -> float:
-    """The largest voltage change per sample in a log [V]: its amplifier's slew, if the
-    log holds a step."""
-    return float(np.max(np.abs(np.diff(log.voltage))))
+    """The amplifier's slew in a log: its largest voltage change per sample [V], or inf when
+    the amplifier does not limit it.
+
+    A slew-limited amplifier takes a step in several samples of the same largest change; an
+    ideal one in single jumps. Modelling an ideal jump as a ramp over one sample would
+    delay the input by half a sample and bias ``wn`` (by 2.6x on the simulated rig with an
+    ideal amplifier), so a log whose large changes are all single samples gets inf: the
+    voltage jumps at the start of the sample, as a sample-and-hold output does.
+    """
+    dv = np.abs(np.diff(log.voltage))
+    largest = float(np.max(dv)) if len(dv) else 0.0
+    big = dv > 0.5 * largest
+    if largest > 0 and not np.any(big[1:] & big[:-1]):
+        return float("inf")
+    return largest
 
 
 def unit_response(t: Array, u: Array, wn: float, zeta: float, *, fine: int = 1) -> Array:

@@ -8,7 +8,12 @@
    eq. (8) are refitted in turn until
    ``wn`` changes by less than 0.05 % (at most 6 rounds): the step's loading curve is
    hysteretic too, so the two fits inform each other.
-5. The result becomes a :class:`~twostage.params.RigParams`: ``piezo.wn, zeta, beta``;
+5. The fits are judged (:func:`assess`): a log eq. (8) does not describe is refused (fit
+   below :data:`FIT_MIN`, a residual above :data:`NRMSE_MAX` of the force range, a
+   parameter stopped at its search bound, a force that does not follow the voltage);
+   signs of a missing effect -- a correlated residual, an uncertain ``wn`` -- are
+   warnings, given with the configuration.
+6. The result becomes a :class:`~twostage.params.RigParams`: ``piezo.wn, zeta, beta``;
    ``load.preload``; ``load.pad_stiffness`` solved from the fitted force per volt
    through eq. (3); the hysteresis model and its parameters; the amplifier's current
    limit from the slew and ``piezo.capacitance``; ``sensor.noise_std`` from the force
@@ -28,6 +33,71 @@ from ..params import RigParams
 from .data import TestLog
 from .fit import MODELS, HysteresisFit, LinearFit, fit_hysteresis, fit_linear, slew_of
 
+#: A fit below this % (of the force's variation) is no fit: the log is refused.
+FIT_MIN = 90.0
+#: A residual RMS above this fraction of the force's range is far above a load cell's
+#: noise (0.2 % here): the log is refused.
+NRMSE_MAX = 0.02
+#: The residual's lag-1 autocorrelation above this is a sign of an effect the model misses
+#: (a white-noise residual gives |r1| < 0.1 over 300 samples): a warning.
+WHITENESS_MAX = 0.3
+#: A relative standard error of ``wn`` above this: a warning.
+WN_RELATIVE_ERROR_MAX = 0.05
+#: The search bounds of ``wn`` [rad/s] and ``zeta`` (those of :func:`fit_linear`).
+WN_BOUNDS, ZETA_BOUNDS = (1.0, 1e6), (1e-3, 10.0)
+
+
+class IdentificationWarning(UserWarning):
+    """The fit worked, but the data show something it does not explain (the reason given)."""
+
+
+def lag1(residual: Any) -> float:
+    """Lag-1 autocorrelation of a residual."""
+    r = np.asarray(residual, dtype=float) - float(np.mean(residual))
+    den = float(r @ r)
+    return float(r[1:] @ r[:-1]) / den if den > 0 else 0.0
+
+
+def assess(lin: LinearFit, fits: dict[str, HysteresisFit], model: str,
+           sines: Sequence[TestLog]) -> list[str]:
+    """Judge the fits: raise :class:`DataError` for data the model does not describe; the
+    warnings (reasons) for what it may miss."""
+    src = lin.log.source
+    if not lin.force_per_volt > 0:
+        raise DataError(f"{src}: the force does not follow the voltage (fitted force per volt "
+                        f"{lin.force_per_volt:.3g} N/V): is this a test of the stack, with its "
+                        "voltage and the load cell?")
+    if lin.fit_pct < FIT_MIN or lin.nrmse > NRMSE_MAX:
+        raise DataError(f"{src}: eq. (8) does not describe this log: {lin.fit_pct:.1f} % fit "
+                        f"(at least {FIT_MIN:g} % accepted), residual {100 * lin.nrmse:.2f} % of "
+                        f"the force range (at most {100 * NRMSE_MAX:g} %): is it a step or "
+                        "square-wave test of the stack?")
+    for name, value, (lo, hi) in (("wn", lin.wn, WN_BOUNDS), ("zeta", lin.zeta, ZETA_BOUNDS)):
+        if not lo * 1.001 < value < hi / 1.001:
+            raise DataError(f"{src}: {name} = {value:.4g} stopped at its search bound "
+                            f"[{lo:g}, {hi:g}]: the log is not a second-order step response "
+                            "(eq. 8); is the step log a step?")
+    warnings = []
+    r1 = lag1(lin.residual)
+    if r1 > WHITENESS_MAX:
+        hint = (" With a step alone, hysteresis along the amplifier's slew ramp bends the input "
+                "the stack sees and biases wn (25 % low on the simulated rig, exact with no "
+                "hysteresis or an ideal amplifier): give a sine test (--sine)." if not sines else
+                " The model misses part of the response (dead time, a filtered load cell, "
+                "another hysteresis?): check the fit's residual in the report.")
+        warnings.append(f"{src}: the step's residual is correlated (lag-1 autocorrelation "
+                        f"{r1:.2f} > {WHITENESS_MAX:g}).{hint}")
+    if lin.stderr["wn"] > WN_RELATIVE_ERROR_MAX * lin.wn:
+        warnings.append(f"{src}: wn = {lin.wn:.4g} rad/s is uncertain (standard error "
+                        f"{lin.stderr['wn']:.3g}, more than {100 * WN_RELATIVE_ERROR_MAX:g} %)")
+    if model in fits:
+        h = fits[model]
+        if h.fit_pct < FIT_MIN:
+            raise DataError(f"the sine logs are not described by the step's dynamics with "
+                            f"{model} hysteresis: {h.fit_pct:.1f} % fit (at least {FIT_MIN:g} % "
+                            "accepted): are they of the same rig, with the same preload?")
+    return warnings
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Identification:
@@ -40,6 +110,7 @@ class Identification:
     rounds: int = 1
     slew_per_sample: float = 0.0
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)  #: what the fits may miss (assess)
 
     def summary(self) -> dict[str, Any]:
         """The identified values with their standard errors and the fit qualities."""
@@ -55,6 +126,7 @@ class Identification:
             "step_fit_pct": lin.fit_pct, "step_nrmse": lin.nrmse,
             "hysteresis_model": self.model, "rounds": self.rounds,
             "slew_rate_V_per_s": self.slew_per_sample / lin.log.dt,
+            "step_residual_lag1": lag1(lin.residual),
         }
         for name, h in self.hysteresis.items():
             out[f"hysteresis_{name}"] = {"params": {k: [v, h.stderr[k]]
@@ -100,14 +172,16 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
             lin = new
             if change < tol:
                 break
+    warnings = assess(lin, fits, best, sines)
     values: dict[str, Any] = {
         "piezo.wn": lin.wn, "piezo.zeta": lin.zeta, "piezo.beta": lin.beta,
         "load.preload": lin.preload, "load.output_map": "series",
         "load.pad_stiffness": _pad_stiffness(base, lin.force_per_volt),
         "hysteresis.model": best,
         "sensor.noise_std": float(np.sqrt(np.mean(lin.residual ** 2))),
-        "amplifier.current_limit": slew / step.dt * base.piezo.capacitance,
-        "amplifier.enabled": True,
+        "amplifier.current_limit": (slew / step.dt * base.piezo.capacitance
+                                    if np.isfinite(slew) else base.amplifier.current_limit),
+        "amplifier.enabled": bool(np.isfinite(slew)),
     }
     if "bouc-wen" in fits:
         p = fits["bouc-wen"].params
@@ -130,5 +204,8 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
                          f"(the model's best within its family; {h.fit_pct:.2f} % fit)")
     if step.resampled or any(s.resampled for s in sines):
         notes.append("some logs were resampled onto a uniform grid")
+    if not np.isfinite(slew):
+        notes.append("the voltage jumps within a sample: no amplifier slew limit in the logs "
+                     "(amplifier.enabled = false)")
     return Identification(rig=rig, linear=lin, hysteresis=fits, model=best, rounds=rounds,
-                          slew_per_sample=slew, notes=notes)
+                          slew_per_sample=slew, notes=notes, warnings=warnings)

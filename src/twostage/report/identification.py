@@ -38,9 +38,11 @@ def render_identification(idn: Identification, toml_name: str) -> dict[str, byte
         else:
             text = f"{value:.6g}" if isinstance(value, float) else str(value)
             rows.append(f"<tr><td class='l'>{esc(key)}</td><td>{esc(text)}</td><td></td></tr>")
-    notes = "".join(f"<li>{esc(n)}</li>" for n in idn.notes)
+    notes = "".join(f"<li><b>warning:</b> {esc(w)}</li>" for w in idn.warnings) + \
+        "".join(f"<li>{esc(n)}</li>" for n in idn.notes)
     files["identify.json"] = json_text({"twostage_version": __version__, **idn.summary(),
-                                        "notes": idn.notes, "rig": to_dict(idn.rig)}
+                                        "warnings": idn.warnings, "notes": idn.notes,
+                                        "rig": to_dict(idn.rig)}
                                        ).encode("utf-8")
     files["identify.html"] = page("twostage: identification", (
         "<h1>Identification from bench logs</h1>"
