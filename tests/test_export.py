@@ -297,3 +297,50 @@ def test_cli_export_c_smoke(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "#define TSMPC_CONSTRAINED 1 " in (tmp_path / "c" / DATA_FILE).read_text()
 
+
+
+@needs_cc
+def test_the_voltage_never_leaves_the_rails_even_by_rounding(tmp_path: Path) -> None:
+    """The QP meets its bounds to rounding; the exported step (and Python's) clamps the
+    voltage itself, so u_out is never above TSMPC_U_MAX_V, not even by an ulp."""
+    folder = _export(tmp_path, constrained=True)
+    exe = compile_c([folder / "main.c", folder / "twostage_mpc.c"], folder / "replay")
+    inputs, voltages = _record(_python(True), SATURATED, 0.4, 10)
+    out = _replay(exe, folder, inputs, 10)
+    assert np.max(out) <= 1000.0 and np.min(out) >= -200.0
+    assert np.max(voltages) <= 1000.0 and np.max(out) == 1000.0  # at the rail, not beyond
+
+
+@needs_cc
+def test_inputs_so_large_that_the_move_overflows_are_non_finite(tmp_path: Path) -> None:
+    c = CController(build_shared(_export(tmp_path)), 10)
+    u = c.step((1e-5, 1e-3), [3000.0] * 10)
+    assert c.step((1e308, -1e308), [3000.0] * 10) == u and c.status == 1  # as documented
+
+
+@needs_cc
+def test_the_replay_stops_with_an_error_on_a_malformed_row(tmp_path: Path) -> None:
+    folder = _export(tmp_path)
+    exe = compile_c([folder / "main.c", folder / "twostage_mpc.c"], folder / "replay")
+    good = ",".join(["0", "0"] + ["1.25"] * 10)
+    for bad, text in (("0,zero," + ",".join(["1.25"] * 10), "row 3: not two numbers"),
+                      ("0,0,1.25,1.25", "row 3: fewer than 10 references")):
+        (folder / "in.csv").write_text("header\n" + good + "\n" + bad + "\n" + good + "\n")
+        proc = subprocess.run([str(exe), str(folder / "in.csv")], capture_output=True,
+                              text=True, timeout=60)
+        assert proc.returncode == 2 and text in proc.stderr, proc.stderr
+
+
+def test_a_constrained_export_warns_when_its_worst_case_exceeds_the_sample_time(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    assert main(["export-c", "--controller", "constrained-mpc", "--horizon", "10", "--out",
+                 str(tmp_path / "a")]) == 0
+    assert "warning" not in capsys.readouterr().err  # 0.77 ms at 1e9 multiply-adds/s
+    assert main(["export-c", "--controller", "constrained-mpc", "--horizon", "40", "--out",
+                 str(tmp_path / "b")]) == 0
+    err = capsys.readouterr().err
+    assert "worst case (horizon 40: 200 QP iterations" in err and "more than the 1 ms" in err
+    data = json.loads((tmp_path / "b" / "export.json").read_text())
+    assert data["worst_case_multiply_adds"] == pytest.approx(200 * (80**3 / 3 + 3 * 80**2))

@@ -153,12 +153,23 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     rig = load_rig(args)
     files: dict[str, bytes | str] = dict(export_c(rig, float32=args.float32,
                                                   constrained=constrained))
+    from ..control.law import ControlLaw
+    from ..export.c import ASSUMED_MADDS_PER_S, worst_case_madds, worst_case_warning
     from ..io import json_text
 
+    worst: dict[str, float] = {}
+    if constrained:
+        law = ControlLaw.from_rig(rig, slew=True)
+        worst = {"worst_case_multiply_adds": worst_case_madds(law.horizon),
+                 "worst_case_s_at_assumed_rate": worst_case_madds(law.horizon)
+                 / ASSUMED_MADDS_PER_S, "assumed_multiply_adds_per_s": ASSUMED_MADDS_PER_S}
+        warning = worst_case_warning(law)
+        if warning:
+            print(f"twostage: warning: {warning}", file=sys.stderr)
     files["export.json"] = json_text({
         "twostage_version": __version__, "horizon": rig.controller.horizon,
         "lam": rig.controller.lam, "float32": args.float32, "constrained": constrained,
-        "model": model_summary(rig), "rig": to_dict(rig)})
+        **worst, "model": model_summary(rig), "rig": to_dict(rig)})
     write_files(args.out, files, last="export.json", protect=input_paths(args))
     print(f"wrote {', '.join(str(Path(args.out) / n) for n in files)}")
     return 0

@@ -192,7 +192,8 @@ class PredictiveMPC:
         if self.constrained:
             if max(z) > 1.0 or min(z) < -1.0:  # a constraint is active: solve the QP
                 du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
-            u += du
+            # the QP meets its bounds to rounding: the voltage itself never leaves the rails
+            u = min(max(u + du, self.law.u_min), self.law.u_max)
         else:  # the paper: clip the unconstrained move
             u = min(max(u + du, self.law.u_min), self.law.u_max)
         self._u = u

@@ -48,6 +48,32 @@ MAX_CONSTRAINED_HORIZON = 100
 QP_MAX_ITER = 200
 
 
+#: The throughput the worst-case time assumes: a desktop core's multiply-adds per second
+#: (a 200 MHz microcontroller is 10-50x slower: scale by your target's).
+ASSUMED_MADDS_PER_S = 1e9
+
+
+def worst_case_madds(horizon: int) -> float:
+    """The most multiply-adds one constrained step can take: :data:`QP_MAX_ITER` iterations,
+    each a dense elimination of the (2N)-dimensional KKT system (``(2N)^3 / 3``) plus its
+    assembly and the constraint scan (``O(N^2)``)."""
+    n = 2 * horizon
+    return QP_MAX_ITER * (n ** 3 / 3 + 3 * n * n)
+
+
+def worst_case_warning(law: ControlLaw) -> str | None:
+    """A warning when the constrained step's worst case may not fit the sample time."""
+    seconds = worst_case_madds(law.horizon) / ASSUMED_MADDS_PER_S
+    if seconds <= law.dt:
+        return None
+    return (f"the constrained export's worst case (horizon {law.horizon}: {QP_MAX_ITER} QP "
+            f"iterations, {worst_case_madds(law.horizon):.3g} multiply-adds) takes about "
+            f"{1e3 * seconds:.3g} ms at {ASSUMED_MADDS_PER_S:.0e} per second, more than the "
+            f"{1e3 * law.dt:g} ms sample time; typical steps are far shorter (warm-started, "
+            "benchmarks/bench_export_c.py measures them): measure on your target, or lower "
+            "--horizon")
+
+
 def _num(v: float) -> str:
     """A C literal with round-trip precision."""
     text = f"{float(v):.17g}"
@@ -110,7 +136,9 @@ def data_header(law: ControlLaw, *, rig: RigParams, constrained: bool, float32: 
         lines += [f"#define TSMPC_SLEW_STEP_V {_num(min(law.du_max, 1e30))}  /* largest |dU| "
                   "per sample [V] */",
                   f"#define TSMPC_QP_MAX_ITER {QP_MAX_ITER}  /* active-set iterations before "
-                  "the fallback */"]
+                  "the fallback */",
+                  f"#define TSMPC_WORST_CASE_MADDS {_num(worst_case_madds(law.horizon))}  /* "
+                  "multiply-adds of the slowest possible step */"]
     lines += ["", f"typedef {'float' if float32 else 'double'} tsmpc_real;", "",
               "#endif /* TWOSTAGE_MPC_DATA_H */", "",
               "#if defined(TSMPC_DATA_TABLES) && !defined(TWOSTAGE_MPC_DATA_TABLES)",

@@ -18,7 +18,7 @@ int main(int argc, char **argv)
 {
     FILE *in = argc > 1 ? fopen(argv[1], "r") : stdin;
     double y[TSMPC_NY], u;
-    int c, i, status;
+    int c, i, row, status;
     if (in == NULL) {
         fprintf(stderr, "cannot open %s\n", argv[1]);
         return 2;
@@ -27,11 +27,16 @@ int main(int argc, char **argv)
     }  /* skip the header */
     tsmpc_init(&mpc, 0.0);
     printf("u_V,status\n");
-    for (;;) {
-        if (fscanf(in, " %lf , %lf", &y[0], &y[1]) != 2) break;
+    for (row = 2;; ++row) {
+        const int got = fscanf(in, " %lf , %lf", &y[0], &y[1]);
+        if (got == EOF) break;  /* the end of the file */
+        if (got != 2) {
+            fprintf(stderr, "row %d: not two numbers x_m, xdot_m_per_s\n", row);
+            return 2;
+        }
         for (i = 0; i < TSMPC_HORIZON; ++i) {
             if (fscanf(in, " , %lf", &r[i]) != 1) {
-                fprintf(stderr, "row with fewer than %d references\n", TSMPC_HORIZON);
+                fprintf(stderr, "row %d: fewer than %d references\n", row, TSMPC_HORIZON);
                 return 2;
             }
         }

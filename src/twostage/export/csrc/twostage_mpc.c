@@ -287,6 +287,9 @@ int tsmpc_step(tsmpc_state *s, const double *y_meas, const double *r_preview_kN,
     }
     for (i = 0; i < TSMPC_HORIZON; ++i) s->plan[i] = du[i];  /* the N moves: the warm start */
     s->u_prev = u + move;
+    /* the QP meets its bounds to rounding: the voltage itself never leaves the rails */
+    if (s->u_prev > TSMPC_U_MAX) s->u_prev = TSMPC_U_MAX;
+    if (s->u_prev < TSMPC_U_MIN) s->u_prev = TSMPC_U_MIN;
     s->x_prev[0] = x0;
     s->x_prev[1] = x1;
     s->has_prev = 1;

@@ -42,7 +42,8 @@
 #include "twostage_mpc_data.h"
 
 #define TSMPC_OK 0             /* step done */
-#define TSMPC_ERR_NONFINITE 1  /* a NaN or infinite input: *u_out = last voltage, state kept */
+#define TSMPC_ERR_NONFINITE 1  /* a NaN or infinite input, or one so large that the move
+                                  overflows: *u_out = last voltage, state kept */
 #define TSMPC_ERR_QP 2         /* QP did not converge: a clipped, feasible move was applied */
 
 #if TSMPC_CONSTRAINED
@@ -85,9 +86,10 @@ void tsmpc_init(tsmpc_state *s, double u_initial_V);
 
 /* One control step (eq. 21-23): estimate d from y_meas and the memory, choose the move,
  * saturate (within the bounds, in the constrained module), write the voltage to *u_out [V]
- * and update the memory. Returns TSMPC_OK, TSMPC_ERR_NONFINITE (non-finite input: *u_out
- * holds the last safe voltage and the memory is unchanged) or, in the constrained module,
- * TSMPC_ERR_QP (the QP did not converge; a clipped feasible move was applied). */
+ * and update the memory. Returns TSMPC_OK, TSMPC_ERR_NONFINITE (a non-finite input, or
+ * inputs so large that the move overflows: *u_out holds the last safe voltage and the memory
+ * is unchanged) or, in the constrained module, TSMPC_ERR_QP (the QP did not converge; a
+ * clipped feasible move was applied). The voltage never leaves [TSMPC_U_MIN_V, TSMPC_U_MAX_V]. */
 int tsmpc_step(tsmpc_state *s, const double *y_meas, const double *r_preview_kN,
                double *u_out);
 
