@@ -117,7 +117,7 @@ def test_bad_config_gives_one_line_error(tmp_path: Path,
     cfg.write_text("[controller]\nlam = -1\n")
     assert main(["simulate", "--config", str(cfg)]) == 2
     err = capsys.readouterr().err
-    assert "controller.lam = -1 is out of range: accepted (0, 1e+06]" in err
+    assert "controller.lam = -1 is out of range: accepted [1e-12, 1e+06]" in err
 
 
 def test_bad_option_values_are_told_in_the_options_terms(
@@ -125,7 +125,7 @@ def test_bad_option_values_are_told_in_the_options_terms(
     """The library checks the value; the message names the option as typed, its value in
     the option's unit and the library's range converted to it."""
     for args, text in (
-            (["--lam", "0"], "--lam = 0.0 is out of range: accepted (0, 1e+06] "
+            (["--lam", "0"], "--lam = 0.0 is out of range: accepted [1e-12, 1e+06] "
                              "(controller.lam)"),
             (["--scenario", "sine", "--freq", "-1"], "--freq = -1.0 is out of range: accepted "
                                                     "(0, inf) Hz"),
@@ -133,7 +133,7 @@ def test_bad_option_values_are_told_in_the_options_terms(
             (["--duration", "0"], "--duration = 0.0 is out of range: accepted [0.002, 2000] s"),
             (["--duration-s", "0"], "--duration-s = 0.0 is out of range"),
             (["--scenario", "engage", "--target-force-kN", "4", "--gap-mm", "200"],
-             "--gap-mm = 200.0 is out of range: accepted (0, 100] mm (load.gap)"),
+             "--gap-mm = 200.0 is out of range: accepted [0.01, 100] mm (load.gap)"),
             (["--config", "/nonexistent/rig.toml"], "cannot read")):
         assert main(["simulate", *args]) == 2
         err = capsys.readouterr().err

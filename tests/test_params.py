@@ -79,7 +79,7 @@ def test_toml_round_trip_random(wn: float, zeta: float, lam: float, horizon: int
     ("[piezo]\nwn_hz = 177.0\n", r"unknown parameter 'piezo\.wn_hz'.*accepted keys.*wn"),
     ("[piezoo]\nwn = 1.0\n", r"unknown section \[piezoo\]"),
     ("[piezo]\nwn = -5.0\n", r"piezo\.wn = -5\.0 is out of range: accepted \[1, 1e\+06\] rad/s"),
-    ("[piezo]\nzeta = 0\n", r"piezo\.zeta = 0 is out of range: accepted \(0, 10\]"),
+    ("[piezo]\nzeta = 0\n", r"piezo\.zeta = 0 is out of range: accepted \[0\.001, 10\]"),
     ("[load]\npreload = \"1.25 mm\"\n", r"load\.preload = '1\.25 mm'.*accepted unit.*kN"),
     ("[load]\npreload = \"heavy\"\n", r"load\.preload = 'heavy'"),
     ("[controller]\nhorizon = 10.5\n", r"controller\.horizon = 10\.5: expected an integer"),

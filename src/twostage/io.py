@@ -66,8 +66,13 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
       through, never replaced by a regular file.
     """
     if str(path) == "-":
-        sys.stdout.buffer.write(data)
-        sys.stdout.buffer.flush()
+        binary = getattr(sys.stdout, "buffer", None)
+        if binary is not None:
+            sys.stdout.flush()
+            binary.write(data)
+            binary.flush()
+        else:  # a text-only stream (a notebook's, a test's)
+            sys.stdout.write(data.decode("utf-8", "replace"))
         return Path("-")
     path = Path(path)
     try:
@@ -89,6 +94,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             os.fchmod(fd, stat.S_IMODE(st.st_mode))  # the mode it had, whatever the umask
     except OSError as exc:
         raise TwostageError(f"cannot write {str(path)!r}: {exc.strerror}") from None
+    except ValueError as exc:  # a NUL byte in the name
+        raise TwostageError(f"cannot write {str(path)!r}: {exc}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

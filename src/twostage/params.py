@@ -92,16 +92,14 @@ class PiezoParams(_Section):
     wn: float = _spec(1113.0, "rad/s", 1.0, 1e6,
                       "natural frequency, Table 1 (below 1 rad/s no stack: the static gain "
                       "beta / wn^2 overflows)")
-    zeta: float = _spec(0.75, "", 0.0, 10.0, "damping ratio, Table 1", lo_open=True)
-    beta: float = _spec(0.132, "m/(V s^2)", 0.0, 1e3, "input gain of eq. (8), Table 1",
-                        lo_open=True)
-    blocked_force: float = _spec(12.5e3, "N", 0.0, 1e6, "stack blocked force at u_max",
-                                 lo_open=True)
-    free_stroke: float = _spec(105e-6, "m", 0.0, 1e-2, "stack free stroke at u_max",
-                               lo_open=True)
-    capacitance: float = _spec(5e-6, "F", 0.0, 1e-2,
-                               "large-signal stack capacitance (sets the amplifier slew rate)",
-                               lo_open=True)
+    zeta: float = _spec(0.75, "", 1e-3, 10.0, "damping ratio, Table 1")
+    beta: float = _spec(0.132, "m/(V s^2)", 1e-9, 1e3,
+                        "input gain of eq. (8), Table 1 (below 1e-9 the static gain "
+                        "beta / wn^2 underflows)")
+    blocked_force: float = _spec(12.5e3, "N", 1.0, 1e6, "stack blocked force at u_max")
+    free_stroke: float = _spec(105e-6, "m", 1e-7, 1e-2, "stack free stroke at u_max")
+    capacitance: float = _spec(5e-6, "F", 1e-9, 1e-2,
+                               "large-signal stack capacitance (sets the amplifier slew rate)")
     u_min: float = _spec(-200.0, "V", -1e4, 0.0, "minimum control voltage, Table 1")
     u_max: float = _spec(1000.0, "V", 1.0, 1e4, "maximum control voltage, Table 1")
 
@@ -118,17 +116,16 @@ class LoadParams(_Section):
     section: ClassVar[str] = "load"
     preload: float = _spec(1250.0, "N", 0.0, 1e6,
                            "clamping force left by the stroke phase (the force at 0 V)")
-    pad_stiffness: float = _spec(4.0e7, "N/m", 0.0, 1e12,
-                                 "brake-pad stiffness K_b of eq. (3) and (5)", lo_open=True)
+    pad_stiffness: float = _spec(4.0e7, "N/m", 1e3, 1e12,
+                                 "brake-pad stiffness K_b of eq. (3) and (5)")
     output_map: str = _spec("series", "", None, None,
                             "force per displacement: 'series' (eq. 3, stack against the pad) "
                             "or 'blocked' (1000 V <-> blocked force)",
                             choices=("series", "blocked"))
-    gap: float = _spec(2.5e-3, "m", 0.0, 0.1,
-                       "gap between pad and rotor at the home position (2-3 mm, grows with wear)",
-                       lo_open=True)
-    contact_k1: float = _spec(5e6, "N/m", 0.0, 1e12,
-                              "linear term of the contact law F = k1 d + k3 d^3", lo_open=True)
+    gap: float = _spec(2.5e-3, "m", 1e-5, 0.1,
+                       "gap between pad and rotor at the home position (2-3 mm, grows with wear)")
+    contact_k1: float = _spec(5e6, "N/m", 1e3, 1e12,
+                              "linear term of the contact law F = k1 d + k3 d^3")
     contact_k3: float = _spec(5e14, "N/m^3", 0.0, 1e22,
                               "cubic (stiffening) term of the contact law")
     return_spring_force: float = _spec(50.0, "N", 0.0, 1e5,
@@ -141,19 +138,15 @@ class MotorParams(_Section):
     """DC motor of eq. (1)-(2), a 30 V maxon RE 35 class motor (docs/parameters.md)."""
 
     section: ClassVar[str] = "motor"
-    resistance: float = _spec(1.2, "Ohm", 0.0, 1e3, "armature resistance R of eq. (2)",
-                              lo_open=True)
-    inductance: float = _spec(0.34e-3, "H", 0.0, 1.0, "armature inductance L_m of eq. (2)",
-                              lo_open=True)
-    torque_constant: float = _spec(0.0389, "N m/A", 0.0, 10.0,
-                                   "motor constant K of eq. (1)-(2) (torque and back-EMF)",
-                                   lo_open=True)
-    inertia: float = _spec(8.8e-6, "kg m^2", 0.0, 1.0,
-                           "J_total of eq. (1): rotor with gear, screw, nut and stack reflected",
-                           lo_open=True)
+    resistance: float = _spec(1.2, "Ohm", 1e-3, 1e3, "armature resistance R of eq. (2)")
+    inductance: float = _spec(0.34e-3, "H", 1e-6, 1.0, "armature inductance L_m of eq. (2)")
+    torque_constant: float = _spec(0.0389, "N m/A", 1e-4, 10.0,
+                                   "motor constant K of eq. (1)-(2) (torque and back-EMF)")
+    inertia: float = _spec(8.8e-6, "kg m^2", 1e-9, 1.0,
+                           "J_total of eq. (1): rotor with gear, screw, nut and stack reflected")
     friction: float = _spec(6.3e-6, "N m s", 0.0, 1.0, "viscous friction f_r of eq. (1)")
-    supply_voltage: float = _spec(24.0, "V", 0.0, 1e3,
-                                  "largest motor voltage the driver applies", lo_open=True)
+    supply_voltage: float = _spec(24.0, "V", 0.1, 1e3,
+                                  "largest motor voltage the driver applies")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -161,11 +154,10 @@ class ScrewParams(_Section):
     """Gear and trapezoidal lead screw between the motor and the nut carrying the stack."""
 
     section: ClassVar[str] = "screw"
-    gear_ratio: float = _spec(5.0, "", 0.0, 1e3, "motor turns per screw turn", lo_open=True)
-    gear_efficiency: float = _spec(0.85, "", 0.0, 1.0, "gear efficiency", lo_open=True)
-    lead: float = _spec(2e-3, "m", 0.0, 0.1, "nut travel per screw turn (Tr10x2)",
-                        lo_open=True)
-    mean_diameter: float = _spec(9e-3, "m", 0.0, 1.0, "thread mean diameter", lo_open=True)
+    gear_ratio: float = _spec(5.0, "", 0.01, 1e3, "motor turns per screw turn")
+    gear_efficiency: float = _spec(0.85, "", 0.01, 1.0, "gear efficiency")
+    lead: float = _spec(2e-3, "m", 1e-5, 0.1, "nut travel per screw turn (Tr10x2)")
+    mean_diameter: float = _spec(9e-3, "m", 1e-4, 1.0, "thread mean diameter")
     friction_coefficient: float = _spec(0.15, "", 0.0, 2.0, "thread friction coefficient mu")
     thread_angle: float = _spec(math.radians(30.0), "rad", 0.0, 2.0,
                                 "included thread angle (trapezoidal: \"30 deg\")")
@@ -177,8 +169,7 @@ class BoucWenParams(_Section):
 
     section: ClassVar[str] = "hysteresis.bouc_wen"
     alpha: float = _spec(0.3, "", 0.0, 0.95, "hysteretic share of the input slope")
-    b: float = _spec(2e-3, "1/V", 0.0, 1.0, "loop-shape coefficient (beta of Bouc-Wen)",
-                     lo_open=True)
+    b: float = _spec(2e-3, "1/V", 1e-6, 1.0, "loop-shape coefficient (beta of Bouc-Wen)")
     g: float = _spec(2e-3, "1/V", -1.0, 1.0, "loop-shape coefficient (gamma of Bouc-Wen)")
     normalise: bool = _spec(True, "", None, None,
                             "rescale so the full-range loop spans u_max - u_min")
@@ -219,7 +210,7 @@ class AmplifierParams(_Section):
 
     section: ClassVar[str] = "amplifier"
     enabled: bool = _spec(True, "", None, None, "model the amplifier's slew-rate limit")
-    current_limit: float = _spec(0.2, "A", 0.0, 1e3, "peak output current", lo_open=True)
+    current_limit: float = _spec(0.2, "A", 1e-6, 1e3, "peak output current")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -243,8 +234,7 @@ class ControllerParams(_Section):
     section: ClassVar[str] = "controller"
     dt: float = _spec(1e-3, "s", 1e-6, 1.0, "sample time T, Table 1")
     horizon: int = _spec(10, "", 1, MAX_HORIZON, "prediction horizon N")
-    lam: float = _spec(5e-4, "", 0.0, 1e6, "weight lambda on dU in eq. (19), cost in kN and V",
-                       lo_open=True)
+    lam: float = _spec(5e-4, "", 1e-12, 1e6, "weight lambda on dU in eq. (19), cost in kN and V")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -252,80 +242,69 @@ class SupervisorParams(_Section):
     """The engagement supervisor: approach, contact detection, preload trip, faults."""
 
     section: ClassVar[str] = "supervisor"
-    fast_voltage: float = _spec(24.0, "V", 0.0, 1e3, "motor voltage of the fast approach",
-                                lo_open=True)
+    fast_voltage: float = _spec(24.0, "V", 0.01, 1e3, "motor voltage of the fast approach")
     fast_travel: float = _spec(1.0e-3, "m", 0.0, 0.1,
                                "estimated nut travel after which the approach slows down")
-    approach_voltage: float = _spec(9.0, "V", 0.0, 1e3, "motor voltage of the slow approach",
-                                    lo_open=True)
-    contact_rise: float = _spec(0.1, "A", 0.0, 1e3,
+    approach_voltage: float = _spec(9.0, "V", 0.01, 1e3, "motor voltage of the slow approach")
+    contact_rise: float = _spec(0.1, "A", 1e-4, 1e3,
                                 "contact: filtered current this far above the running current "
-                                "of the slow approach", lo_open=True)
-    contact_current: float = _spec(2.0, "A", 0.0, 1e3,
+                                "of the slow approach")
+    contact_current: float = _spec(2.0, "A", 1e-3, 1e3,
                                    "contact: filtered current above this at any point of the "
-                                   "approach (backstop, also in the fast approach)",
-                                   lo_open=True)
-    baseline_time: float = _spec(0.02, "s", 0.0, 10.0,
+                                   "approach (backstop, also in the fast approach)")
+    baseline_time: float = _spec(0.02, "s", 1e-5, 10.0,
                                  "time constant of the running current learned in the slow "
-                                 "approach", lo_open=True)
-    baseline_freeze: float = _spec(0.5, "", 0.0, 1.0,
+                                 "approach")
+    baseline_freeze: float = _spec(0.5, "", 1e-3, 1.0,
                                    "the learned running current freezes while the current is "
-                                   "more than this fraction of contact_rise above it",
-                                   lo_open=True)
-    current_filter_hz: float = _spec(500.0, "Hz", 0.0, 1e5,
-                                     "cut-off of the first-order current filter", lo_open=True)
+                                   "more than this fraction of contact_rise above it")
+    current_filter_hz: float = _spec(500.0, "Hz", 1.0, 1e5,
+                                     "cut-off of the first-order current filter")
     blanking: float = _spec(0.03, "s", 0.0, 10.0,
                             "current checks ignored this long after the motor starts (inrush)")
     trip_samples: int = _spec(2, "", 1, 100,
                               "consecutive samples above a limit before it trips")
     brake_time: float = _spec(0.01, "s", 0.0, 10.0, "motor shorted after contact detection")
-    squeeze_margin: float = _spec(0.05, "", 0.0, 1.0,
+    squeeze_margin: float = _spec(0.05, "", 1e-3, 1.0,
                                   "squeeze voltage = (1 + margin) R I_lim: the stall current "
-                                  "alone cannot exceed the trip current by more", lo_open=True)
-    squeeze_time: float = _spec(0.015, "s", 0.0, 10.0,
-                                "time constant of the squeeze-voltage ramp", lo_open=True)
-    false_contact_ramps: float = _spec(5.0, "", 0.0, 1e3,
+                                  "alone cannot exceed the trip current by more")
+    squeeze_time: float = _spec(0.015, "s", 1e-5, 10.0,
+                                "time constant of the squeeze-voltage ramp")
+    false_contact_ramps: float = _spec(5.0, "", 1.0, 1e3,
                                        "a squeeze whose current is still below the stall level "
-                                       "after this many squeeze_time is a false contact",
-                                       lo_open=True)
+                                       "after this many squeeze_time is a false contact")
     settle_time: float = _spec(0.02, "s", 0.0, 10.0,
                                "wait after the trip; the preload is measured over its end")
     preload_samples: int = _spec(5, "", 1, 10000,
                                  "load-cell samples averaged at the end of the settle: the "
                                  "measured preload")
-    max_travel: float = _spec(3.5e-3, "m", 0.0, 0.1,
-                              "estimated travel without contact that is a fault", lo_open=True)
-    stroke_timeout: float = _spec(1.0, "s", 0.0, 100.0,
-                                  "stroke phase longer than this is a fault", lo_open=True)
-    stall_fraction: float = _spec(0.5, "", 0.0, 10.0,
-                                  "current above this fraction of I_lim counts as stalling",
-                                  lo_open=True)
-    stall_time: float = _spec(0.1, "s", 0.0, 100.0,
-                              "longest stall the motor may bear", lo_open=True)
-    current_range: float = _spec(30.0, "A", 0.0, 1e4,
-                                 "current-sensor range: readings beyond are a fault",
-                                 lo_open=True)
+    max_travel: float = _spec(3.5e-3, "m", 1e-5, 0.1,
+                              "estimated travel without contact that is a fault")
+    stroke_timeout: float = _spec(1.0, "s", 1e-3, 100.0,
+                                  "stroke phase longer than this is a fault")
+    stall_fraction: float = _spec(0.5, "", 1e-3, 10.0,
+                                  "current above this fraction of I_lim counts as stalling")
+    stall_time: float = _spec(0.1, "s", 1e-3, 100.0,
+                              "longest stall the motor may bear")
+    current_range: float = _spec(30.0, "A", 1e-3, 1e4,
+                                 "current-sensor range: readings beyond are a fault")
     force_min: float = _spec(-1000.0, "N", -1e6, 1e6,
                              "load-cell readings below this are a fault")
     force_max: float = _spec(15000.0, "N", -1e6, 1e7,
                              "load-cell readings above this are a fault")
-    force_rate: float = _spec(100e3, "N/s", 0.0, 1e9,
-                              "the force reference moves to a new target at this rate",
-                              lo_open=True)
-    engaged_band: float = _spec(0.02, "", 0.0, 1.0,
-                                "engaged when the force is within this fraction of the target",
-                                lo_open=True)
+    force_rate: float = _spec(100e3, "N/s", 1.0, 1e9,
+                              "the force reference moves to a new target at this rate")
+    engaged_band: float = _spec(0.02, "", 1e-4, 1.0,
+                                "engaged when the force is within this fraction of the target")
     engaged_samples: int = _spec(10, "", 1, 10000,
                                  "consecutive samples in the band before HOLD")
     piezo_rest_voltage: float = _spec(0.0, "V", -1e4, 1e4, "stack voltage at rest")
     unload_margin: float = _spec(0.01, "s", 0.0, 10.0,
                                  "wait beyond the stack's swing to rest at the slew rate before "
                                  "the motor backs off")
-    release_voltage: float = _spec(24.0, "V", 0.0, 1e3, "motor voltage backing off",
-                                   lo_open=True)
-    home_gap: float = _spec(2.5e-3, "m", 0.0, 0.1,
-                            "release backs the nut off this far from the contact point",
-                            lo_open=True)
+    release_voltage: float = _spec(24.0, "V", 0.01, 1e3, "motor voltage backing off")
+    home_gap: float = _spec(2.5e-3, "m", 1e-5, 0.1,
+                            "release backs the nut off this far from the contact point")
 
     def _check_consistency(self) -> None:
         if not self.force_min < self.force_max:

@@ -40,6 +40,8 @@ def read_text(path: str | Path, error: type[TwostageError]) -> str:
         data = path.read_bytes()
     except OSError as exc:
         raise error(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    except ValueError as exc:  # a NUL byte in the name
+        raise error(f"{str(path)!r}: cannot read: {exc}") from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -68,6 +70,8 @@ def csv_rows(path: str | Path, error: type[TwostageError]) -> Iterator[tuple[int
         fh = open(path, encoding="utf-8", newline="")
     except OSError as exc:
         raise error(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    except ValueError as exc:  # a NUL byte in the name
+        raise error(f"{str(path)!r}: cannot read: {exc}") from None
     line = 0
     with fh:
         reader = csv.reader(fh)

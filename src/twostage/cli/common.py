@@ -100,7 +100,11 @@ def _paths(args: argparse.Namespace, dests: Sequence[str]) -> list[tuple[str, st
         value = getattr(args, dest, None)
         for item in value if isinstance(value, list) else [value]:
             if item is not None:
-                found.append((f"--{dest}" if dest != "spec" else "SPEC", str(item)))
+                flag = f"--{dest}" if dest != "spec" else "SPEC"
+                if "\x00" in str(item) or not str(item):
+                    raise OptionError(f"{flag} {str(item)!r}: not a file name (empty, or with "
+                                      "a NUL byte)")
+                found.append((flag, str(item)))
     return found
 
 

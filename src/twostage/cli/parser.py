@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 from collections.abc import Sequence
+from typing import NoReturn
 
 from .. import __version__
 from ..control.catalog import CATALOG, NAMES
@@ -37,9 +38,16 @@ def _controller_help(names: Sequence[str]) -> str:
     return "; ".join(f"{n}: {CATALOG[n].summary}" for n in names)
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line (``twostage simulate: error: ...``), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``twostage`` command and its subcommands."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="twostage", description="Control of two-stage (DC motor + piezo) actuators.")
     parser.add_argument("--version", action="version", version=f"twostage {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
