@@ -22,6 +22,12 @@ import numpy as np
 import twostage as ts
 from twostage.control.predictive import PredictiveMPC
 from twostage.export import export_c
+from twostage.export.c import (
+    ASSUMED_MADDS_PER_S,
+    MAX_CONSTRAINED_HORIZON,
+    QP_MAX_ITER,
+    worst_case_madds,
+)
 from twostage.export.harness import compile_c, find_compiler
 from twostage.sim.references import Sine, Step
 
@@ -155,8 +161,15 @@ def main() -> None:
             out = subprocess.run([str(exe), str(path), str(reps)], capture_output=True,
                                  text=True, check=True).stdout.split()
             py = python_ns(PredictiveMPC.from_rig(hrig, lam=3e-5), path)
+            bound = worst_case_madds(horizon) / ASSUMED_MADDS_PER_S
             print(f"  N = {horizon:3d}: {float(out[0]) / 1e3:9.1f} us per step over {out[1]} "
-                  f"inputs   (Python, DAQP: {py / 1e3:7.1f} us)")
+                  f"inputs   (Python, DAQP: {py / 1e3:7.1f} us); worst-case bound "
+                  f"{1e3 * bound:8.2f} ms ({QP_MAX_ITER} iterations at "
+                  f"{ASSUMED_MADDS_PER_S:.0e} multiply-adds/s)")
+        fits = max(n for n in range(1, MAX_CONSTRAINED_HORIZON + 1)
+                   if worst_case_madds(n) / ASSUMED_MADDS_PER_S <= rig.controller.dt)
+        print(f"the longest horizon whose worst-case bound fits the {1e3 * rig.controller.dt:g} "
+              f"ms sample time: N = {fits} (export-c warns beyond it)")
 
 
 if __name__ == "__main__":

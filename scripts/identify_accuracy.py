@@ -8,7 +8,10 @@ width of the identified rig against the true one:
 
     python scripts/identify_accuracy.py [--seeds 3]
 
-docs/identification.md quotes its output.
+Then the same step test alone (no sine, no displacement sensor) on four rigs -- the default,
+without hysteresis, with an ideal amplifier, with neither -- to show where a step-only
+estimate of wn goes wrong; and the default rig's step with a sine test of another rig, to
+show what the acceptance criteria catch. docs/identification.md quotes its output.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ import numpy as np
 
 import twostage as ts
 from twostage.ident import identify, prepare_log
-from twostage.sim.references import Sine, Step
+from twostage.ident.data import TestLog
+from twostage.sim.references import Reference, Sine, Step
 
 
 def width(rig: ts.RigParams) -> float:
@@ -57,6 +61,42 @@ def main() -> None:
               f"force per volt {gain:+.3f} %, {idn.model}, loop width {width(got):.2f} % "
               f"({width(got) - w_true:+.2f} points), {idn.rounds} rounds, "
               f"{time.perf_counter() - t0:.1f} s")
+    print("a step alone (force and voltage only; seed 1):")
+    for name, changes in (("default rig", {}),
+                          ("no hysteresis", {"hysteresis.model": "none"}),
+                          ("ideal amplifier", {"amplifier.enabled": False}),
+                          ("neither", {"hysteresis.model": "none", "amplifier.enabled": False})):
+        rig = true.replace_dotted(changes)
+        idn = identify(_log(rig, Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3),
+                       base=true)
+        lin = idn.linear
+        print(f"  {name:16s} wn {100 * (lin.wn / rig.piezo.wn - 1):+6.1f} % "
+              f"(standard error {100 * lin.stderr['wn'] / lin.wn:.1f} %), zeta "
+              f"{100 * (lin.zeta / rig.piezo.zeta - 1):+6.1f} %, fit {lin.fit_pct:.1f} %, "
+              f"{len(idn.warnings)} warning(s)")
+    print("the default rig's step with a sine of another rig (force and voltage only; seed 1):")
+    step = _log(true, Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3)
+    for name, changes in (("the same rig", {}), ("wn 600 rad/s", {"piezo.wn": 600.0}),
+                          ("zeta 0.3", {"piezo.zeta": 0.3}),
+                          ("preload 2 kN", {"load.preload": 2000.0}),
+                          ("Bouc-Wen b x3", {"hysteresis.bouc_wen.b": 6e-3}),
+                          ("no hysteresis", {"hysteresis.model": "none"})):
+        sine = _log(true.replace_dotted(changes), Sine(mean=3000.0, amplitude=1000.0,
+                                                       freq=1.0), 2.0)
+        try:
+            idn = identify(step, [sine], base=true)
+        except ts.TwostageError as exc:
+            print(f"  {name:14s} refused: {exc}")
+            continue
+        fits = ", ".join(f"{k} {h.fit_pct:.1f} %" for k, h in idn.hysteresis.items())
+        print(f"  {name:14s} wn {100 * (idn.rig.piezo.wn / true.piezo.wn - 1):+6.1f} %, sine fits "
+              f"{fits}; {len(idn.warnings)} warning(s)")
+
+
+def _log(rig: ts.RigParams, ref: Reference, duration: float) -> TestLog:
+    res = ts.simulate(rig, ts.OpenLoop.from_rig(rig), ref, duration=duration, seed=1)
+    return prepare_log({"t": res.t, "voltage": res.voltage_applied,
+                        "force": res.force_measured})
 
 
 if __name__ == "__main__":

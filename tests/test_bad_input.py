@@ -3,6 +3,7 @@ wrong, never a traceback, never a silently wrong result."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 
@@ -266,6 +267,35 @@ def test_a_scheduler_that_is_no_address_or_does_not_answer(
         code, err = _cli(capsys, "sweep", str(spec), "--out", str(tmp_path / "o"),
                          "--scheduler", address)
         assert code == 2 and text in _one_line(err), err
+
+
+def test_a_server_that_is_not_a_dask_scheduler(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """Something that answers in another protocol (here: a server that sends 8 bytes of 0xff,
+    which Dask reads as a frame length of 1.8e19 bytes, a MemoryError deep in Dask)."""
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+
+    def answer() -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                conn, _ = server.accept()
+                conn.sendall(b"\xff" * 64)
+                conn.close()
+
+    threading.Thread(target=answer, daemon=True).start()
+    spec = tmp_path / "s.toml"
+    spec.write_text('[parameters]\n"piezo.wn" = { values = [1000.0] }\n'
+                    '[scenario]\nkind = "step"\nduration = 0.08\n')
+    try:
+        code, err = _cli(capsys, "sweep", str(spec), "--out", str(tmp_path / "o"),
+                         "--scheduler", f"tcp://127.0.0.1:{port}")
+    finally:
+        server.close()
+    assert code == 2 and "is not a Dask scheduler" in _one_line(err), err
 
 
 # --- 11. controllers and the API --------------------------------------------------------

@@ -41,3 +41,29 @@ def test_every_benchmark_and_script_imports() -> None:
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)  # module level only: main() is behind __name__
         assert callable(getattr(module, "main", None)), path.name
+
+
+def test_the_limits_table_states_the_enforced_values() -> None:
+    """docs/limits.md's table names a constant beside each limit; its value there is the
+    constant's (so the documented limits are the enforced ones)."""
+    import importlib
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "limits.md").read_text()
+    rows = [line.split("|")[1:-1] for line in text.splitlines()
+            if line.startswith("| ") and "`twostage." in line]
+    checked = {}
+    for cells in rows:
+        name = re.fullmatch(r"\s*`(twostage\.[\w.]+)`\s*", cells[2])
+        assert name, cells
+        module, _, attr = name.group(1).rpartition(".")
+        value = getattr(importlib.import_module(module), attr)
+        assert float(cells[1]) == float(value), (name.group(1), cells[1], value)
+        checked[name.group(1)] = value
+    # every limit the package defines is in the table
+    assert {"twostage.limits.MAX_SAMPLES", "twostage.limits.MAX_HORIZON",
+            "twostage.limits.MAX_SCENARIOS", "twostage.limits.MAX_FORCE",
+            "twostage.textfiles.MAX_CSV_ROWS", "twostage.textfiles.MAX_TEXT_BYTES",
+            "twostage.export.c.MAX_CONSTRAINED_HORIZON",
+            "twostage.export.c.QP_MAX_ITER"} <= set(checked)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ..errors import ParameterError, Range, TwostageError, check_range, shown
 
 
@@ -36,8 +38,9 @@ def checked_step_inputs(owner: str, x_meas: Any, r_preview: Any, horizon: int
     try:
         if len(x_meas) != 2 or len(r_preview) != horizon:
             raise ValueError
-        x0, x1 = x_meas[0] + 0.0, x_meas[1] + 0.0  # numbers, or a TypeError
-        total = x0 + x1 + sum(r_preview)
+        xs, rs = _plain(x_meas), _plain(r_preview)
+        x0, x1 = xs[0] + 0.0, xs[1] + 0.0  # numbers, or a TypeError
+        total = x0 + x1 + sum(rs)
     except (TypeError, ValueError, IndexError, KeyError):
         raise ParameterError(
             f"{owner}.step: x_meas = {shown(x_meas)}, r_preview = {shown(r_preview)}: expected "
@@ -50,3 +53,16 @@ def checked_step_inputs(owner: str, x_meas: Any, r_preview: Any, horizon: int
         raise NonFiniteInput(f"{owner}.step got a non-finite input (x_meas = {shown(x_meas)}, "
                              "or a reference); state unchanged")
     return float(x0), float(x1)
+
+
+def _plain(values: Any) -> Any:
+    """An array as a list of Python numbers (summing those is 4x faster than numpy's
+    scalars); anything else as it is."""
+    return values.tolist() if isinstance(values, np.ndarray) else values
+
+
+def as_floats(values: Any) -> list[float]:
+    """A checked preview as a list of floats."""
+    if isinstance(values, np.ndarray) and values.dtype.kind == "f":
+        return values.tolist()  # type: ignore[no-any-return]
+    return [float(v) for v in values]

@@ -39,7 +39,7 @@ from ..errors import ParameterError, TwostageError
 from ..linear import Array
 from ..params import RigParams
 from .estimators import DelayedEstimate, KalmanDisturbance
-from .inputs import checked_step_inputs
+from .inputs import as_floats, checked_step_inputs
 from .law import ControlLaw
 from .mpc import KN_PER_N
 
@@ -178,7 +178,7 @@ class PredictiveMPC:
         U_k [V]
         """
         xm = checked_step_inputs("PredictiveMPC", x_meas, r_preview, self.horizon)
-        r = [float(v) for v in r_preview] if self.preview == "full" else \
+        r = as_floats(r_preview) if self.preview == "full" else \
             self._reference(r_preview)
         x0, x1, d0, d1 = self.estimator.update(xm)
         if self.d_order:

@@ -81,8 +81,8 @@ def assess(lin: LinearFit, fits: dict[str, HysteresisFit], model: str,
     r1 = lag1(lin.residual)
     if r1 > WHITENESS_MAX:
         hint = (" With a step alone, hysteresis along the amplifier's slew ramp bends the input "
-                "the stack sees and biases wn (25 % low on the simulated rig, exact with no "
-                "hysteresis or an ideal amplifier): give a sine test (--sine)." if not sines else
+                "the stack sees and biases wn low (docs/identification.md, 'A step alone'): "
+                "give a sine test (--sine)." if not sines else
                 " The model misses part of the response (dead time, a filtered load cell, "
                 "another hysteresis?): check the fit's residual in the report.")
         warnings.append(f"{src}: the step's residual is correlated (lag-1 autocorrelation "

@@ -283,16 +283,26 @@ def _dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
         cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
                                dashboard_address=None)
         return Client(cluster), cluster
+    from distributed.comm.addressing import get_address_host_port
+
     try:
-        return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+        get_address_host_port(scheduler)
     except (ValueError, TypeError) as exc:
         raise ScenarioError(f"--scheduler {scheduler!r}: not a scheduler address ({exc}); "
                             "expected tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786") from None
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
     except (OSError, TimeoutError) as exc:
         raise ScenarioError(f"--scheduler {scheduler!r}: no Dask scheduler answered within "
                             f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__}: {exc}); check that "
                             "it runs ('dask scheduler'), the host and port, and the firewall") \
             from None
+    except Exception as exc:  # something answered, but not in Dask's protocol
+        text = str(exc)
+        text = text if len(text) <= 120 else text[:117] + "..."
+        raise ScenarioError(f"--scheduler {scheduler!r}: what answered there is not a Dask "
+                            f"scheduler ({type(exc).__name__}: {text}); check the host and "
+                            "port ('dask scheduler' prints its address)") from None
 
 
 #: How long to wait for a Dask scheduler to answer [s].
