@@ -128,6 +128,8 @@ def test_a_log_longer_than_the_limit_is_refused_while_streaming(
     (["--t-step", "0.6"], "--t-step = 0.6 is out of range: accepted [0, 0.5) s (the run is "
                           "0.5 s long: the step would never happen)"),
     (["--scenario", "ramp", "--t-step", "1", "--duration", "0.5"], "the ramp would never happen"),
+    (["--duration", "0.05"], "--t-step-s = 0.05 (its default) is out of range: accepted "
+                             "[0, 0.05) s"),  # the option the user did not give, named
     (["--horizon", "100000"], "--horizon = 100000 is out of range: accepted [1, 500] "
                               "(controller.horizon)"),
 ])

@@ -61,12 +61,16 @@ def in_option_terms(exc: TwostageError, args: argparse.Namespace, argv: Sequence
     for dest, flags, scale, unit in OPTION_OF.get(exc.parameter or "", ()):
         flag = typed(flags, argv)
         value = getattr(args, dest, None)
-        if flag is None or value is None:
+        default = ""
+        if flag is None:  # not given: the option's default, which the user may not know
+            value = getattr(args, "defaults_used", {}).get(dest)
+            flag, default = flags[0], " (its default)"
+        if value is None:
             continue
         if isinstance(value, list):  # --horizons N ...: the one that failed
             value = exc.value
         name = f" ({exc.parameter})" if "." in (exc.parameter or "") else ""
-        return (f"{flag} = {value!r} is out of range: accepted "
+        return (f"{flag} = {value!r}{default} is out of range: accepted "
                 f"{exc.accepted.text(scale, unit)}{name}{exc.note}")
     return str(exc)
 

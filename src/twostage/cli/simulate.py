@@ -58,8 +58,13 @@ def _given(args: argparse.Namespace, dest: str) -> bool:
 
 
 def _option(args: argparse.Namespace, dest: str, default: Any) -> Any:
+    """The option's value, or its default (recorded in ``args.defaults_used``, so that an
+    error about it names the option the user did not give)."""
     value = getattr(args, dest, None)
-    return default if value is None else value
+    if value is None:
+        vars(args).setdefault("defaults_used", {})[dest] = default
+        return default
+    return value
 
 
 def _refuse_unused(args: argparse.Namespace, argv: Sequence[str]) -> None:
