@@ -341,11 +341,14 @@ def test_every_controller_refuses_malformed_steps_with_its_own_errors(name: str,
     ctl.reset()
     for k, x in enumerate(xs):
         if k == 2:
-            for bad in ((math.nan, 0.0), (0.0, math.inf)):
+            # NaN, infinity, and finite values so large that the law's sums overflow (1e308
+            # left a NaN in the memory of the predictive MPCs, MPSMC and PID)
+            for bad in ((math.nan, 0.0), (0.0, math.inf), (1e308, -1e308), (1e13, 0.0)):
                 with pytest.raises(NonFiniteInput):
                     ctl.step(bad, good)
-            with pytest.raises(NonFiniteInput):
-                ctl.step(x, [math.nan] * n)
+            for preview in ([math.nan] * n, [1e308] * n, [1e300, -1e300] + good[2:]):
+                with pytest.raises(NonFiniteInput):
+                    ctl.step(x, preview[:n])
         assert ctl.step(x, good) == pytest.approx(fresh.step(x, good), abs=1e-12)
 
 

@@ -356,6 +356,66 @@ def test_export_command_lines(horizon: Any, lam: Any, controller: str, float32: 
     run_case("export-c command line", args)
 
 
+# --- the controllers' step, through the Python API -------------------------------------
+_PAIRS: dict[str, Any] = {}
+
+
+def _pair(name: str) -> Any:
+    """Two controllers ``name`` of the default rig (made once; reset for each case)."""
+    if name not in _PAIRS:
+        from twostage.control.catalog import make_controller
+        from twostage.experiments.compare import _pi_model
+
+        rig = RigParams()
+        pi = _PAIRS.setdefault("_pi", _pi_model(rig))
+        _PAIRS[name] = tuple(make_controller(name, rig, pi_model=pi) for _ in range(2))
+    return _PAIRS[name]
+
+
+STEP_VALUES = st.one_of(NUMBERS, st.floats(min_value=-1e-3, max_value=1e-3),
+                        st.sampled_from([None, "1", [1.0], math.nan]))
+
+
+@settings(max_examples=200, **SETTINGS)
+@given(name=st.sampled_from(["mpc", "constrained-mpc", "constrained-mpc-kalman",
+                             "constrained-mpc-no-preview", "mpsmc", "pid", "open-loop",
+                             "mpc-inverse-pi"]),
+       x=st.lists(STEP_VALUES, min_size=0, max_size=3), r=st.lists(STEP_VALUES, max_size=12),
+       at=st.integers(0, 3), arrays=st.booleans())
+def test_controller_steps(name: str, x: list[Any], r: list[Any], at: int,
+                          arrays: bool) -> None:
+    """A step given anything returns a voltage within the rails or raises the package's
+    error; either way the next valid steps equal those of a controller that never saw it
+    (1e-9 V: the same arithmetic; the Kalman filter's gain is the same, so its sums are)."""
+    from twostage.errors import TwostageError
+
+    COUNTS["controller step"] = COUNTS.get("controller step", 0) + 1
+    ctl, fresh = _pair(name)
+    ctl.reset()
+    fresh.reset()
+    n = ctl.horizon
+    good = [2000.0] * n
+    valid = [(1e-5 * k, 1e-3) for k in range(1, 7)]
+    preview: Any = (r * n)[:n] if r and len(r) < n and at % 2 else r  # often the right length
+    state: Any = x
+    if arrays:  # as numpy arrays (of objects, strings or floats, as numpy makes them)
+        import numpy as np
+
+        with contextlib.suppress(ValueError, OverflowError):
+            state, preview = np.array(x), np.array(preview)
+    for k, xk in enumerate(valid):
+        if k == at:
+            try:
+                u = ctl.step(state, preview)
+            except TwostageError:
+                pass
+            else:
+                assert -200.0 <= u <= 1000.0, (name, x, preview, u)
+                fresh.step(state, preview)  # accepted: the fresh one takes it too
+        assert ctl.step(xk, good) == pytest.approx(fresh.step(xk, good), abs=1e-9), \
+            (name, x, preview)
+
+
 def test_the_campaign_ran_at_least_a_thousand_cases() -> None:
     total = sum(COUNTS.values())
     print("campaign cases per family:", COUNTS, "total", total)

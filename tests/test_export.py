@@ -312,10 +312,38 @@ def test_the_voltage_never_leaves_the_rails_even_by_rounding(tmp_path: Path) -> 
 
 
 @needs_cc
-def test_inputs_so_large_that_the_move_overflows_are_non_finite(tmp_path: Path) -> None:
-    c = CController(build_shared(_export(tmp_path)), 10)
-    u = c.step((1e-5, 1e-3), [3000.0] * 10)
-    assert c.step((1e308, -1e308), [3000.0] * 10) == u and c.status == 1  # as documented
+@pytest.mark.parametrize("constrained", [False, True])
+def test_inputs_beyond_the_bound_are_refused_alike_in_c_and_python(
+        tmp_path: Path, constrained: bool) -> None:
+    """TSMPC_INPUT_MAX is the Python bound; inputs whose magnitudes add up to more (or that
+    overflow the law's sums, or are NaN) give TSMPC_ERR_NONFINITE with the last voltage, as
+    Python raises NonFiniteInput, and the memory of both is unchanged: the next valid
+    steps equal those of a controller that never saw them (1e-12 V: the same arithmetic)."""
+    from twostage.control.inputs import INPUT_MAX, NonFiniteInput
+
+    folder = _export(tmp_path, constrained=constrained)
+    header = (folder / "twostage_mpc.h").read_text()
+    assert float(re.search(r"#define TSMPC_INPUT_MAX (\S+)", header).group(1)) == INPUT_MAX
+    lib = build_shared(folder)
+    c, c_fresh = CController(lib, 10), CController(lib, 10)
+    py, py_fresh = _python(constrained), _python(constrained)
+    good = [3000.0] * 10
+    for ctl in (c, c_fresh, py, py_fresh):
+        ctl.step((1e-5, 1e-3), good)
+    u = c.step((1e-5, 1e-3), good)
+    py.step((1e-5, 1e-3), good)
+    for x, r in (((1e308, -1e308), good), ((1e13, 0.0), good), ((0.0, 0.0), [1.1e11] * 10),
+                 ((math.nan, 0.0), good), ((0.0, 0.0), [math.inf] + good[1:])):
+        assert c.step(x, r) == u and c.status == 1, (x, r[:2])
+        with pytest.raises(NonFiniteInput):
+            py.step(x, r)
+    for ctl in (c_fresh, py_fresh):
+        ctl.step((1e-5, 1e-3), good)
+    for k in range(5):
+        x = (2e-5 * k, 1e-3)
+        assert py.step(x, good) == pytest.approx(py_fresh.step(x, good), abs=1e-12)
+        assert c.step(x, good) == pytest.approx(c_fresh.step(x, good), abs=1e-12)
+        assert c.status == 0
 
 
 @needs_cc

@@ -2,8 +2,9 @@
 
 :func:`checked_step_inputs` refuses, with the package's errors, a state that is not two
 numbers, a preview that is not ``horizon`` numbers (``None``, strings, 2-D arrays, a wrong
-length), and non-finite values -- before the controller's memory changes, so the next
-valid step is unaffected. It is cheap: a few additions, no array conversion.
+length), and non-finite or absurdly large values (adding up beyond :data:`INPUT_MAX`) --
+before the controller's memory changes, so the next valid step is unaffected. It is
+cheap: a few additions, no numpy call beyond ``tolist``.
 """
 
 from __future__ import annotations
@@ -13,6 +14,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, Range, TwostageError, check_range, shown
+
+_ndarray = np.ndarray
+
+#: The most a step's inputs' magnitudes may add up to (the state in m and m/s, the
+#: references in N): far beyond any stack or force (a force is at most 1e6 N), far below
+#: where the law's sums overflow -- a state of 1e308 used to leave a NaN in the
+#: controllers' memory. The exported C's ``TSMPC_INPUT_MAX``.
+INPUT_MAX = 1e12
 
 
 class NonFiniteInput(TwostageError, ValueError):
@@ -36,11 +45,15 @@ def checked_step_inputs(owner: str, x_meas: Any, r_preview: Any, horizon: int
     :class:`NonFiniteInput` for NaN or infinite values; the caller's memory is untouched.
     """
     try:
-        if len(x_meas) != 2 or len(r_preview) != horizon:
+        # arrays as lists of Python numbers: summing those is 4x faster than numpy scalars
+        xs = x_meas.tolist() if type(x_meas) is _ndarray else x_meas
+        rs = r_preview.tolist() if type(r_preview) is _ndarray else r_preview
+        if len(xs) != 2 or len(rs) != horizon:
             raise ValueError
-        xs, rs = _plain(x_meas), _plain(r_preview)
         x0, x1 = xs[0] + 0.0, xs[1] + 0.0  # numbers, or a TypeError
-        total = x0 + x1 + sum(rs)
+        total = abs(x0) + abs(x1) + sum(map(abs, rs))
+    except OverflowError:  # an integer beyond any float
+        total = float("inf")
     except (TypeError, ValueError, IndexError, KeyError):
         raise ParameterError(
             f"{owner}.step: x_meas = {shown(x_meas)}, r_preview = {shown(r_preview)}: expected "
@@ -49,20 +62,16 @@ def checked_step_inputs(owner: str, x_meas: Any, r_preview: Any, horizon: int
     if not isinstance(total, float):  # arrays of arrays, or other number-like objects
         raise ParameterError(f"{owner}.step: x_meas and r_preview must hold plain numbers, "
                              f"got {type(total).__name__}")
-    if total - total != 0.0:
-        raise NonFiniteInput(f"{owner}.step got a non-finite input (x_meas = {shown(x_meas)}, "
-                             "or a reference); state unchanged")
+    if not total <= INPUT_MAX:  # NaN, infinite, or so large that the law's sums overflow
+        raise NonFiniteInput(f"{owner}.step got a non-finite input, or one beyond "
+                             f"{INPUT_MAX:g} in magnitude (x_meas = {shown(x_meas)}, or a "
+                             "reference); state unchanged")
     return float(x0), float(x1)
 
 
-def _plain(values: Any) -> Any:
-    """An array as a list of Python numbers (summing those is 4x faster than numpy's
-    scalars); anything else as it is."""
-    return values.tolist() if isinstance(values, np.ndarray) else values
-
-
-def as_floats(values: Any) -> list[float]:
-    """A checked preview as a list of floats."""
-    if isinstance(values, np.ndarray) and values.dtype.kind == "f":
+def as_list(values: Any) -> list[Any]:
+    """A checked preview as a list (of Python floats for a float array; of the numbers
+    given otherwise -- the caller converts them with ``np.array(..., dtype=float)``)."""
+    if type(values) is _ndarray and values.dtype.kind == "f":
         return values.tolist()  # type: ignore[no-any-return]
-    return [float(v) for v in values]
+    return list(values)

@@ -17,7 +17,7 @@ from typing import Any
 
 from ..errors import ParameterError, shown
 from ..params import RigParams
-from .inputs import NonFiniteInput
+from .inputs import INPUT_MAX, NonFiniteInput
 from .law import ControlLaw, MPCDesign, design_mpc
 
 __all__ = ["MPC", "ControlLaw", "MPCDesign", "NonFiniteInput", "design_mpc"]
@@ -44,6 +44,7 @@ def _step_source(law: ControlLaw) -> str:
     cu = law.k_u
     rs = ", ".join(f"r{i}" for i in range(N)) + ("," if N == 1 else "")
     preview = " + ".join(f"{g[i]!r} * r{i}" for i in range(N))
+    size = " + ".join(["abs(x0)", "abs(x1)"] + [f"abs(r{i})" for i in range(N)])
     return f"""
 def make(u, p0, p1, first):
     pp0 = pp1 = 0.0  # X_(k-1) and U_(k-1) of the last step, kept to form d on request
@@ -54,6 +55,7 @@ def make(u, p0, p1, first):
         try:
             x0, x1 = x_meas
             {rs} = r_preview
+            size = {size}
             if first:  # no X_(k-1): d = 0
                 du = ({preview} - {c0!r}
                       - ({kz[0]!r} * x0 + {kz[1]!r} * x1 + {kz[2]!r} * u))
@@ -61,6 +63,8 @@ def make(u, p0, p1, first):
                 du = ({preview} - {c0!r}
                       - ({cx0!r} * x0 + {cx1!r} * x1 + {cu!r} * u)
                       + ({cp0!r} * p0 + {cp1!r} * p1))
+        except OverflowError:  # an integer beyond any float
+            size = du = float("inf")
         except (TypeError, ValueError):
             raise ParameterError(f"MPC.step: x_meas = {{shown(x_meas)}}, r_preview = "
                                  f"{{shown(r_preview)}}: expected the state [x, x'] (2 numbers) "
@@ -68,10 +72,10 @@ def make(u, p0, p1, first):
         if not isinstance(du, float):
             raise ParameterError(f"MPC.step: x_meas and r_preview must hold plain numbers, got "
                                  f"{{type(du).__name__}}")
-        if du - du != 0.0:
-            raise NonFiniteInput(f"MPC.step got a non-finite input (x_meas = {{shown(x_meas)}}, "
-                                 "or a reference), or one so large the move overflows; state "
-                                 "unchanged")
+        if not size <= {INPUT_MAX!r}:  # NaN, infinite, or beyond INPUT_MAX
+            raise NonFiniteInput(f"MPC.step got a non-finite input, or one beyond {INPUT_MAX:g} "
+                                 f"in magnitude (x_meas = {{shown(x_meas)}}, or a reference); "
+                                 "state unchanged")
         v = u + du  # eq. (22), then saturation
         if v > {law.u_max!r}:
             v = {law.u_max!r}

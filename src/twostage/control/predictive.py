@@ -39,7 +39,7 @@ from ..errors import ParameterError, TwostageError
 from ..linear import Array
 from ..params import RigParams
 from .estimators import DelayedEstimate, KalmanDisturbance
-from .inputs import as_floats, checked_step_inputs
+from .inputs import as_list, checked_step_inputs
 from .law import ControlLaw
 from .mpc import KN_PER_N
 
@@ -178,7 +178,7 @@ class PredictiveMPC:
         U_k [V]
         """
         xm = checked_step_inputs("PredictiveMPC", x_meas, r_preview, self.horizon)
-        r = as_floats(r_preview) if self.preview == "full" else \
+        r = as_list(r_preview) if self.preview == "full" else \
             self._reference(r_preview)
         x0, x1, d0, d1 = self.estimator.update(xm)
         if self.d_order:
@@ -187,7 +187,8 @@ class PredictiveMPC:
             dd0 = dd1 = 0.0
         self._d = (d0, d1)
         u = self._u
-        z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0])).tolist()
+        z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0], dtype=float)
+                       ).tolist()
         du = float(z[0]) / self._du_scale
         if self.constrained:
             if max(z) > 1.0 or min(z) < -1.0:  # a constraint is active: solve the QP

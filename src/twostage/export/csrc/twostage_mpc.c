@@ -34,6 +34,16 @@ void tsmpc_init(tsmpc_state *s, double u_initial_V)
 #endif
 }
 
+/* The inputs' magnitudes, the reference in N, add up to at most TSMPC_INPUT_MAX (false
+ * for a NaN or an infinity): the same test as the Python controllers' step. */
+static int inputs_in_range(const double *y_meas, const double *r_preview_kN)
+{
+    double size = fabs(y_meas[0]) + fabs(y_meas[1]);
+    int i;
+    for (i = 0; i < TSMPC_HORIZON; ++i) size += 1000.0 * fabs(r_preview_kN[i]);
+    return size <= TSMPC_INPUT_MAX;
+}
+
 #if !TSMPC_CONSTRAINED
 
 int tsmpc_step(tsmpc_state *s, const double *y_meas, const double *r_preview_kN,
@@ -44,6 +54,10 @@ int tsmpc_step(tsmpc_state *s, const double *y_meas, const double *r_preview_kN,
     tsmpc_real du = 0;
     tsmpc_real v;
     int i;
+    if (!inputs_in_range(y_meas, r_preview_kN)) {
+        *u_out = (double)s->u_prev;
+        return TSMPC_ERR_NONFINITE;
+    }
     for (i = 0; i < TSMPC_HORIZON; ++i) {
         du += TSMPC_GAIN[i] * (tsmpc_real)r_preview_kN[i];
     }
@@ -237,6 +251,10 @@ int tsmpc_step(tsmpc_state *s, const double *y_meas, const double *r_preview_kN,
     tsmpc_real d0 = 0, d1 = 0;
     tsmpc_real acc, move;
     int i, j, feasible = 1, status = TSMPC_OK;
+    if (!inputs_in_range(y_meas, r_preview_kN)) {
+        *u_out = (double)s->u_prev;
+        return TSMPC_ERR_NONFINITE;
+    }
     if (s->has_prev) {  /* eq. (23) */
         d0 = x0 - (TSMPC_A[0][0] * s->x_prev[0] + TSMPC_A[0][1] * s->x_prev[1]
                    + TSMPC_B[0] * u);

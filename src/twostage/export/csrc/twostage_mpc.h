@@ -42,8 +42,12 @@
 #include "twostage_mpc_data.h"
 
 #define TSMPC_OK 0             /* step done */
-#define TSMPC_ERR_NONFINITE 1  /* a NaN or infinite input, or one so large that the move
-                                  overflows: *u_out = last voltage, state kept */
+#define TSMPC_ERR_NONFINITE 1  /* a NaN or infinite input, or inputs beyond TSMPC_INPUT_MAX:
+                                  *u_out = last voltage, state kept */
+/* The most the inputs' magnitudes may add up to, |x| [m] + |x'| [m/s] + the references
+ * [N] (1000 x r_preview_kN): far beyond any stack or force, far below where the law's sums
+ * overflow. twostage.control.inputs.INPUT_MAX, the Python controllers' bound. */
+#define TSMPC_INPUT_MAX 1e12
 #define TSMPC_ERR_QP 2         /* QP did not converge: a clipped, feasible move was applied */
 
 #if TSMPC_CONSTRAINED
@@ -87,8 +91,8 @@ void tsmpc_init(tsmpc_state *s, double u_initial_V);
 /* One control step (eq. 21-23): estimate d from y_meas and the memory, choose the move,
  * saturate (within the bounds, in the constrained module), write the voltage to *u_out [V]
  * and update the memory. Returns TSMPC_OK, TSMPC_ERR_NONFINITE (a non-finite input, or
- * inputs so large that the move overflows: *u_out holds the last safe voltage and the memory
- * is unchanged) or, in the constrained module, TSMPC_ERR_QP (the QP did not converge; a
+ * inputs beyond TSMPC_INPUT_MAX: *u_out holds the last safe voltage and the memory is
+ * unchanged) or, in the constrained module, TSMPC_ERR_QP (the QP did not converge; a
  * clipped feasible move was applied). The voltage never leaves [TSMPC_U_MIN_V, TSMPC_U_MAX_V]. */
 int tsmpc_step(tsmpc_state *s, const double *y_meas, const double *r_preview_kN,
                double *u_out);
