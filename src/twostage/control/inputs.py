@@ -38,8 +38,9 @@ def check_limits(u_min: float, u_max: float) -> None:
 
 
 def checked_step_inputs(owner: str, x_meas: Any, r_preview: Any, horizon: int
-                        ) -> tuple[float, float]:
-    """``(x, x')`` of ``x_meas``, after checking both inputs of ``owner.step``.
+                        ) -> tuple[float, float, list[float]]:
+    """``(x, x', r)``: ``x_meas`` as two floats and ``r_preview`` as a list of its numbers
+    (Python floats for a float array), after checking both inputs of ``owner.step``.
 
     Raises :class:`ParameterError` for the wrong kind or length and
     :class:`NonFiniteInput` for NaN or infinite values; the caller's memory is untouched.
@@ -66,12 +67,4 @@ def checked_step_inputs(owner: str, x_meas: Any, r_preview: Any, horizon: int
         raise NonFiniteInput(f"{owner}.step got a non-finite input, or one beyond "
                              f"{INPUT_MAX:g} in magnitude (x_meas = {shown(x_meas)}, or a "
                              "reference); state unchanged")
-    return float(x0), float(x1)
-
-
-def as_list(values: Any) -> list[Any]:
-    """A checked preview as a list (of Python floats for a float array; of the numbers
-    given otherwise -- the caller converts them with ``np.array(..., dtype=float)``)."""
-    if type(values) is _ndarray and values.dtype.kind == "f":
-        return values.tolist()  # type: ignore[no-any-return]
-    return list(values)
+    return float(x0), float(x1), rs if type(rs) is list else list(rs)

@@ -28,7 +28,7 @@ from ..errors import ParameterError
 from ..linear import ForceModel
 from ..params import RigParams
 from .estimators import DelayedEstimate
-from .inputs import NonFiniteInput, checked_step_inputs
+from .inputs import checked_step_inputs
 from .law import design_mpc
 
 
@@ -99,14 +99,12 @@ class MPSMC:
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """One step: d (eq. 23), the first move of eq. (21) on the surface's cost, saturated [V]."""
-        xm = checked_step_inputs("MPSMC", x_meas, r_preview, self.horizon)
-        x0, x1, d0, d1 = self.estimator.update(xm)
+        xm0, xm1, rs = checked_step_inputs("MPSMC", x_meas, r_preview, self.horizon)
+        x0, x1, d0, d1 = self.estimator.update((xm0, xm1))
         self._d = (d0, d1)
         kz0, kz1, kz2, kd0, kd1 = self._k
-        du = (sum(g * r for g, r in zip(self._g_r, r_preview)) - self._g_0
+        du = (sum(g * r for g, r in zip(self._g_r, rs)) - self._g_0
               - (kz0 * x0 + kz1 * x1 + kz2 * self._u + kd0 * d0 + kd1 * d1))
-        if du - du != 0.0:
-            raise NonFiniteInput(f"MPSMC.step got a non-finite input (x_meas = {tuple(x_meas)!r})")
         du = min(max(du, -self._du_max), self._du_max)
         u = min(max(self._u + du, self.u_min), self.u_max)
         self._u = u

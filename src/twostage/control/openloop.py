@@ -45,6 +45,6 @@ class OpenLoop:
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """The voltage for the next reference sample [V]; ``x_meas`` is ignored."""
-        checked_step_inputs("OpenLoop", x_meas, r_preview, 1)
-        u = (float(r_preview[0]) - self.preload) / self.force_per_volt
+        _, _, r = checked_step_inputs("OpenLoop", x_meas, r_preview, 1)
+        u = (float(r[0]) - self.preload) / self.force_per_volt
         return min(max(u, self.u_min), self.u_max)

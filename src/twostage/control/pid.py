@@ -85,9 +85,9 @@ class PID:
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """The voltage for the next sample [V]."""
-        x0, _ = checked_step_inputs("PID", x_meas, r_preview, 1)
+        x0, _, rs = checked_step_inputs("PID", x_meas, r_preview, 1)
         force = self.preload + self.kf * x0
-        r = float(r_preview[0])
+        r = float(rs[0])
         e = r - force
         if self._f_prev is not None and self.td > 0:
             a = self.tf / (self.tf + self.dt)

@@ -39,7 +39,7 @@ from ..errors import ParameterError, TwostageError
 from ..linear import Array
 from ..params import RigParams
 from .estimators import DelayedEstimate, KalmanDisturbance
-from .inputs import as_list, checked_step_inputs
+from .inputs import checked_step_inputs
 from .law import ControlLaw
 from .mpc import KN_PER_N
 
@@ -177,10 +177,9 @@ class PredictiveMPC:
         -------
         U_k [V]
         """
-        xm = checked_step_inputs("PredictiveMPC", x_meas, r_preview, self.horizon)
-        r = as_list(r_preview) if self.preview == "full" else \
-            self._reference(r_preview)
-        x0, x1, d0, d1 = self.estimator.update(xm)
+        xm0, xm1, rs = checked_step_inputs("PredictiveMPC", x_meas, r_preview, self.horizon)
+        r = rs if self.preview == "full" else self._reference(rs)
+        x0, x1, d0, d1 = self.estimator.update((xm0, xm1))
         if self.d_order:
             dd0, dd1 = d0 - self._d[0], d1 - self._d[1]
         else:
@@ -190,13 +189,11 @@ class PredictiveMPC:
         z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0], dtype=float)
                        ).tolist()
         du = float(z[0]) / self._du_scale
-        if self.constrained:
-            if max(z) > 1.0 or min(z) < -1.0:  # a constraint is active: solve the QP
-                du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
-            # the QP meets its bounds to rounding: the voltage itself never leaves the rails
-            u = min(max(u + du, self.law.u_min), self.law.u_max)
-        else:  # the paper: clip the unconstrained move
-            u = min(max(u + du, self.law.u_min), self.law.u_max)
+        if self.constrained and (max(z) > 1.0 or min(z) < -1.0):  # a bound is active: the QP
+            du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
+        # The paper clips the unconstrained move; the QP meets its bounds only to rounding:
+        # either way the voltage itself never leaves the rails.
+        u = min(max(u + du, self.law.u_min), self.law.u_max)
         self._u = u
         self.estimator.commit(u)
         return u
