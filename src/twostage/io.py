@@ -283,19 +283,17 @@ def read_reference_csv(path: str | Path) -> Tabulated:
         raise DataError(
             f"{str(path)!r}: no column 'reference_kN' (or 'reference_N') in header {header}")
     tcol = header.index("t_s")
-    times, values, lines = array("d"), array("d"), []
+    times, values = array("d"), array("d")
     for line, row in stream:
         try:
-            times.append(float(row[tcol]))
-            values.append(float(row[col]) * scale)
+            t_k, v_k = float(row[tcol]), float(row[col]) * scale
         except (ValueError, IndexError, OverflowError):
             raise DataError(f"{str(path)!r}, row {line}: not a number: {row}") from None
-        lines.append(line)
+        if not (math.isfinite(t_k) and math.isfinite(v_k)):
+            raise DataError(f"{str(path)!r}, row {line}: NaN or infinite value")
+        times.append(t_k)
+        values.append(v_k)
     t, v = np.frombuffer(times, dtype=float).copy(), np.frombuffer(values, dtype=float).copy()
-    finite = np.isfinite(t) & np.isfinite(v)
-    if not np.all(finite):
-        raise DataError(f"{str(path)!r}, row {lines[int(np.argmin(finite))]}: NaN or infinite "
-                        "value")
     try:
         return Tabulated(times=t, values=v, source=str(path))
     except ScenarioError as exc:
