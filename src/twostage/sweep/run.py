@@ -27,8 +27,8 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -274,6 +274,25 @@ class Progress:
         self.stream.flush()
 
 
+def _windowed(chunks: Iterator[list[Scenario]], submit: Callable[[list[Scenario]], Any],
+              wait_some: Callable[[set[Any]], tuple[set[Any], set[Any]]], window: int,
+              store: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run ``chunks`` through ``submit`` with at most ``window`` in flight, storing each
+    result as it finishes (``wait_some``: the finished futures and the rest; a local
+    pool's or Dask's), so that a large sweep's chunks are made as they are needed."""
+    pending: set[Any] = set()
+    for c in chunks:
+        pending.add(submit(c))
+        if len(pending) >= window:
+            finished, pending = wait_some(pending)
+            for f in finished:
+                store(f.result())
+    while pending:
+        finished, pending = wait_some(pending)
+        for f in finished:
+            store(f.result())
+
+
 def _dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     """A Dask client: to ``scheduler``, or to a local cluster of ``workers``; a
     :class:`ScenarioError` naming the address when it cannot be reached."""
@@ -416,30 +435,19 @@ def _run_locked(spec: SweepSpec, out: Path, *, engine: str, backend: str, worker
             with ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                      initializer=exit_with_parent,
                                      initargs=(os.getpid(),)) as pool:
-                pending: set[Any] = set()
-                for c in chunks():
-                    pending.add(pool.submit(run_chunk, spec, c, engine))
-                    if len(pending) >= window:
-                        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                        for f in finished:
-                            store(f.result())
-                for f in as_completed(pending):
-                    store(f.result())
+                _windowed(chunks(), lambda c: pool.submit(run_chunk, spec, c, engine),
+                          lambda fs: wait(fs, return_when=FIRST_COMPLETED), window, store)
     elif backend == "dask":
         client, cluster = _dask_client(scheduler, workers)
         try:
             from dask.distributed import wait as dask_wait
 
-            flying: set[Any] = set()
-            for c in chunks():
-                flying.add(client.submit(run_chunk, spec, c, engine, pure=False))
-                if len(flying) >= window:
-                    result = dask_wait(list(flying), return_when="FIRST_COMPLETED")
-                    for f in result.done:
-                        store(f.result())
-                    flying = set(result.not_done)
-            for f in dask_wait(list(flying)).done:
-                store(f.result())
+            def dask_some(fs: set[Any]) -> tuple[set[Any], set[Any]]:
+                result = dask_wait(list(fs), return_when="FIRST_COMPLETED")
+                return set(result.done), set(result.not_done)
+
+            _windowed(chunks(), lambda c: client.submit(run_chunk, spec, c, engine, pure=False),
+                      dask_some, window, store)
         finally:
             client.close()
             if cluster is not None:
