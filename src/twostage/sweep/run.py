@@ -407,10 +407,11 @@ def _run_locked(spec: SweepSpec, out: Path, *, engine: str, backend: str, worker
 
     def chunks() -> Iterator[list[Scenario]]:
         """The missing scenarios, made chunk by chunk (a large sweep never sits in memory)."""
-        todo = (i for i in range(total) if i not in done)
+        # one stream: the points (a random or LHS design, drawn once) made as they are taken
+        todo = iter_scenarios(spec, (i for i in range(total) if i not in done))
         made = 0
         while stop_after is None or made < stop_after:
-            batch = list(iter_scenarios(spec, itertools.islice(todo, size)))
+            batch = list(itertools.islice(todo, size))
             if not batch:
                 return
             made += 1
