@@ -267,7 +267,7 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
         criteria[key] = _number(f"[criteria] {key}", value)
     spec = SweepSpec(name=str(sw.get("name", "sweep")), sampling=sampling, axes=axes,
                      scenario=sc, criteria=criteria, base=dict(base), engine=engine, **ints)
-    _check_size(spec)
+    _check_size(spec, rig.controller.dt)
     _check_corners(spec, rig)
     if kind != "engage":  # the reference the base rig would follow: Nyquist, forces, times
         from ..sim.loop import check_reference
@@ -284,8 +284,9 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
 MAX_CORNERS = 256
 
 
-def _check_size(spec: SweepSpec) -> None:
-    """Refuse a sweep too large to run before anything is made (docs/limits.md)."""
+def _check_size(spec: SweepSpec, dt: float) -> None:
+    """Refuse a sweep too large to run before anything is made (docs/limits.md); ``dt``
+    [s], the base rig's sample time, for the estimate."""
     for a in spec.axes:
         if a.count > MAX_SCENARIOS:
             raise ParameterError(f"[parameters] {a.key!r}.points = {a.count}: accepted up to "
@@ -293,7 +294,7 @@ def _check_size(spec: SweepSpec) -> None:
     if spec.sampling != "grid" and spec.samples > MAX_SCENARIOS:
         raise ParameterError(f"[sweep] samples = {spec.samples}: accepted up to {MAX_SCENARIOS}")
     if spec.size > MAX_SCENARIOS:
-        per_run = spec.scenario.get("duration", 1.0) / 1e-3 * SECONDS_PER_SAMPLE
+        per_run = spec.scenario.get("duration", 1.0) / dt * SECONDS_PER_SAMPLE
         raise ParameterError(
             f"the sweep has {spec.size:.3g} scenarios ({spec.points:.3g} points x "
             f"{spec.repetitions} repetitions; about {spec.size * per_run / 3600:.3g} core-hours "
