@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import Range, ScenarioError, check_range
 from ..limits import MAX_FORCE, check_duration
+from ..linear import Array
 from ..params import RigParams
 from ..plant import HystereticPlant, LinearPlant, StateSensor
 from .references import Reference
@@ -53,9 +54,12 @@ def make_plant(rig: RigParams) -> HystereticPlant | LinearPlant:
     return HystereticPlant(rig)
 
 
-def check_reference(reference: Reference, duration: float, dt: float) -> None:
+def check_reference(reference: Reference, duration: float, dt: float,
+                    values: Array | None = None) -> None:
     """Refuse a reference the run cannot follow or measure: above the Nyquist frequency, a
-    step (or ramp) after the end of the run, a force outside [0, MAX_FORCE]."""
+    step (or ramp) after the end of the run, a force outside [0, MAX_FORCE]. ``values``:
+    the reference at ``0, dt, ...`` if the caller has it already (at least the run's
+    samples and one more), so it is not computed twice."""
     freq = getattr(reference, "freq", None)
     if freq is not None:
         check_range("freq", freq, Range(0.0, 0.5 / dt, lo_open=True, unit="Hz"), ScenarioError,
@@ -66,8 +70,9 @@ def check_reference(reference: Reference, duration: float, dt: float) -> None:
             check_range(name, start, Range(0.0, duration, hi_open=True, unit="s"), ScenarioError,
                         note=f" (the run is {duration:g} s long: the {reference.kind} would never "
                              "happen)")
-    grid = np.arange(int(round(duration / dt)) + 1) * dt
-    values = reference(grid)
+    n = int(round(duration / dt)) + 1
+    grid = np.arange(n) * dt
+    values = reference(grid) if values is None else values[:n]
     outside = ~((values >= 0.0) & (values <= MAX_FORCE))
     if np.any(outside):
         k = int(np.argmax(outside))
@@ -101,7 +106,9 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     n = check_duration("duration", duration, dt, ScenarioError)
     if seed is not None:
         check_range("seed", seed, Range(0, 2**63 - 1, integer=True), ScenarioError)
-    check_reference(reference, duration, dt)
+    horizon = controller.horizon
+    r_grid = reference(np.arange(n + horizon) * dt)
+    check_reference(reference, duration, dt, values=r_grid)
     if plant is None:
         plant = make_plant(rig)
     exact = isinstance(plant, LinearPlant)
@@ -111,8 +118,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     sigma = 0.0 if exact else rig.sensor.noise_std
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
     noise = (rng.standard_normal(n) * sigma).tolist()
-    horizon = controller.horizon
-    r_all = reference(np.arange(n + horizon) * dt).tolist()
+    r_all = r_grid.tolist()
 
     log_force, log_meas, log_u, log_v, log_d, log_x = [], [], [], [], [], []
     step_times: list[float] = []
