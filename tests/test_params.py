@@ -86,7 +86,7 @@ def test_toml_round_trip_random(wn: float, zeta: float, lam: float, horizon: int
     ("[controller]\nhorizon = 0\n",
      r"controller\.horizon = 0 is out of range: accepted \[1, 500\]"),
     ("[controller]\nlam = true\n", r"controller\.lam = True: expected a number"),
-    ("[hysteresis]\nmodel = \"preisach\"\n", r"hysteresis\.model = 'preisach': accepted one of"),
+    ("[hysteresis]\nmodel = \"maxwell\"\n", r"hysteresis\.model = 'maxwell': accepted one of"),
     ("[piezo]\nu_min = -200.0\nu_max = -300.0\n", r"piezo\.u_max = -300\.0 is out of range"),
     ("[piezo]\nu_min = 0.0\nu_max = 0.0\n", r"piezo\.u_max = 0\.0 is out of range"),
     ("[hysteresis.bouc_wen]\nb = 1e-3\ng = 2e-3\n", r"\|g\| <= b"),

@@ -94,19 +94,58 @@ class PiezoParams(_Section):
                       "beta / wn^2 overflows)")
     zeta: float = _spec(0.75, "", 1e-3, 10.0, "damping ratio, Table 1")
     beta: float = _spec(0.132, "m/(V s^2)", 1e-9, 1e3,
-                        "input gain of eq. (8), Table 1 (below 1e-9 the static gain "
-                        "beta / wn^2 underflows)")
+                        "input gain of eq. (8), Table 1. It only scales the state x: every "
+                        "force is preload + K_F x with K_F = force_per_volt wn^2 / beta, so "
+                        "beta cancels out of every output; change piezo.blocked_force or "
+                        "load.pad_stiffness to change the force per volt (below 1e-9 the "
+                        "static gain beta / wn^2 underflows)")
     blocked_force: float = _spec(12.5e3, "N", 1.0, 1e6, "stack blocked force at u_max")
     free_stroke: float = _spec(105e-6, "m", 1e-7, 1e-2, "stack free stroke at u_max")
     capacitance: float = _spec(5e-6, "F", 1e-9, 1e-2,
                                "large-signal stack capacitance (sets the amplifier slew rate)")
     u_min: float = _spec(-200.0, "V", -1e4, 0.0, "minimum control voltage, Table 1")
     u_max: float = _spec(1000.0, "V", 1.0, 1e4, "maximum control voltage, Table 1")
+    temperature: float = _spec(25.0, "degC", -60.0, 200.0,
+                               "stack temperature (blocked force, free stroke and capacitance "
+                               "are the datasheet's at reference_temperature)")
+    reference_temperature: float = _spec(25.0, "degC", -60.0, 200.0,
+                                         "temperature of the datasheet values")
+    gain_tc: float = _spec(0.002, "1/K", -0.05, 0.05,
+                           "relative change of the stack's blocked force and free stroke per "
+                           "kelvin (soft PZT: 0.1-0.5 %/K)")
+    capacitance_tc: float = _spec(0.003, "1/K", -0.05, 0.05,
+                                  "relative change of the stack capacitance per kelvin")
 
     def _check_consistency(self) -> None:
         if not self.u_min < self.u_max:
             raise ParameterError(
                 f"piezo.u_min = {self.u_min!r} must be below piezo.u_max = {self.u_max!r}")
+        for name, tc in (("gain_tc", self.gain_tc), ("capacitance_tc", self.capacitance_tc)):
+            if not 1.0 + tc * (self.temperature - self.reference_temperature) > 0.1:
+                raise ParameterError(
+                    f"piezo.{name} = {tc!r} at piezo.temperature = {self.temperature!r} degC "
+                    "scales the stack by less than 0.1: out of the model's range")
+
+    @property
+    def gain_factor(self) -> float:
+        """Stack gain at its temperature relative to the datasheet's [-]."""
+        return 1.0 + self.gain_tc * (self.temperature - self.reference_temperature)
+
+    @property
+    def effective_blocked_force(self) -> float:
+        """Blocked force at the stack's temperature [N]."""
+        return self.blocked_force * self.gain_factor
+
+    @property
+    def effective_free_stroke(self) -> float:
+        """Free stroke at the stack's temperature [m]."""
+        return self.free_stroke * self.gain_factor
+
+    @property
+    def effective_capacitance(self) -> float:
+        """Capacitance at the stack's temperature [F]."""
+        return self.capacitance * (1.0 + self.capacitance_tc
+                                   * (self.temperature - self.reference_temperature))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -131,6 +170,44 @@ class LoadParams(_Section):
     return_spring_force: float = _spec(50.0, "N", 0.0, 1e5,
                                        "return-spring force on the nut at the home position")
     return_spring_rate: float = _spec(2.0e3, "N/m", 0.0, 1e9, "return-spring rate")
+    force_law: str = _spec("linear", "", None, None,
+                           "force-phase force: 'linear' (preload + K_F x, eq. 3) or 'contact' "
+                           "(the stiffening contact law k1 d + k3 d^3 in series with the "
+                           "stack, from the nut where the preload was reached)",
+                           choices=("linear", "contact"))
+    pad_thickness: float = _spec(5e-3, "m", 1e-4, 0.1,
+                                 "friction-lining thickness when new (scales the pad "
+                                 "stiffness as wear thins it)")
+    wear: float = _spec(0.0, "m", 0.0, 0.1,
+                        "lining worn away: the gap grows by it, the pad stiffens as "
+                        "t / (t - wear) (k3 as its cube), so the force per volt rises")
+
+    def _check_consistency(self) -> None:
+        if not self.wear < 0.9 * self.pad_thickness:
+            raise ParameterError(
+                f"load.wear = {self.wear!r} is out of range: accepted [0, "
+                f"{0.9 * self.pad_thickness:g}) m (90 % of load.pad_thickness)")
+
+    @property
+    def wear_factor(self) -> float:
+        """Stiffness factor of the worn lining, t / (t - wear) [-]."""
+        return self.pad_thickness / (self.pad_thickness - self.wear)
+
+    @property
+    def effective_gap(self) -> float:
+        """Gap at home with the wear, gap + wear [m]."""
+        return self.gap + self.wear
+
+    @property
+    def effective_pad_stiffness(self) -> float:
+        """K_b with the wear [N/m]."""
+        return self.pad_stiffness * self.wear_factor
+
+    @property
+    def effective_contact(self) -> tuple[float, float]:
+        """(k1 [N/m], k3 [N/m^3]) of the worn lining: strain d / (t - wear) at the same stress."""
+        f = self.wear_factor
+        return self.contact_k1 * f, self.contact_k3 * f**3
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -147,6 +224,10 @@ class MotorParams(_Section):
     friction: float = _spec(6.3e-6, "N m s", 0.0, 1.0, "viscous friction f_r of eq. (1)")
     supply_voltage: float = _spec(24.0, "V", 0.1, 1e3,
                                   "largest motor voltage the driver applies")
+    driver_current_limit: float = _spec(0.0, "A", 0.0, 1e4,
+                                        "H-bridge current limit: the driver lowers its voltage "
+                                        "so |i| stays at most this (0: an ideal voltage "
+                                        "source, the paper's eq. 2)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -191,6 +272,36 @@ class PrandtlIshlinskiiParams(_Section):
     decay: float = _spec(2.0, "", 0.0, 50.0, "weights proportional to exp(-decay * r / r_max)")
     normalise: bool = _spec(True, "", None, None,
                             "rescale so the full-range loop spans u_max - u_min")
+    rate_coefficient: float = _spec(0.0, "s/V", 0.0, 1.0,
+                                    "rate dependence: thresholds r_i (1 + c |dv/dt|) (0: "
+                                    "rate-independent)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PreisachParams(_Section):
+    """Discrete Preisach operator: a triangular grid of relays, see its module."""
+
+    section: ClassVar[str] = "hysteresis.preisach"
+    n_levels: int = _spec(40, "", 2, 200, "switching levels over [u_min, u_max]; "
+                                          "n (n + 1) / 2 relays")
+    share: float = _spec(0.3, "", 0.0, 1.0,
+                         "hysteretic share: u_eff = (1 - share) v + share P[v] (the rest is "
+                         "reversible)")
+    width: float = _spec(0.15, "", 1e-3, 10.0,
+                         "relay weights exp(-(alpha - beta)^2 / (2 (width span)^2)): "
+                         "loop width as a fraction of the span")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CreepParams(_Section):
+    """Logarithmic creep of the stack, realised by relaxation elements (see its module)."""
+
+    section: ClassVar[str] = "hysteresis.creep"
+    gamma: float = _spec(0.0, "", 0.0, 0.2,
+                         "creep per decade of time, x(t) = x(t0) (1 + gamma log10(t / t0)) "
+                         "(stacks: 0.01-0.02; 0: none)")
+    tau_min: float = _spec(0.01, "s", 1e-4, 100.0, "fastest relaxation time")
+    decades: int = _spec(5, "", 1, 12, "relaxation times tau_min 10^j, j = 0 .. decades - 1")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,9 +310,11 @@ class HysteresisParams(_Section):
 
     section: ClassVar[str] = "hysteresis"
     model: str = _spec("bouc-wen", "", None, None, "hysteresis operator",
-                       choices=("bouc-wen", "prandtl-ishlinskii", "none"))
+                       choices=("bouc-wen", "prandtl-ishlinskii", "preisach", "none"))
     bouc_wen: BoucWenParams = field(default_factory=BoucWenParams)
     prandtl_ishlinskii: PrandtlIshlinskiiParams = field(default_factory=PrandtlIshlinskiiParams)
+    preisach: PreisachParams = field(default_factory=PreisachParams)
+    creep: CreepParams = field(default_factory=CreepParams)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -225,6 +338,55 @@ class SensorParams(_Section):
                                 choices=("difference", "full"))
     current_noise_std: float = _spec(0.02, "A", 0.0, 100.0,
                                      "motor-current sensor noise, standard deviation per sample")
+    bandwidth: float = _spec(0.0, "Hz", 0.0, 1e6,
+                             "load-cell and amplifier bandwidth: a first-order low-pass of the "
+                             "force before the ADC (0: ideal, no filter)")
+    adc_bits: int = _spec(0, "", 0, 32, "ADC resolution over the range (0: no quantisation)")
+    adc_range: float = _spec(20e3, "N", 1.0, 1e7,
+                             "ADC range: readings are clipped to [-adc_range, adc_range]")
+    offset_drift: float = _spec(0.0, "N/s", -1e5, 1e5,
+                                "load-cell zero drift, added to the reading times the time")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimingParams(_Section):
+    """I/O and computation delay between the measurement and the voltage it produces."""
+
+    section: ClassVar[str] = "timing"
+    io_delay: float = _spec(0.0, "samples", 0.0, 2.0,
+                            "the voltage computed from the measurement at sample k reaches the "
+                            "amplifier and the motor driver at t = (k + io_delay) T; before "
+                            "that the previous voltage is held (0: the paper's timing)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ThermalParams(_Section):
+    """Winding temperature: R and K of eq. (1)-(2), optionally an I^2 R thermal model."""
+
+    section: ClassVar[str] = "thermal"
+    winding_temperature: float = _spec(25.0, "degC", -60.0, 200.0,
+                                       "winding temperature at the start of a run")
+    reference_temperature: float = _spec(25.0, "degC", -60.0, 200.0,
+                                         "temperature of motor.resistance and "
+                                         "motor.torque_constant")
+    resistance_tc: float = _spec(0.00393, "1/K", 0.0, 0.01,
+                                 "copper resistance temperature coefficient")
+    torque_constant_tc: float = _spec(-0.001, "1/K", -0.01, 0.0,
+                                      "torque-constant temperature coefficient (NdFeB)")
+    model: bool = _spec(False, "", None, None,
+                        "integrate C dT/dt = R(T) i^2 - (T - ambient) / R_th over the run")
+    ambient_temperature: float = _spec(25.0, "degC", -60.0, 200.0,
+                                       "ambient of the thermal model")
+    thermal_resistance: float = _spec(8.0, "K/W", 0.01, 1e3,
+                                      "winding to ambient (RE 35 class: 1.7 + 6.2 K/W)")
+    time_constant: float = _spec(40.0, "s", 0.01, 1e5,
+                                 "winding thermal time constant R_th C_th")
+
+    def factor(self, temperature: float | None = None) -> tuple[float, float]:
+        """(R, K) scale factors at ``temperature`` (default: the winding's) [-]."""
+        dT = (self.winding_temperature if temperature is None else temperature) \
+            - self.reference_temperature
+        return 1.0 + self.resistance_tc * dT, 1.0 + self.torque_constant_tc * dT
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -346,6 +508,8 @@ class RigParams:
     controller: ControllerParams = field(default_factory=ControllerParams)
     supervisor: SupervisorParams = field(default_factory=SupervisorParams)
     simulation: SimulationParams = field(default_factory=SimulationParams)
+    timing: TimingParams = field(default_factory=TimingParams)
+    thermal: ThermalParams = field(default_factory=ThermalParams)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -362,7 +526,9 @@ class RigParams:
 
     @property
     def stack_stiffness(self) -> float:
-        """Stack stiffness K_p = F_bl / x_max [N/m] (section 'Piezoelectric actuator model')."""
+        """Stack stiffness K_p = F_bl / x_max [N/m] (section 'Piezoelectric actuator model').
+
+        Temperature scales F_bl and x_max alike, so K_p does not change with it."""
         return self.piezo.blocked_force / self.piezo.free_stroke
 
     @property
@@ -370,12 +536,12 @@ class RigParams:
         """Static force per volt above the preload [N/V].
 
         ``series``: eq. (3), F_eq = F_bl(U) K_b / (K_b + K_p) with F_bl(U) = F_bl U / u_max.
-        ``blocked``: F_bl / u_max.
+        ``blocked``: F_bl / u_max. F_bl at the stack's temperature, K_b with the pad's wear.
         """
-        f_bl_per_volt = self.piezo.blocked_force / self.piezo.u_max
+        f_bl_per_volt = self.piezo.effective_blocked_force / self.piezo.u_max
         if self.load.output_map == "blocked":
             return f_bl_per_volt
-        kb, kp = self.load.pad_stiffness, self.stack_stiffness
+        kb, kp = self.load.effective_pad_stiffness, self.stack_stiffness
         return f_bl_per_volt * kb / (kb + kp)
 
     @property
@@ -385,8 +551,9 @@ class RigParams:
 
     @property
     def slew_rate(self) -> float:
-        """Amplifier output slew-rate limit, current_limit / capacitance [V/s]."""
-        return self.amplifier.current_limit / self.piezo.capacitance
+        """Amplifier output slew-rate limit, current_limit / capacitance [V/s] (the
+        capacitance at the stack's temperature)."""
+        return self.amplifier.current_limit / self.piezo.effective_capacitance
 
     # --- variation and I/O --------------------------------------------------
     def replace_dotted(self, values: dict[str, Any]) -> RigParams:
@@ -416,6 +583,8 @@ _SECTIONS: dict[str, type] = {
     "controller": ControllerParams,
     "supervisor": SupervisorParams,
     "simulation": SimulationParams,
+    "timing": TimingParams,
+    "thermal": ThermalParams,
 }
 
 

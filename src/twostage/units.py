@@ -34,6 +34,11 @@ UNITS: dict[str, dict[str, float]] = {
     "N m s": {"N m s": 1.0},
     "N/m^3": {"N/m^3": 1.0},
     "N/s": {"N/s": 1.0, "kN/s": 1e3, "N/ms": 1e3},
+    "degC": {"degC": 1.0},
+    "1/K": {"1/K": 1.0},
+    "K/W": {"K/W": 1.0},
+    "s/V": {"s/V": 1.0},
+    "samples": {"samples": 1.0},
 }
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S.*?)?\s*$")

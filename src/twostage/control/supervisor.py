@@ -205,6 +205,7 @@ class Supervisor:
         self._sensor: StateSensor | None = None
         self.controller: ForceController | MPC | None = None
         self._pending: str | None = None
+        self._stack_state = (0.0, 0.0)
 
     def engage(self, target: float) -> None:
         """Command a clamp of ``target`` newtons (acted on at the next :meth:`step`)."""
@@ -308,7 +309,8 @@ class Supervisor:
             return False
         return True
 
-    def step(self, t: float, current_meas: float, force_meas: float) -> tuple[float, float]:
+    def step(self, t: float, current_meas: float, force_meas: float,
+             stack_state: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
         """One sample: read the sensors, maybe change phase, and return the voltages.
 
         Parameters
@@ -316,12 +318,16 @@ class Supervisor:
         t : time [s]
         current_meas : motor-current reading [A]
         force_meas : load-cell reading [N]
+        stack_state : the stack's state (x [m], x' [m/s]) from an ideal state sensor; read
+            only with ``sensor.state_estimate = "full"`` (its x', the rest comes from the
+            load cell)
 
         Returns
         -------
         (motor voltage [V], stack voltage command [V]) for the next sample
         """
         self._t = t
+        self._stack_state = stack_state
         pending, self._pending = self._pending, None
         if self.phase is Phase.FAULT:
             return 0.0, self.sp.piezo_rest_voltage
@@ -438,7 +444,7 @@ class Supervisor:
         ``force_rate``; the controller sees its next ``horizon`` values (preview)."""
         assert self._sensor is not None and self.target is not None
         assert self.controller is not None
-        x = self._sensor.measure(f_meas, (0.0, 0.0))
+        x = self._sensor.measure(f_meas, self._stack_state)
         r0, target = self._reference, self.target
         rate = self.sp.force_rate * self.dt
         preview = [r0 + max(-rate * j, min(rate * j, target - r0))

@@ -2,9 +2,11 @@
 
 An operator maps the voltage the stack sees, ``v`` [V], to an effective
 voltage ``u_eff`` [V] that drives the linear dynamics of eq. (8) through
-``beta``. Operators are rate-independent and evaluated exactly along
-monotone pieces of the input: :meth:`Hysteresis.path` takes the points of
-one monotone piece, :meth:`Hysteresis.response` any sequence.
+``beta``. Operators are evaluated exactly along monotone pieces of the input:
+:meth:`Hysteresis.path_monotone` takes the points of one monotone piece (the
+plant's fast path: the amplifier's output moves monotonically within a sample),
+:meth:`Hysteresis.path` and :meth:`Hysteresis.response` any sequence (split into
+monotone pieces).
 """
 
 from __future__ import annotations
@@ -29,18 +31,28 @@ class Hysteresis:
     def _reset_memory(self) -> None:
         raise NotImplementedError
 
-    def path(self, v: Array) -> Array:
+    def path_monotone(self, v: Array) -> Array:
         """Outputs at the points of a monotone input path starting at the current input.
 
         Parameters
         ----------
-        v : (M,) inputs [V], all >= the current input or all <= it
+        v : (M,) inputs [V], non-decreasing from the current input or non-increasing;
+            not checked (:meth:`path` checks)
 
         Returns
         -------
         (M,) effective voltages [V]; the memory moves to ``v[-1]``.
         """
         raise NotImplementedError
+
+    def path(self, v: Array) -> Array:
+        """Outputs at the points of any input path from the current input [V]: a monotone
+        path in one piece, any other split into monotone pieces (:meth:`response`)."""
+        v = np.asarray(v, dtype=float)
+        steps = np.diff(v, prepend=self.v)
+        if (steps > 0.0).any() and (steps < 0.0).any():
+            return self.response(v)
+        return self.path_monotone(v)
 
     def response(self, v: Array) -> Array:
         """Outputs for any input sequence, split into monotone pieces [V]."""
@@ -58,7 +70,7 @@ class Hysteresis:
                 elif step != 0 and step != direction:
                     break
                 stop += 1
-            out[start:stop] = self.path(v[start:stop])
+            out[start:stop] = self.path_monotone(v[start:stop])
             start = stop
         return out
 
@@ -69,7 +81,7 @@ class NoHysteresis(Hysteresis):
     def _reset_memory(self) -> None:
         pass
 
-    def path(self, v: Array) -> Array:
+    def path_monotone(self, v: Array) -> Array:
         v = np.asarray(v, dtype=float)
         self.v = float(v[-1])
         return v.copy()

@@ -84,7 +84,7 @@ class BoucWen(Hysteresis):
     def _reset_memory(self) -> None:
         self.z = 0.0
 
-    def path(self, v: Array) -> Array:
+    def path_monotone(self, v: Array) -> Array:
         w = v - self.v
         if w[-1] >= 0.0:
             z = branch_up(self.z, w, self.alpha, self.b, self.g)

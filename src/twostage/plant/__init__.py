@@ -3,8 +3,8 @@
 from .actuator import TwoStagePlant
 from .amplifier import Amplifier
 from .piezo import HystereticPlant, LinearPlant, foh_kernel
-from .sensor import StateSensor
+from .sensor import LoadCell, StateSensor
 from .stroke import ContactLoad, MotorModel, ScrewModel
 
-__all__ = ["Amplifier", "ContactLoad", "HystereticPlant", "LinearPlant", "MotorModel",
+__all__ = ["Amplifier", "ContactLoad", "HystereticPlant", "LinearPlant", "LoadCell", "MotorModel",
            "ScrewModel", "StateSensor", "TwoStagePlant", "foh_kernel"]

@@ -53,30 +53,38 @@ class TwoStagePlant:
     def __init__(self, rig: RigParams) -> None:
         self.rig = rig
         self.dt = rig.controller.dt
-        self.motor = MotorModel.from_rig(rig)
         self.screw = ScrewModel.from_rig(rig)
         self.load = ContactLoad.from_rig(rig)
         self.piezo = HystereticPlant(rig)
         self.substeps = rig.simulation.motor_substeps
-        h = self.dt / self.substeps
-        self.h = h
+        self.h = self.dt / self.substeps
+        self.current_limit = rig.motor.driver_current_limit
+        self._build_motor(rig.thermal.winding_temperature)
+        # x of eq. (8) -> stack free extension: u_max gives the free stroke.
+        self._x_to_free = rig.piezo.effective_free_stroke / (rig.static_gain * rig.piezo.u_max)
+        self.reset()
+
+    def _build_motor(self, temperature: float) -> None:
+        """The motor at winding ``temperature`` [degC] and its exact one-substep maps."""
         import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
 
+        self.motor = MotorModel.from_rig(self.rig, temperature)
+        self._motor_temperature = temperature
         Ac, Bc = self.motor.matrices()
         # Exact ZOH of [i, omega, theta] for inputs [U, T_L] over one substep.
         M = np.zeros((5, 5))
         M[:3, :3], M[:3, 3:] = Ac, Bc
-        E = scipy.linalg.expm(M * h)
+        E = scipy.linalg.expm(M * self.h)
         self._phi = E[:3, :3].tolist()
         self._gam = E[:3, 3:].tolist()
         # Rotor held: L i' = U - R i.
-        self._stuck_a = math.exp(-h * self.motor.R / self.motor.L)
-        # x of eq. (8) -> stack free extension: u_max gives the free stroke.
-        self._x_to_free = rig.piezo.free_stroke / (rig.static_gain * rig.piezo.u_max)
-        self.reset()
+        self._stuck_a = math.exp(-self.h * self.motor.R / self.motor.L)
 
     def reset(self) -> None:
-        """At home, at rest, no current, stack at 0 V."""
+        """At home, at rest, no current, stack at 0 V, the winding at its initial temperature."""
+        if self._motor_temperature != self.rig.thermal.winding_temperature:
+            self._build_motor(self.rig.thermal.winding_temperature)
+        self.temperature = self.rig.thermal.winding_temperature
         self.current = 0.0
         self.speed = 0.0
         self.angle = 0.0
@@ -135,17 +143,29 @@ class TwoStagePlant:
         self._force = self.load.pad_force_of_compression(self._d)
 
     # --- integration ---------------------------------------------------------
-    def advance(self, motor_voltage: float, piezo_voltage: float) -> None:
-        """Hold both voltages for one control sample [V]."""
-        U = float(motor_voltage)
-        self.piezo.advance(piezo_voltage)
+    def advance(self, motor_voltage: float, piezo_voltage: float,
+                before: tuple[float, float] | None = None, fraction: float = 0.0) -> None:
+        """Hold both voltages for one control sample [V]; with ``before`` (motor, stack),
+        hold those for the first ``fraction`` of it (a delayed command, switched at the
+        nearest substep). The driver's current limit (``motor.driver_current_limit``)
+        lowers the motor voltage within a substep so that |i| stays at the limit."""
+        switch = 0 if before is None else int(round(fraction * self.substeps))
+        if switch:
+            assert before is not None
+            self.piezo.advance(piezo_voltage, before[1], fraction)
+        else:
+            self.piezo.advance(piezo_voltage)
         (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self._phi
         (gu0, gt0), (gu1, gt1), (gu2, gt2) = self._gam
         R, K, f_r = self.motor.R, self.motor.K, self.motor.f_r
         h, travel = self.h, self.screw.travel_per_rad
         x_free, gap = self.x_free, self.load.gap
         a = self._stuck_a
+        limit = self.current_limit
+        U = float(motor_voltage)
         for j in range(self.substeps):
+            if switch:
+                U = float(before[0] if j < switch else motor_voltage)  # type: ignore[index]
             i0, w0, th0 = self.current, self.speed, self.angle
             if self.stuck and U == 0.0 and abs(i0) < 1e-9:
                 self.current = 0.0  # held and de-energised: nothing moves
@@ -155,6 +175,9 @@ class TwoStagePlant:
             if self.stuck:
                 # Held if the motor torque stays within the friction band over the substep.
                 i1 = a * i0 + (1.0 - a) * U / R
+                if limit > 0.0 and abs(i1) > limit:  # the driver holds |i| at its limit
+                    U = _toward_zero((math.copysign(limit, i1) - a * i0) * R / (1.0 - a), U)
+                    i1 = a * i0 + (1.0 - a) * U / R
                 if t_bwd <= K * i0 <= t_fwd and t_bwd <= K * i1 <= t_fwd:
                     self.energy["supply"] += h * U * 0.5 * (i0 + i1)
                     self.energy["copper"] += h * R * 0.5 * (i0 * i0 + i1 * i1)
@@ -166,6 +189,9 @@ class TwoStagePlant:
                 forward = w0 > 0.0
             t_l = t_fwd if forward else t_bwd
             i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
+            if limit > 0.0 and abs(i1) > limit:  # the driver holds |i| at its limit
+                U = _toward_zero((math.copysign(limit, i1) - (i1 - gu0 * U)) / gu0, U)
+                i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
             w1 = p10 * i0 + p11 * w0 + p12 * th0 + gu1 * U + gt1 * t_l
             th1 = p20 * i0 + p21 * w0 + p22 * th0 + gu2 * U + gt2 * t_l
             if (w1 < 0.0) if forward else (w1 > 0.0):
@@ -190,3 +216,21 @@ class TwoStagePlant:
         if self.touch_time is None and self.position + self.x_free > gap:
             self.touch_time = self.time  # touched by the stack's extension alone
         self._update_force()
+        th = self.rig.thermal
+        if th.model:  # C dT/dt = R(T) i^2 - (T - ambient) / R_th, explicit over one sample
+            heat = self.motor.R * self.current**2 * th.thermal_resistance
+            self.temperature += self.dt / th.time_constant * (
+                heat - (self.temperature - th.ambient_temperature))
+            if abs(self.temperature - self._motor_temperature) > TEMPERATURE_STEP:
+                self._build_motor(self.temperature)
+
+
+#: The thermal model rebuilds the motor's maps when the winding moved this far [K].
+TEMPERATURE_STEP = 0.5
+
+
+def _toward_zero(wanted: float, applied: float) -> float:
+    """The driver's voltage: ``wanted`` if it lies between 0 and ``applied``, else the
+    nearer end (a current limit lowers the voltage's magnitude, never reverses it)."""
+    lo, hi = min(0.0, applied), max(0.0, applied)
+    return min(max(wanted, lo), hi)

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..hysteresis import Hysteresis, make_hysteresis
+from ..hysteresis import Hysteresis, make_creep, make_hysteresis
 from ..linear import Array, ForceModel, continuous_matrices
 from ..params import RigParams
 from .amplifier import Amplifier
+from .stroke import ContactLoad
 
 
 def foh_kernel(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, Array]:
@@ -50,13 +51,17 @@ def foh_kernel(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, A
 
 
 class HystereticPlant:
-    """The simulated rig: amplifier -> input-side hysteresis -> eq. (8).
+    """The simulated rig: amplifier -> input-side hysteresis -> creep -> eq. (8).
 
-    ``x'' = -wn^2 x - 2 zeta wn x' + beta u_eff(t)``, ``u_eff = H[v](t)``, ``v`` the
-    amplifier output; force ``F = preload + K_F x``. Between control samples
-    the amplifier path and the (rate-independent, exact) hysteresis are
-    evaluated at ``substeps + 1`` points and the linear dynamics integrated
-    exactly for an input linear between them (second-order accurate).
+    ``x'' = -wn^2 x - 2 zeta wn x' + beta u_eff(t)``, ``u_eff = C[H[v]](t)``, ``v`` the
+    amplifier output, ``H`` the hysteresis operator, ``C`` the creep operator (the
+    identity without creep); force ``F = preload + K_F x`` (``load.force_law =
+    "linear"``), or the stiffening contact law in series with the stack from the nut
+    position that gave the preload (``"contact"``). Between control samples the
+    amplifier path, the hysteresis and the creep are evaluated at ``substeps + 1``
+    points and the linear dynamics integrated exactly for an input linear between
+    them (second-order accurate). A command delayed into the sample (``advance``'s
+    ``before``/``fraction``) switches at the substep point nearest ``fraction * dt``.
 
     Parameters
     ----------
@@ -70,6 +75,7 @@ class HystereticPlant:
         self.dt = rig.controller.dt
         self.substeps = rig.simulation.substeps
         self.hysteresis = make_hysteresis(rig) if hysteresis is None else hysteresis
+        self.creep = make_creep(rig)
         slew = rig.slew_rate if rig.amplifier.enabled else np.inf
         self.amplifier = Amplifier(slew_rate=slew, u_min=p.u_min, u_max=p.u_max)
         Ac, Bc = continuous_matrices(p.wn, p.zeta, p.beta)
@@ -78,13 +84,21 @@ class HystereticPlant:
         self._times = np.linspace(0.0, self.dt, self.substeps + 1)
         self._kf = rig.force_per_displacement
         self._preload = rig.load.preload
+        self._contact: ContactLoad | None = None
+        if rig.load.force_law == "contact":
+            self._contact = ContactLoad.from_rig(rig)
+            self._e0 = self._contact.approach_for_force(self._preload)
+            self._x_to_free = rig.piezo.effective_free_stroke / (rig.static_gain * p.u_max)
+        self._split: dict[int, tuple[Array, Array]] = {}
         self.reset()
 
     def reset(self) -> None:
-        """At rest: x = 0, 0 V, hysteresis in its initial state."""
+        """At rest: x = 0, 0 V, hysteresis in its initial state, no creep history."""
         self.state = (0.0, 0.0)
         self.amplifier.reset(0.0)
         self.hysteresis.reset()
+        if self.creep is not None:
+            self.creep.reset()
 
     @property
     def x(self) -> Array:
@@ -94,21 +108,42 @@ class HystereticPlant:
     @property
     def force(self) -> float:
         """Clamping force [N]."""
-        return self._preload + self._kf * self.state[0]
+        if self._contact is None:
+            return self._preload + self._kf * self.state[0]
+        return self._contact.pad_force(self._e0 + self.state[0] * self._x_to_free)
 
     @property
     def voltage(self) -> float:
         """Voltage on the stack [V]."""
         return self.amplifier.v
 
-    def advance(self, u: float) -> None:
-        """Hold the command ``u`` [V] for one sample."""
-        v = self.amplifier.path(u, self._times)
-        u_eff = self.hysteresis.path(v)
+    def advance(self, u: float, before: float | None = None, fraction: float = 0.0) -> None:
+        """Hold the command ``u`` [V] for one sample; with ``before``, hold ``before`` for
+        the first ``fraction`` of the sample (a delayed command, :mod:`twostage.sim.timing`)."""
+        j = 0 if before is None else int(round(fraction * self.substeps))
+        if j == 0:
+            v = self.amplifier.path(u, self._times)
+            u_eff = self.hysteresis.path_monotone(v)
+        else:
+            first, second = self._split_times(j)
+            va = self.amplifier.path(before, first)  # type: ignore[arg-type]
+            vb = self.amplifier.path(u, second)
+            v = np.concatenate([va, vb[1:]])
+            u_eff = np.concatenate([self.hysteresis.path_monotone(va),
+                                    self.hysteresis.path_monotone(vb)[1:]])
+        if self.creep is not None:
+            u_eff = self.creep.path(u_eff)
         k0, k1 = (self._K @ u_eff).tolist()
         (p00, p01), (p10, p11) = self._phi_rows
         x0, x1 = self.state
         self.state = (p00 * x0 + p01 * x1 + k0, p10 * x0 + p11 * x1 + k1)
+
+    def _split_times(self, j: int) -> tuple[Array, Array]:
+        """The substep times of the two pieces of a sample split at point ``j`` (cached)."""
+        if j not in self._split:
+            self._split[j] = (self._times[:j + 1].copy(),
+                              self._times[:self.substeps - j + 1].copy())
+        return self._split[j]
 
 
 class LinearPlant:
@@ -126,6 +161,9 @@ class LinearPlant:
     def __init__(self, rig: RigParams, input_disturbance: float = 0.0) -> None:
         model = ForceModel.from_rig(rig)
         self.A, self.B = model.A, model.B
+        self._Ac, self._Bc = continuous_matrices(rig.piezo.wn, rig.piezo.zeta, rig.piezo.beta)
+        self._dt = rig.controller.dt
+        self._split: dict[float, tuple[Array, Array]] = {}
         self.u_min, self.u_max = rig.piezo.u_min, rig.piezo.u_max
         self.input_disturbance = float(input_disturbance)
         self._kf = rig.force_per_displacement
@@ -147,7 +185,31 @@ class LinearPlant:
         """Clamping force [N]."""
         return self._preload + self._kf * float(self.x[0])
 
-    def advance(self, u: float) -> None:
-        """Apply ``u`` [V] (clipped to the rails) for one sample."""
+    def advance(self, u: float, before: float | None = None, fraction: float = 0.0) -> None:
+        """Apply ``u`` [V] (clipped to the rails) for one sample; with ``before``, apply
+        ``before`` for the first ``fraction`` of it (exact: two zero-order holds)."""
+        if before is None or fraction == 0.0:
+            self.voltage = min(max(float(u), self.u_min), self.u_max)
+            self.x = self.A @ self.x + self.B * (self.voltage + self.input_disturbance)
+            return
+        b_first, b_second = self._split_inputs(fraction)
+        first = min(max(float(before), self.u_min), self.u_max)
         self.voltage = min(max(float(u), self.u_min), self.u_max)
-        self.x = self.A @ self.x + self.B * (self.voltage + self.input_disturbance)
+        self.x = (self.A @ self.x + b_first * (first + self.input_disturbance)
+                  + b_second * (self.voltage + self.input_disturbance))
+
+    def _split_inputs(self, fraction: float) -> tuple[Array, Array]:
+        """(B_first, B_second): the input maps of the two holds, ``B_first + B_second = B``."""
+        if fraction not in self._split:
+            import scipy.linalg
+
+            def zoh(h: float) -> tuple[Array, Array]:
+                M = np.zeros((3, 3))
+                M[:2, :2], M[:2, 2] = self._Ac, self._Bc
+                E = scipy.linalg.expm(M * h)
+                return E[:2, :2], E[:2, 2]
+
+            phi_b, gam_b = zoh((1.0 - fraction) * self._dt)
+            _, gam_a = zoh(fraction * self._dt)
+            self._split[fraction] = (phi_b @ gam_a, gam_b)
+        return self._split[fraction]

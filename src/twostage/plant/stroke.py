@@ -46,11 +46,13 @@ class MotorModel:
     f_r: float
 
     @classmethod
-    def from_rig(cls, rig: RigParams) -> MotorModel:
-        """The motor of ``rig.motor``."""
+    def from_rig(cls, rig: RigParams, temperature: float | None = None) -> MotorModel:
+        """The motor of ``rig.motor`` at the winding's temperature (``thermal``), or at
+        ``temperature`` [degC]: R and K scaled by their temperature coefficients."""
         m = rig.motor
-        return cls(R=m.resistance, L=m.inductance, K=m.torque_constant, J=m.inertia,
-                   f_r=m.friction)
+        r_scale, k_scale = rig.thermal.factor(temperature)
+        return cls(R=m.resistance * r_scale, L=m.inductance, K=m.torque_constant * k_scale,
+                   J=m.inertia, f_r=m.friction)
 
     def matrices(self) -> tuple[Array, Array]:
         """The motor of eq. (1)-(2) as ``q' = Ac q + Bc [U, T_L]``, ``q = [i, omega, theta]``.
@@ -201,7 +203,8 @@ class ContactLoad:
     def from_rig(cls, rig: RigParams) -> ContactLoad:
         """The load of ``rig.load`` with the stack of ``rig.piezo``."""
         ld = rig.load
-        return cls(gap=ld.gap, k1=ld.contact_k1, k3=ld.contact_k3,
+        k1, k3 = ld.effective_contact
+        return cls(gap=ld.effective_gap, k1=k1, k3=k3,
                    stack_stiffness=rig.stack_stiffness, spring_force=ld.return_spring_force,
                    spring_rate=ld.return_spring_rate)
 

@@ -29,6 +29,8 @@ from ..limits import check_duration
 from ..linear import Array
 from ..params import RigParams
 from ..plant.actuator import TwoStagePlant
+from ..plant.sensor import LoadCell
+from .timing import IODelay
 
 #: Metric keys of an engagement, in the order the JSON and the report list them.
 ENGAGE_METRICS = ("contact_time_s", "detection_delay_s", "preload_kN", "engagement_time_s",
@@ -233,8 +235,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     """Engage to ``target_force`` newtons, hold, and (optionally) release.
 
     Each sample k: read the motor current and the load cell (truth + seeded
-    noise, or an injected fault value), let the supervisor choose the motor and
-    stack voltages, log, and hold both voltages on the plant for one sample.
+    noise through the true rig's sensor chain, or an injected fault value), let the
+    supervisor choose the motor and stack voltages, log, and apply both from
+    ``(k + io_delay) T`` of the true rig (:mod:`twostage.sim.timing`).
 
     Parameters
     ----------
@@ -256,7 +259,16 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     check_duration("max_duration", max_duration, dt, ScenarioError, shortest=max(0.01, 2 * dt))
     check_range("target_force", target_force, Range(0.0, None, lo_open=True, unit="N"),
                 ScenarioError)
-    plant = TwoStagePlant(plant_rig or rig)
+    truth = plant_rig or rig
+    if truth.controller.dt != dt:
+        raise ScenarioError(f"the true rig's controller.dt = {truth.controller.dt:g} s differs "
+                            f"from the nominal {dt:g} s: the sample time is the controller's")
+    plant = TwoStagePlant(truth)
+    cell = LoadCell.from_rig(truth)
+    delay = IODelay(truth.timing.io_delay)
+    motor_delay = IODelay(truth.timing.io_delay)
+    delay.reset(rig.supervisor.piezo_rest_voltage)
+    full_state = rig.sensor.state_estimate == "full"
     sup = Supervisor(rig)
     n_max = int(round(max_duration / dt))
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
@@ -278,7 +290,7 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
             sup.engage(target_force)
             reference = target_force
         i_meas = plant.current + noise_i[k]                      # measure
-        f_meas = plant.force + noise_f[k]
+        f_meas = cell.read(plant.force, noise_f[k])
         for fault in faults:
             since = entered.get(fault.phase)
             if since is not None and t >= since + fault.delay - 1e-12:
@@ -286,7 +298,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
                     i_meas = fault.value
                 else:
                     f_meas = fault.value
-        u_motor, u_piezo = sup.step(t, i_meas, f_meas)           # supervise and control
+        u_motor, u_piezo = sup.step(t, i_meas, f_meas,           # supervise and control
+                                    plant.piezo.state if full_state else (0.0, 0.0))
         entered.setdefault(sup.phase.value, t)  # keyed by name: SensorFault.phase is one
         row: tuple[tuple[str, Any], ...] = (                     # log
             ("t", t), ("phase", sup.phase.value), ("step", sup.step_name),
@@ -299,7 +312,12 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
             cols[key].append(value)
         if t >= stop_at - 1e-12:
             break
-        plant.advance(u_motor, u_piezo)                          # apply over one sample
+        if delay.delay > 0.0:                                    # apply over one sample
+            m_before, m_after, fraction = motor_delay.push(u_motor)
+            p_before, p_after, _ = delay.push(u_piezo)
+            plant.advance(m_after, p_after, (m_before, p_before), fraction)
+        else:
+            plant.advance(u_motor, u_piezo)
         # the scenario: release after the hold, stop after the last event
         if sup.phase is Phase.HOLD and release_at is None and \
                 t >= entered[Phase.HOLD] + hold_time - 1e-12:
@@ -317,7 +335,7 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
         command_time=round(k_command * dt, 12),
         release_command_time=None if release_at is None else round(release_at, 12),
         truth={"touch_time": plant.touch_time, "gap": plant.load.gap,
-               "energy": dict(plant.energy)},
+               "energy": dict(plant.energy), "winding_temperature": plant.temperature},
         supervisor={"contact_time": sup.contact_time, "latch_time": sup.latch_time,
                     "stroke_end_time": sup.stroke_end_time, "preload": sup.preload,
                     "preload_target": rig.load.preload,

@@ -12,9 +12,10 @@ from ..errors import Range, ScenarioError, check_range
 from ..limits import MAX_FORCE, check_duration
 from ..linear import Array
 from ..params import RigParams
-from ..plant import HystereticPlant, LinearPlant, StateSensor
+from ..plant import HystereticPlant, LinearPlant, LoadCell, StateSensor
 from .references import Reference
 from .result import SimResult
+from .timing import IODelay
 
 
 class Controller(Protocol):
@@ -44,7 +45,7 @@ class Plant(Protocol):
 
     def reset(self) -> None: ...
 
-    def advance(self, u: float) -> None: ...
+    def advance(self, u: float, before: float | None = None, fraction: float = 0.0) -> None: ...
 
 
 def make_plant(rig: RigParams) -> HystereticPlant | LinearPlant:
@@ -82,52 +83,65 @@ def check_reference(reference: Reference, duration: float, dt: float,
 
 def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
              duration: float, plant: Plant | None = None, seed: int | None = None,
-             name: str | None = None, time_steps: bool = False) -> SimResult:
+             name: str | None = None, time_steps: bool = False,
+             true_rig: RigParams | None = None) -> SimResult:
     """Run ``controller`` against the rig for ``duration`` seconds.
 
-    Each sample k: read the load cell (true force + noise), form the state
-    measurement X_k, let the controller choose U_k from X_k and the reference
-    preview r_{k+1..k+N}, log, and hold U_k on the plant for one sample.
+    Each sample k: read the load cell (the true force through the sensor chain, with
+    noise), form the state measurement X_k, let the controller choose U_k from X_k and
+    the reference preview r_{k+1..k+N}, log, and apply U_k to the plant from
+    ``(k + io_delay) T`` (the previous command held before that, :mod:`.timing`).
 
     Parameters
     ----------
-    rig : the rig's parameters; the plant is ``rig.simulation.plant`` unless
-        ``plant`` is given. The ``linear`` plant has no noise and hands the
-        controller its exact state.
+    rig : the nominal rig: what the controller and the state estimate believe (the
+        measurement's force-to-state conversion), and the simulated truth unless
+        ``true_rig`` is given
     controller : an object with ``reset()``, ``step(x_meas, r_preview)`` and ``horizon``
     reference : the reference force [N]
     duration : simulated time [s]
-    plant : a plant to use instead of the rig's
+    plant : a plant to use instead of the true rig's ``simulation.plant``. The
+        ``linear`` plant has no noise and hands the controller its exact state.
     seed : seed of the load-cell noise (default ``rig.simulation.seed``)
     name : the controller's name in the result (default: its class name)
     time_steps : time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
+    true_rig : the simulated truth (plant, sensor chain, noise, ``timing.io_delay``);
+        default ``rig``. Nothing of it reaches the controller but the measurements.
     """
     dt = rig.controller.dt
     n = check_duration("duration", duration, dt, ScenarioError)
     if seed is not None:
         check_range("seed", seed, Range(0, 2**63 - 1, integer=True), ScenarioError)
+    truth = rig if true_rig is None else true_rig
+    if truth.controller.dt != dt:
+        raise ScenarioError(f"the true rig's controller.dt = {truth.controller.dt:g} s differs "
+                            f"from the nominal {dt:g} s: the sample time is the controller's")
     horizon = controller.horizon
     r_grid = reference(np.arange(n + horizon) * dt)
     check_reference(reference, duration, dt, values=r_grid)
     if plant is None:
-        plant = make_plant(rig)
+        plant = make_plant(truth)
     exact = isinstance(plant, LinearPlant)
     sensor = StateSensor(mode="full" if exact else rig.sensor.state_estimate,
                          force_per_displacement=rig.force_per_displacement,
                          preload=rig.load.preload, dt=dt)
-    sigma = 0.0 if exact else rig.sensor.noise_std
+    cell = LoadCell(bandwidth=0.0, dt=dt) if exact else LoadCell.from_rig(truth)
+    sigma = 0.0 if exact else truth.sensor.noise_std
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
     noise = (rng.standard_normal(n) * sigma).tolist()
     r_all = r_grid.tolist()
+    delay = IODelay(truth.timing.io_delay)
+    delayed = delay.delay > 0.0
 
     log_force, log_meas, log_u, log_v, log_d, log_x = [], [], [], [], [], []
     step_times: list[float] = []
     plant.reset()
     controller.reset()
+    cell.reset()
     no_estimate = (0.0, 0.0)
     for k in range(n):
         force = plant.force                                   # measure
-        measured = force + noise[k]
+        measured = cell.read(force, noise[k])
         x_meas = sensor.measure(measured, plant.state)        # estimate the state
         if time_steps:
             t0 = perf_counter()
@@ -141,7 +155,11 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
         log_u.append(u)
         log_v.append(plant.voltage)
         log_d.append(controller.disturbance or no_estimate)
-        plant.advance(u)                                      # apply over one sample
+        if delayed:                                           # apply over one sample
+            before, after, fraction = delay.push(u)
+            plant.advance(after, before, fraction)
+        else:
+            plant.advance(u)
     return SimResult(t=np.arange(n) * dt, reference=np.asarray(r_all[:n]),
                      force=np.array(log_force), force_measured=np.array(log_meas),
                      voltage=np.array(log_u), voltage_applied=np.array(log_v),
@@ -149,4 +167,5 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
                      controller=name or type(controller).__name__,
                      displacement=np.array(log_x),
                      info={"plant": "linear" if exact else "hysteretic", "duration_s": duration,
+                           "io_delay": delay.delay,
                            **({"step_times_s": np.array(step_times)} if time_steps else {})})

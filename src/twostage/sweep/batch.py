@@ -7,7 +7,10 @@ map, noise level and seed) and its own controller design; per sample, every step
 same arithmetic as :class:`~twostage.control.MPC`), saturate, the slew-limited amplifier
 path, the Bouc-Wen or Prandtl-Ishlinskii operator (exact, as in :mod:`twostage.hysteresis`),
 the first-order-hold update of eq. (8) -- is one numpy operation over all scenarios. The
-result agrees with the single runs to rounding (tested).
+true rig's I/O delay (``timing.io_delay``) and load-cell chain (bandwidth, ADC, drift) are
+vectorised too; creep, the Preisach operator, rate-dependent Prandtl-Ishlinskii and the
+``contact`` force law are not (a clear error names them: run those with
+:func:`twostage.simulate`). The result agrees with the single runs to rounding (tested).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 
 from ..control.law import ControlLaw
 from ..control.mpc import KN_PER_N
-from ..errors import ScenarioError
+from ..errors import ScenarioError, shown
 from ..hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, make_hysteresis
 from ..linear import Array, continuous_matrices
 from ..params import RigParams
@@ -57,6 +60,14 @@ def _bouc_wen_up(z0: Array, w: Array, alpha: Array, b: Array, g: Array) -> Array
     neg = np.where(w <= wz, below, above)
     neg = np.where((alpha <= 0)[:, None], relax(z0, w, c), neg)
     return np.where((z0 >= 0)[:, None], up, neg)
+
+
+def shown_value(rig: RigParams, key: str) -> str:
+    """The value of a dotted parameter of ``rig``, for a message."""
+    node: object = rig
+    for part in key.split("."):
+        node = getattr(node, part)
+    return shown(node)
 
 
 def simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
@@ -101,6 +112,17 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
            for r in rigs):
         raise ScenarioError("simulate_batch: only the hysteretic plant with the 'difference' "
                             "state estimate is vectorised")
+    for r in rigs:
+        for key, off in (("hysteresis.creep.gamma", r.hysteresis.creep.gamma == 0.0),
+                         ("hysteresis.model", r.hysteresis.model != "preisach"),
+                         ("hysteresis.prandtl_ishlinskii.rate_coefficient",
+                          r.hysteresis.prandtl_ishlinskii.rate_coefficient == 0.0
+                          or r.hysteresis.model != "prandtl-ishlinskii"),
+                         ("load.force_law", r.load.force_law == "linear")):
+            if not off:
+                raise ScenarioError(f"simulate_batch: {key} = {shown_value(r, key)} is not "
+                                    "vectorised; simulate such rigs one by one "
+                                    "(twostage.simulate)")
     n = int(round(duration / dt))
     M = rigs[0].simulation.substeps
     times = np.linspace(0.0, dt, M + 1)
@@ -159,6 +181,20 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
     is_pi = np.array([k is PrandtlIshlinskii for k in kinds])
     if not all(k in (BoucWen, NoHysteresis, PrandtlIshlinskii) for k in kinds):
         raise ScenarioError("simulate_batch: unknown hysteresis operator")
+    # --- timing and the load-cell chain (twostage.sim.timing, twostage.plant.LoadCell) ---
+    delays = np.array([r.timing.io_delay for r in rigs])
+    whole = np.floor(delays).astype(int)
+    switch = np.rint((delays - whole) * M).astype(int)  # the substep the command switches at
+    delayed = bool(delays.any())
+    split = bool(switch.any())
+    bw = np.array([r.sensor.bandwidth for r in rigs])
+    pole = np.where(bw > 0, np.exp(-2.0 * np.pi * bw * dt), 0.0)
+    lsb = np.array([2.0 * r.sensor.adc_range / 2**r.sensor.adc_bits if r.sensor.adc_bits else 0.0
+                    for r in rigs])
+    adc = np.array([r.sensor.adc_range for r in rigs])
+    drift = np.array([r.sensor.offset_drift * dt for r in rigs])
+    chain = bool(pole.any() or lsb.any() or drift.any())
+    quantised = lsb > 0
     # --- references and noise, exactly as simulate() draws them --------------------------
     R = np.empty((S, n + horizon))
     noise = np.empty((S, n))
@@ -178,9 +214,23 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
     u_log = np.empty((S, n))
     with np.errstate(invalid="ignore"):  # an ideal amplifier reaches its target at once
         reach = np.where(np.isfinite(slew)[:, None], slew[:, None] * times[None, :], np.inf)
+        points = np.arange(M + 1)[None, :]
+        late = points > switch[:, None]  # points after the switch: the new command's piece
+        reach_late = np.where(np.isfinite(slew)[:, None],
+                              slew[:, None] * np.maximum(points - switch[:, None], 0) * dt / M,
+                              np.inf)
+    history = np.zeros((S, 4))  # U_k, U_(k-1), U_(k-2), U_(k-3): what the plant holds
+    rows = np.arange(S)
+    filtered = np.zeros(S)
     for k in range(n):
         force = pre_true + kf_true * x[:, 0]                   # measure
-        measured = force + noise[:, k]
+        if chain:
+            filtered = force if k == 0 else pole * filtered + (1.0 - pole) * force
+            measured = filtered + noise[:, k] + drift * k
+            measured = np.where(quantised, np.clip(np.round(measured / np.where(
+                quantised, lsb, 1.0)) * lsb, -adc, adc), measured)
+        else:
+            measured = force + noise[:, k]
         xm = (measured - pre_nom) / kf_nom                     # estimate the state
         xd = np.zeros(S) if x_prev is None else (xm - x_prev) / dt
         x_prev = xm
@@ -198,13 +248,44 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
         u = new_u
         force_log[:, k] = force                                # log
         u_log[:, k] = u
-        target = np.minimum(np.maximum(u, rails[:, 0]), rails[:, 1])   # apply: amplifier
-        delta = target - v
-        path = np.where((delta >= 0)[:, None], v[:, None] + np.minimum(reach, delta[:, None]),
-                        v[:, None] - np.minimum(reach, -delta[:, None]))
+        if delayed:                                            # apply: the delayed command
+            history[:, 1:] = history[:, :-1]
+            history[:, 0] = u
+            after, before = history[rows, whole], history[rows, whole + 1]
+        else:
+            after = before = u
+        target = np.minimum(np.maximum(after, rails[:, 0]), rails[:, 1])   # amplifier
+        if split:
+            first = np.minimum(np.maximum(before, rails[:, 0]), rails[:, 1])
+            delta = first - v
+            path_a = np.where((delta >= 0)[:, None],
+                              v[:, None] + np.minimum(reach, delta[:, None]),
+                              v[:, None] - np.minimum(reach, -delta[:, None]))
+            v_sw = path_a[rows, switch]
+            delta = target - v_sw
+            path_b = np.where((delta >= 0)[:, None],
+                              v_sw[:, None] + np.minimum(reach_late, delta[:, None]),
+                              v_sw[:, None] - np.minimum(reach_late, -delta[:, None]))
+            path = np.where(late, path_b, path_a)
+        else:
+            delta = target - v
+            path = np.where((delta >= 0)[:, None], v[:, None] + np.minimum(reach, delta[:, None]),
+                            v[:, None] - np.minimum(reach, -delta[:, None]))
         v = path[:, -1].copy()
         u_eff = path.copy()                                    # hysteresis (none: identity)
-        if is_bw.any():
+        if is_bw.any() and split:  # two monotone pieces: exact substep by substep
+            a, b, g, gain = hyst[:, 0], hyst[:, 1], hyst[:, 2], hyst[:, 3]
+            zz = np.empty_like(path)
+            zc, hc = z, hv
+            for q in range(M + 1):
+                w = path[:, q] - hc
+                sign = np.where(w >= 0, 1.0, -1.0)
+                zc = sign * _bouc_wen_up(sign * zc, (sign * w)[:, None], a, b, g)[:, 0]
+                zz[:, q] = zc
+                hc = path[:, q]
+            u_eff = np.where(is_bw[:, None], gain[:, None] * (path - zz), u_eff)
+            z = np.where(is_bw, zz[:, -1], z)
+        elif is_bw.any():
             w = path - hv[:, None]
             sign = np.where(w[:, -1] >= 0, 1.0, -1.0)  # downwards: the mirrored upward branch
             a, b, g, gain = hyst[:, 0], hyst[:, 1], hyst[:, 2], hyst[:, 3]

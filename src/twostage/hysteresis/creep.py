@@ -1,0 +1,69 @@
+"""Logarithmic creep of a piezo stack, realised by a chain of relaxation elements.
+
+Stack makers give creep as ``x(t) = x(t0) (1 + gamma log10(t / t0))`` after a voltage
+step: 1-2 % of the step per decade of time. A logarithm has no finite state, so the
+operator sums first-order relaxations with time constants one decade apart,
+``tau_i = tau_min 10^i``, i = 0 .. decades - 1, all of weight ``gamma``:
+
+    u_out = w + gamma sum_i y_i,    tau_i y_i' = w - y_i,
+
+``w`` the hysteresis operator's output. After a step of ``w`` at t = 0,
+``u_out(t) = w (1 + gamma sum_i (1 - exp(-t / tau_i)))``, whose slope per decade of t,
+``gamma ln(10) sum_i (t / tau_i) exp(-t / tau_i)``, averages exactly ``gamma`` over a
+decade (the integral of ``ln(10) 10^y exp(-10^y)`` over all y is 1) and ripples by
+about +-8 % around it, between ``tau_min`` and ``tau_min 10^(decades - 1)``; beyond the
+slowest element creep stops, at ``w (1 + gamma decades)``. Each element is integrated
+exactly for an input linear between the points (first-order hold), as the plant
+integrates eq. (8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..linear import Array
+
+
+class Creep:
+    """The creep operator; see the module docstring.
+
+    Parameters
+    ----------
+    gamma : creep per decade [-]
+    tau_min : fastest time constant [s]
+    decades : number of elements
+    spacing : time between consecutive points of :meth:`path` [s]
+    """
+
+    def __init__(self, *, gamma: float, tau_min: float, decades: int, spacing: float) -> None:
+        self.gamma = float(gamma)
+        self.tau = tau_min * 10.0 ** np.arange(decades)
+        h = float(spacing)
+        self.spacing = h
+        e = np.exp(-h / self.tau)
+        a = 1.0 - e
+        self._e, self._a, self._c = e, a, (h - self.tau * a) / h
+        self.reset()
+
+    def reset(self) -> None:
+        """No creep history: every element at 0 (and the last input 0)."""
+        self.y = np.zeros_like(self.tau)
+        self.w = 0.0
+
+    def path(self, w: Array) -> Array:
+        """Outputs at points ``spacing`` apart, ``w[0]`` at the current time [V].
+
+        ``w[0]`` must equal the last point of the previous call (the input is continuous);
+        the elements move to the last point.
+        """
+        w = np.asarray(w, dtype=float)
+        out = np.empty_like(w)
+        y = self.y
+        out[0] = w[0] + self.gamma * float(y.sum())
+        e, a, c = self._e, self._a, self._c
+        for k in range(1, len(w)):
+            w0, w1 = w[k - 1], w[k]
+            y = e * y + a * w0 + c * (w1 - w0)
+            out[k] = w1 + self.gamma * float(y.sum())
+        self.y, self.w = y, float(w[-1])
+        return out
