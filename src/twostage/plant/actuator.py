@@ -148,7 +148,8 @@ class TwoStagePlant:
         """Hold both voltages for one control sample [V]; with ``before`` (motor, stack),
         hold those for the first ``fraction`` of it (a delayed command, switched at the
         nearest substep). The driver's current limit (``motor.driver_current_limit``)
-        lowers the motor voltage within a substep so that |i| stays at the limit."""
+        regulates the motor voltage within a substep, in either direction and within
+        +-supply, so that |i| stays at the limit (a current-regulated H-bridge)."""
         switch = 0 if before is None else int(round(fraction * self.substeps))
         if switch:
             assert before is not None
@@ -161,7 +162,7 @@ class TwoStagePlant:
         h, travel = self.h, self.screw.travel_per_rad
         x_free, gap = self.x_free, self.load.gap
         a = self._stuck_a
-        limit = self.current_limit
+        limit, supply = self.current_limit, self.rig.motor.supply_voltage
         U = float(motor_voltage)
         for j in range(self.substeps):
             if switch:
@@ -176,7 +177,7 @@ class TwoStagePlant:
                 # Held if the motor torque stays within the friction band over the substep.
                 i1 = a * i0 + (1.0 - a) * U / R
                 if limit > 0.0 and abs(i1) > limit:  # the driver holds |i| at its limit
-                    U = _toward_zero((math.copysign(limit, i1) - a * i0) * R / (1.0 - a), U)
+                    U = _within((math.copysign(limit, i1) - a * i0) * R / (1.0 - a), supply)
                     i1 = a * i0 + (1.0 - a) * U / R
                 if t_bwd <= K * i0 <= t_fwd and t_bwd <= K * i1 <= t_fwd:
                     self.energy["supply"] += h * U * 0.5 * (i0 + i1)
@@ -190,7 +191,7 @@ class TwoStagePlant:
             t_l = t_fwd if forward else t_bwd
             i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
             if limit > 0.0 and abs(i1) > limit:  # the driver holds |i| at its limit
-                U = _toward_zero((math.copysign(limit, i1) - (i1 - gu0 * U)) / gu0, U)
+                U = _within((math.copysign(limit, i1) - (i1 - gu0 * U)) / gu0, supply)
                 i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
             w1 = p10 * i0 + p11 * w0 + p12 * th0 + gu1 * U + gt1 * t_l
             th1 = p20 * i0 + p21 * w0 + p22 * th0 + gu2 * U + gt2 * t_l
@@ -229,8 +230,6 @@ class TwoStagePlant:
 TEMPERATURE_STEP = 0.5
 
 
-def _toward_zero(wanted: float, applied: float) -> float:
-    """The driver's voltage: ``wanted`` if it lies between 0 and ``applied``, else the
-    nearer end (a current limit lowers the voltage's magnitude, never reverses it)."""
-    lo, hi = min(0.0, applied), max(0.0, applied)
-    return min(max(wanted, lo), hi)
+def _within(wanted: float, supply: float) -> float:
+    """The voltage a current-regulating driver applies: ``wanted``, within its supply."""
+    return min(max(wanted, -supply), supply)

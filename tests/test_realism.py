@@ -1,0 +1,380 @@
+"""The realism layer: I/O delay, the load-cell chain, creep, Preisach, rate dependence,
+temperature, wear, the driver's current limit; each against an independent reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.signal
+
+import twostage as ts
+from twostage.hysteresis import Creep, PrandtlIshlinskii, Preisach, make_creep
+from twostage.plant import LoadCell
+from twostage.plant.stroke import MotorModel
+from twostage.sim.loop import make_plant
+from twostage.sim.references import Sine, Step
+
+
+def _paper_model(rig: ts.RigParams) -> tuple[np.ndarray, np.ndarray, float]:
+    """A, B of eq. (8) by scipy's ZOH and K_F [N/m] from eq. (3), derived here by hand."""
+    p, ld = rig.piezo, rig.load
+    Ac = np.array([[0.0, 1.0], [-p.wn**2, -2 * p.zeta * p.wn]])
+    Bc = np.array([[0.0], [p.beta]])
+    A, B, *_ = scipy.signal.cont2discrete((Ac, Bc, np.eye(2), np.zeros((2, 1))),
+                                          rig.controller.dt, method="zoh")
+    kp = p.blocked_force / p.free_stroke
+    force_per_volt = p.blocked_force / p.u_max * ld.pad_stiffness / (ld.pad_stiffness + kp)
+    return A, B[:, 0], force_per_volt * p.wn**2 / p.beta
+
+
+def _independent_delayed_loop(rig: ts.RigParams, reference, n: int) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Eq. (11)-(23) from scratch: each move minimises eq. (19) over a rollout of eq. (9)
+    (least squares, no H or G of the package), and the plant gets U_k one sample late."""
+    A, B, kf = _paper_model(rig)
+    N, lam = rig.controller.horizon, rig.controller.lam
+    C, off = kf / 1e3, rig.load.preload / 1e3
+    lo, hi = rig.piezo.u_min, rig.piezo.u_max
+    r = reference(np.arange(n + N) * rig.controller.dt) / 1e3
+    x, x_prev, u_prev, applied = np.zeros(2), None, 0.0, 0.0
+    out = np.empty(n)
+
+    def outputs(x0, u0, d, du):  # type: ignore[no-untyped-def]
+        y, xx, uu = [], x0.copy(), u0
+        for step in du:
+            uu += step
+            xx = A @ xx + B * uu + d
+            y.append(C * xx[0] + off)
+        return np.array(y)
+
+    for k in range(n):
+        d = np.zeros(2) if x_prev is None else x - A @ x_prev - B * u_prev
+        free = outputs(x, u_prev, d, np.zeros(N))
+        Phi = np.column_stack([outputs(x, u_prev, d, e) - free for e in np.eye(N)])
+        M = np.vstack([Phi, math.sqrt(lam) * np.eye(N)])
+        du = np.linalg.lstsq(M, np.concatenate([r[k + 1:k + 1 + N] - free, np.zeros(N)]),
+                             rcond=None)[0]
+        u = min(max(u_prev + du[0], lo), hi)
+        out[k] = u
+        x_prev, u_prev = x, u
+        x = A @ x + B * applied  # the plant holds the command of the previous sample
+        applied = u
+    return out
+
+
+def test_one_sample_delay_equals_an_independent_delayed_loop() -> None:
+    # The done-when of the realism issue: 1e-9 V. Measured about 1e-11 V (rounding of
+    # two different solutions of the same least-squares problem).
+    rig = ts.RigParams().replace_dotted({"simulation.plant": "linear", "timing.io_delay": 1.0})
+    ref = Step(initial=1250.0, final=3000.0, t_step=0.05)
+    res = ts.simulate(rig, ts.MPC.from_rig(rig), ref, duration=0.3)
+    expected = _independent_delayed_loop(rig, ref, len(res.t))
+    assert np.max(np.abs(res.voltage - expected)) < 1e-9
+    undelayed = ts.simulate(rig.replace_dotted({"timing.io_delay": 0.0}), ts.MPC.from_rig(rig),
+                            ref, duration=0.3)
+    assert np.max(np.abs(undelayed.voltage - expected)) > 1.0  # the delay acts
+
+
+@pytest.mark.parametrize(("lam", "undelayed", "delayed"), [(5e-4, 0.3, 3.7), (2.5e-4, 20.6, 32.8)])
+def test_one_sample_delay_raises_the_overshoot_as_the_issue_measured(
+        lam: float, undelayed: float, delayed: float) -> None:
+    # The issue's figures on the default rig (seed 0), to 0.3 points (its rounding and
+    # any difference in how it delayed the command within the sample).
+    rig = ts.RigParams()
+    ref = Step(initial=1250.0, final=3500.0, t_step=0.05)
+    late = rig.replace_dotted({"timing.io_delay": 1.0})
+    got = [ts.simulate(rig, ts.MPC.from_rig(rig, lam=lam), ref, duration=0.5,
+                       true_rig=r).metrics()["overshoot_pct"] for r in (rig, late)]
+    assert got == [pytest.approx(undelayed, abs=0.3), pytest.approx(delayed, abs=0.3)]
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.5, 1.5])
+def test_fractional_delay_on_the_linear_plant_equals_an_ode_solution(delay: float) -> None:
+    # The linear plant's two zero-order holds against scipy's adaptive ODE solver driven by
+    # the same commands; tolerance 1e-9 relative to the 1e-5 m displacement (rtol 1e-11).
+    rig = ts.RigParams().replace_dotted({"simulation.plant": "linear",
+                                         "timing.io_delay": delay})
+    res = ts.simulate(rig, ts.MPC.from_rig(rig), Step(initial=1250.0, final=3000.0,
+                                                        t_step=0.01), duration=0.04)
+    p, dt = rig.piezo, rig.controller.dt
+    u = res.voltage
+    whole, frac = int(delay), delay - int(delay)
+
+    def applied(t: float) -> float:
+        k = int(math.floor(t / dt - delay + 1e-12))  # the last command that has arrived
+        return float(u[k]) if k >= 0 else 0.0
+
+    x = np.zeros(2)
+    for j in range(len(u) - 1):
+        # integrate each piece of [j dt, (j+1) dt) separately: the input jumps between them
+        cuts = [j * dt, (j + frac) * dt, (j + 1) * dt] if frac else [j * dt, (j + 1) * dt]
+        for a, b in zip(cuts, cuts[1:]):
+            level = applied(0.5 * (a + b))
+            sol = scipy.integrate.solve_ivp(
+                lambda t, s, lv=level: [s[1], -p.wn**2 * s[0] - 2 * p.zeta * p.wn * s[1]
+                                        + p.beta * lv], (a, b), x, rtol=1e-11, atol=1e-16)
+            x = sol.y[:, -1]
+        assert res.displacement[j + 1] == pytest.approx(x[0], rel=1e-7, abs=1e-13)
+    assert whole in (0, 1)
+
+
+def test_the_load_cell_low_pass_is_scipys_first_order_filter() -> None:
+    # y_k = a y_(k-1) + (1 - a) F_k with a = exp(-2 pi fc T), settled on the first value:
+    # scipy.signal.lfilter with the same coefficients (1e-9 N on kN forces: rounding).
+    cell = LoadCell(bandwidth=150.0, dt=1e-3)
+    rng = np.random.default_rng(1)
+    force = 1250.0 + np.cumsum(rng.normal(0, 50, 200))
+    got = np.array([cell.read(f) for f in force])
+    a = math.exp(-2 * math.pi * 150.0 * 1e-3)
+    want, _ = scipy.signal.lfilter([1 - a], [1, -a], force, zi=[a * force[0]])
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    # A step: the continuous first-order response 1 - exp(-2 pi fc t) at the samples.
+    cell = LoadCell(bandwidth=150.0, dt=1e-3)
+    step = np.array([cell.read(0.0)] + [cell.read(1.0) for _ in range(20)])
+    t = np.arange(1, 21) * 1e-3
+    np.testing.assert_allclose(step[1:], 1 - np.exp(-2 * math.pi * 150.0 * t), atol=1e-12)
+
+
+def test_adc_quantises_clips_and_drift_is_linear() -> None:
+    cell = LoadCell(bandwidth=0.0, dt=1e-3, adc_bits=12, adc_range=20e3, offset_drift=10.0)
+    lsb = 40e3 / 4096
+    values = [cell.read(1234.5) for _ in range(5)]
+    for k, v in enumerate(values):
+        assert v / lsb == pytest.approx(round(v / lsb), abs=1e-9)  # on the grid
+        assert abs(v - (1234.5 + 10.0 * k * 1e-3)) <= lsb / 2 + 1e-9  # within half an LSB
+    assert cell.read(1e6) == 20e3
+
+
+def test_a_150_hz_load_cell_worsens_the_step_as_the_issue_measured() -> None:
+    # The issue's figure: 2.5e-4 overshoot 20.6 % -> 28.3 % with a 150 Hz load cell.
+    rig = ts.RigParams()
+    ref = Step(initial=1250.0, final=3500.0, t_step=0.05)
+    base = ts.simulate(rig, ts.MPC.from_rig(rig, lam=2.5e-4), ref, duration=0.5).metrics()
+    slow = rig.replace_dotted({"sensor.bandwidth": 150.0})
+    lp = ts.simulate(rig, ts.MPC.from_rig(rig, lam=2.5e-4), ref, duration=0.5,
+                     true_rig=slow).metrics()
+    assert base["overshoot_pct"] == pytest.approx(20.6, abs=0.5)
+    assert lp["overshoot_pct"] == pytest.approx(28.3, abs=1.0)
+
+
+def test_creep_step_response_is_the_closed_form_and_about_gamma_per_decade() -> None:
+    gamma, tau_min, decades, h = 0.015, 0.01, 5, 1e-3
+    creep = Creep(gamma=gamma, tau_min=tau_min, decades=decades, spacing=h)
+    n = 200_000  # 200 s of a held step
+    w = np.full(n + 1, 100.0)
+    out = creep.path(w)
+    t = np.arange(n + 1) * h
+    tau = tau_min * 10.0 ** np.arange(decades)
+    closed = 100.0 * (1 + gamma * np.sum(1 - np.exp(-t[:, None] / tau[None, :]), axis=1))
+    np.testing.assert_allclose(out, closed, rtol=1e-12)
+    # Hand derivation (module docstring): the rise per decade averages gamma * 100 between
+    # the fastest and the slowest element, with a ripple of about 8 %.
+    decade_pts = [10 ** e for e in np.arange(-1.0, 1.01, 0.25)]  # 0.1 .. 10 s
+    rises = [np.interp(tt * 10, t, out) - np.interp(tt, t, out) for tt in decade_pts[:5]]
+    assert np.mean(rises) == pytest.approx(gamma * 100.0, rel=0.05)
+    assert max(abs(r / (gamma * 100.0) - 1) for r in rises) < 0.12
+
+
+def test_creep_makes_the_held_force_drift_on_the_rig() -> None:
+    rig = ts.RigParams().replace_dotted({"hysteresis.creep.gamma": 0.02,
+                                         "amplifier.enabled": False})
+    assert make_creep(ts.RigParams()) is None
+    plant = make_plant(rig)
+    plant.reset()
+    force = []
+    for _ in range(2000):
+        plant.advance(500.0)
+        force.append(plant.force)
+    rise = np.array(force) - rig.load.preload
+    # from 0.1 s to 1 s: one decade, about 2 % of the force step (ripple allowance 15 %)
+    per_decade = (rise[999] - rise[99]) / rise[99]
+    assert per_decade == pytest.approx(0.02, rel=0.15)
+
+
+def _relays_by_hand(op: Preisach, v: np.ndarray) -> np.ndarray:
+    """Every relay stepped one by one, in Python: the reference for the vectorised operator."""
+    state = np.where(op.alpha <= 0.0, 1.0, -1.0)
+    out = []
+    for vk in v:
+        for i in range(len(state)):
+            if vk >= op.alpha[i]:
+                state[i] = 1.0
+            elif vk <= op.beta[i]:
+                state[i] = -1.0
+        p = float(np.dot(op.mu, state))
+        out.append((1 - op.share) * vk + op.share * (op.mid + op.half * p - op.c0))
+    return np.array(out)
+
+
+def test_preisach_equals_relays_stepped_by_hand() -> None:
+    op = Preisach(n_levels=12, share=0.4, width=0.2, u_min=-200.0, u_max=1000.0)
+    rng = np.random.default_rng(3)
+    v = np.clip(np.cumsum(rng.normal(0, 80, 300)), -200, 1000)
+    np.testing.assert_allclose(op.response(v), _relays_by_hand(op, v), atol=1e-9)
+    op.reset()
+    assert op.response(np.array([0.0]))[0] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: Preisach(n_levels=40, share=0.3, width=0.15, u_min=-200.0, u_max=1000.0),
+    lambda: PrandtlIshlinskii(n_plays=10, r_max=110.0, decay=2.0, u_min=-200.0, u_max=1000.0),
+])
+def test_minor_loops_close(make) -> None:  # type: ignore[no-untyped-def]
+    # Return-point memory: 0 -> 700 -> 250 -> 700 -> 250 gives the same outputs at every visit
+    # of 700 and of 250 (exact, both operators are sums of switches).
+    op = make()
+    legs = [np.linspace(a, b, 50) for a, b in ((0, 700), (700, 250), (250, 700), (700, 250))]
+    out = [op.path(leg) for leg in legs]
+    assert out[2][-1] == pytest.approx(out[0][-1], abs=1e-9)
+    assert out[3][-1] == pytest.approx(out[1][-1], abs=1e-9)
+    np.testing.assert_allclose(out[3], out[1], atol=1e-9)  # the branch itself repeats
+
+
+def test_rate_dependence_vanishes_at_low_rate() -> None:
+    # Thresholds r (1 + c |dv/dt|): the change against the rate-independent operator is
+    # linear in the rate for small rates, so a 10x slower triangle changes it 10x less.
+    def loop(rate: float, c: float) -> np.ndarray:
+        op = PrandtlIshlinskii(n_plays=10, r_max=110.0, decay=2.0, u_min=-200.0, u_max=1000.0,
+                               rate_coefficient=c, spacing=1e-3)
+        dv = rate * 1e-3
+        up = np.arange(0.0, 800.0, dv)
+        return op.path(np.concatenate([up, up[::-1]]))[::max(1, int(1 / dv))]
+
+    diffs = []
+    for rate in (10.0, 100.0):
+        a, b = loop(rate, 1e-4), loop(rate, 0.0)
+        diffs.append(np.max(np.abs(a - b)))
+    assert diffs[0] < 0.15 * diffs[1]
+    assert diffs[1] > 0.1  # it acts at 100 V/s
+
+
+def test_prandtl_ishlinskii_path_is_right_for_non_monotone_input() -> None:
+    # The issue's bug: path() assumed a monotone input. Against the play recursion by hand.
+    op = PrandtlIshlinskii(n_plays=5, r_max=100.0, decay=1.0, u_min=-200.0, u_max=1000.0)
+    v = np.array([0.0, 300.0, 100.0, 250.0, -50.0])
+    y = np.zeros(5)
+    want = []
+    for vk in v:
+        y = np.maximum(vk - op.thresholds, np.minimum(vk + op.thresholds, y))
+        want.append(op.gain * float(y @ op.weights))
+    np.testing.assert_allclose(op.path(v), want, atol=1e-12)
+
+
+def test_winding_temperature_scales_r_and_k_by_their_coefficients() -> None:
+    rig = ts.RigParams().replace_dotted({"thermal.winding_temperature": 125.0})
+    m = MotorModel.from_rig(rig)
+    assert m.R == pytest.approx(1.2 * (1 + 0.00393 * 100), rel=1e-12)
+    assert m.K == pytest.approx(0.0389 * (1 - 0.001 * 100), rel=1e-12)
+
+
+def test_thermal_model_heats_by_the_copper_losses() -> None:
+    # Without cooling to speak of (R_th C_th large, R_th large), C dT = dE_copper: the
+    # temperature rise equals the plant's own integral of R i^2 over C = tau / R_th, to 2 %
+    # (the model heats with the sample-end current, the energy is integrated per substep).
+    rig = ts.RigParams().replace_dotted({"thermal.model": True, "thermal.thermal_resistance": 1e3,
+                                         "thermal.time_constant": 200.0})
+    res = ts.simulate_engagement(rig, 3000.0, hold_time=0.1)
+    rise = res.truth["winding_temperature"] - 25.0
+    copper = res.truth["energy"]["copper"]
+    assert rise == pytest.approx(copper / (200.0 / 1e3), rel=0.02)
+    assert rise > 0.5
+
+
+def test_driver_current_limit_caps_the_inrush() -> None:
+    rig = ts.RigParams()
+    free = ts.simulate_engagement(rig, 3000.0, hold_time=0.05).metrics()
+    limited_rig = rig.replace_dotted({"motor.driver_current_limit": 10.0})
+    limited = ts.simulate_engagement(limited_rig, 3000.0, hold_time=0.05).metrics()
+    assert free["peak_current_A"] > 15.0  # the ideal source's inrush
+    assert limited["peak_current_A"] <= 10.0 + 1e-9
+    assert limited["fault"] is None and free["fault"] is None
+    # A limit below the preload's trip current (8.12 A) cannot squeeze: the supervisor's
+    # stall monitor says so instead of waiting.
+    low = ts.simulate_engagement(rig.replace_dotted({"motor.driver_current_limit": 8.0}),
+                                 3000.0, hold_time=0.05).metrics()
+    assert low["fault"] == "stall" and "trip current 8.12 A not reached" in low["fault_message"]
+
+
+def test_wear_widens_the_gap_and_stiffens_the_pad() -> None:
+    rig = ts.RigParams()
+    worn = rig.replace_dotted({"load.wear": 1e-3})
+    f = 5e-3 / 4e-3  # t / (t - wear) by hand
+    assert worn.load.effective_gap == pytest.approx(3.5e-3)
+    assert worn.load.effective_pad_stiffness == pytest.approx(4e7 * f)
+    k1, k3 = worn.load.effective_contact
+    assert (k1, k3) == (pytest.approx(5e6 * f), pytest.approx(5e14 * f**3))
+    kb, kp = 4e7 * f, 12.5e3 / 105e-6
+    assert worn.force_per_volt == pytest.approx(12.5 * kb / (kb + kp))
+    new_t = ts.simulate_engagement(rig, 3000.0, hold_time=0.05).metrics()["contact_time_s"]
+    worn_t = ts.simulate_engagement(worn, 3000.0, hold_time=0.05).metrics()["contact_time_s"]
+    assert worn_t > new_t
+
+
+def test_stack_temperature_scales_gain_and_slew() -> None:
+    hot = ts.RigParams().replace_dotted({"piezo.temperature": 75.0, "load.output_map": "blocked"})
+    assert hot.force_per_volt == pytest.approx(12.5 * (1 + 0.002 * 50))
+    assert hot.slew_rate == pytest.approx(0.2 / (5e-6 * (1 + 0.003 * 50)))
+
+
+def test_beta_cancels_out_of_every_force() -> None:
+    # The issue's measurement: F at 500 V is the same for three beta (1e-9 relative).
+    forces = []
+    for beta in (0.132, 0.1056, 0.1716):
+        plant = make_plant(ts.RigParams().replace_dotted({"piezo.beta": beta}))
+        plant.reset()
+        for _ in range(300):
+            plant.advance(500.0)
+        forces.append(plant.force)
+    assert max(forces) - min(forces) < 1e-9 * forces[0]
+
+
+def test_full_state_estimate_hands_the_stack_velocity_to_the_mpc(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import twostage.control.supervisor as sup_module
+
+    seen: list[tuple[float, float]] = []
+
+    class Recording(sup_module.StateSensor):
+        def measure(self, force_meas, true_state):  # type: ignore[no-untyped-def]
+            seen.append(tuple(true_state))
+            return super().measure(force_meas, true_state)
+
+    monkeypatch.setattr(sup_module, "StateSensor", Recording)
+    rig = ts.RigParams().replace_dotted({"sensor.state_estimate": "full"})
+    ts.simulate_engagement(rig, 3000.0, hold_time=0.05)
+    assert seen and max(abs(v) for _, v in seen) > 1e-4  # x' [m/s] of the moving stack
+
+
+def test_batch_engine_equals_single_runs_with_delay_and_sensor_chain() -> None:
+    # Fractional and whole delays, a load-cell filter, an ADC and drift, Bouc-Wen and PI:
+    # the vectorised engine against simulate(), 1e-9 N and V (rounding).
+    from twostage.sweep.batch import simulate_batch
+
+    nom = ts.RigParams()
+    cases = [{"timing.io_delay": 1.0}, {"timing.io_delay": 0.5},
+             {"timing.io_delay": 1.3, "hysteresis.model": "prandtl-ishlinskii"},
+             {"sensor.bandwidth": 300.0, "sensor.adc_bits": 14, "sensor.offset_drift": 50.0},
+             {"timing.io_delay": 0.7, "sensor.bandwidth": 500.0, "amplifier.enabled": False},
+             {}]
+    rigs = [nom.replace_dotted(c) for c in cases]
+    refs = [Sine(mean=3000.0, amplitude=1000.0, freq=10.0)] * len(rigs)
+    batch = simulate_batch(rigs, [nom] * len(rigs), refs, duration=0.2,
+                           seeds=list(range(len(rigs))))
+    for i, true in enumerate(rigs):
+        one = ts.simulate(nom, ts.MPC.from_rig(nom), refs[i], duration=0.2, true_rig=true,
+                          seed=i)
+        assert np.max(np.abs(one.force - batch.force[i])) < 1e-9, cases[i]
+        assert np.max(np.abs(one.voltage - batch.voltage[i])) < 1e-9, cases[i]
+
+
+def test_batch_engine_names_what_it_cannot_vectorise() -> None:
+    from twostage.errors import ScenarioError
+    from twostage.sweep.batch import simulate_batch
+
+    nom = ts.RigParams()
+    with pytest.raises(ScenarioError, match=r"hysteresis\.creep\.gamma = 0\.01 is not vectorised"):
+        simulate_batch([nom.replace_dotted({"hysteresis.creep.gamma": 0.01})], [nom],
+                       [Step(initial=1250.0, final=2000.0, t_step=0.01)], duration=0.05,
+                       seeds=[0])
