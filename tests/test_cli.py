@@ -249,15 +249,25 @@ def test_interrupted_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Mo
 
 def test_reproduce_writes_complete_report(reproduction: tuple[Path, str]) -> None:
     out, stderr = reproduction
-    assert "[13/13]" in stderr  # progress is shown
+    assert "[14/14]" in stderr  # progress is shown
     html = (out / "report.html").read_text()
     for number in range(8, 17):
         assert f"Fig. {number}:" in html
         assert (out / "figures" / f"fig{number:02d}.png").stat().st_size > 1000
-    assert html.count("<b>Paper:</b>") == 9
+    assert html.count("<b>Paper:</b>") == 10  # nine figures and the slew-rate scan
     data = json.loads((out / "metrics.json").read_text())
     assert METRIC_NAMES <= set(data["runs"]["step_lam0.0005"]["metrics"])
-    assert len(list((out / "runs").glob("fig*.csv")) + list((out / "runs").glob("s*.csv"))) == 13
+    assert len(list((out / "runs").glob("fig*.csv")) + list((out / "runs").glob("s*.csv"))) == 14
+    # Every checked claim has its numbers on the rig and on the realistic rig; Fig. 16 is
+    # judged at 10 Hz, Fig. 12 on its transients, and the slew scan says Fig. 8 and 10 differ.
+    claims = {c["figure"]: c for c in data["claims"]}
+    for c in claims.values():
+        if c["agrees"] is not None:
+            assert c["realistic_agrees"] is not None and any(ch.isdigit()
+                                                             for ch in c["realistic_check"])
+    assert claims["16"]["check"].startswith("at 10 Hz, lambda = 0.0005")
+    assert "transient (first period) RMS error" in claims["12"]["check"]
+    assert claims["8+10"]["agrees"] is False and len(data["slew_scan"]) == 6
     # The two-stage part: the timeline, the grid and every fault case.
     assert "Full engagement: RELEASED -> 4 kN -> RELEASED" in html
     for name in ("engage_timeline", "engage_grid", "engage_fault"):

@@ -706,3 +706,53 @@ def dumps_toml(rig: RigParams) -> str:
     for f in dataclasses.fields(rig):
         _dump_section(getattr(rig, f.name), f.name, lines)
     return "\n".join(lines) + "\n"
+
+
+def inert_reason(rig: RigParams, key: str) -> tuple[str, tuple[str, ...]] | None:
+    """Why the dotted ``key`` cannot change any output of ``rig``, and the keys that would
+    let it act (empty: nothing does); None when it can act.
+
+    ``piezo.beta`` never acts: forces are ``preload + K_F x`` with ``K_F = force_per_volt
+    wn^2 / beta`` and ``x`` proportional to beta, so it cancels out of every force.
+    """
+    if key == "piezo.beta":
+        return ("piezo.beta cancels out of every force (F = preload + K_F x, K_F = "
+                "force_per_volt wn^2 / beta, x proportional to beta): change "
+                "piezo.blocked_force or load.pad_stiffness for the force per volt, piezo.wn "
+                "and piezo.zeta for the dynamics", ())
+    h = rig.hysteresis
+    rules: tuple[tuple[str, bool, str, str], ...] = (
+        ("hysteresis.bouc_wen.", h.model != "bouc-wen", "hysteresis.model",
+         f"hysteresis.model = {h.model!r}"),
+        ("hysteresis.prandtl_ishlinskii.", h.model != "prandtl-ishlinskii", "hysteresis.model",
+         f"hysteresis.model = {h.model!r}"),
+        ("hysteresis.preisach.", h.model != "preisach", "hysteresis.model",
+         f"hysteresis.model = {h.model!r}"),
+        ("hysteresis.creep.tau_min", h.creep.gamma == 0.0, "hysteresis.creep.gamma",
+         "hysteresis.creep.gamma = 0 (no creep)"),
+        ("hysteresis.creep.decades", h.creep.gamma == 0.0, "hysteresis.creep.gamma",
+         "hysteresis.creep.gamma = 0 (no creep)"),
+        ("sensor.adc_range", rig.sensor.adc_bits == 0, "sensor.adc_bits",
+         "sensor.adc_bits = 0 (no ADC)"),
+        ("thermal.ambient_temperature", not rig.thermal.model, "thermal.model",
+         "thermal.model = false"),
+        ("thermal.thermal_resistance", not rig.thermal.model, "thermal.model",
+         "thermal.model = false"),
+        ("thermal.time_constant", not rig.thermal.model, "thermal.model",
+         "thermal.model = false"),
+    )
+    for prefix, inert, enabler, because in rules:
+        if key.startswith(prefix) and inert:
+            return f"{key} has no effect while {because}", (enabler,)
+    return None
+
+
+def inert_notes(rig: RigParams, keys: Mapping[str, Any] | tuple[str, ...]) -> list[str]:
+    """One note per key of ``keys`` that cannot act on ``rig`` (see :func:`inert_reason`)."""
+    notes = []
+    for key in keys:
+        why = inert_reason(rig, key)
+        if why is not None and not (key == "piezo.beta" and isinstance(keys, Mapping)
+                                    and keys[key] == PiezoParams().beta):
+            notes.append(why[0])
+    return notes

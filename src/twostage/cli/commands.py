@@ -13,6 +13,7 @@ from .common import (
     OptionError,
     input_paths,
     load_rig,
+    load_true_rig,
     print_summary,
     say_to_stderr,
     write_file,
@@ -32,8 +33,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from ..report import render_report
 
     rig = load_rig(args)
+    truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
-    rep = reproduce(rig, say_to_stderr())
+    rep = reproduce(rig, say_to_stderr(), true_rig=truth)
     print(f"simulated in {time.perf_counter() - start:.1f} s; writing the report",
           file=sys.stderr, flush=True)
     write_files(args.out, render_report(rep), last="report.html",
@@ -49,9 +51,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..report import render_comparison
 
     rig = load_rig(args)
+    truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
     runs = run_comparison_runs(rig, say_to_stderr("[compare] "), names=args.controller or COMPARED,
-                               scenarios=args.scenario or SCENARIO_KEYS, tune=not args.no_tune)
+                               scenarios=args.scenario or SCENARIO_KEYS, tune=not args.no_tune,
+                               true_rig=truth)
     write_files(args.out, render_comparison(runs), last="compare.html",
                 protect=input_paths(args))
     line = []

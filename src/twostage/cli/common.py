@@ -10,13 +10,14 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import TwostageError
+from ..errors import ParameterError, TwostageError
 from ..params import RigParams, load_toml
 
 #: Options that set a configuration key: destination -> dotted key.
 RIG_OPTIONS = {"lam": "controller.lam", "horizon": "controller.horizon",
                "hysteresis": "hysteresis.model", "plant": "simulation.plant",
-               "seed": "simulation.seed", "noise_N": "sensor.noise_std"}
+               "seed": "simulation.seed", "noise_N": "sensor.noise_std",
+               "io_delay": "timing.io_delay"}
 
 #: A library parameter an option sets: parameter -> (destination, option strings, SI per
 #: option unit, option unit), so that an error about it is told in the option's terms.
@@ -38,6 +39,8 @@ OPTION_OF: dict[str, tuple[tuple[str, tuple[str, ...], float, str], ...]] = {
     "settling_time": (("settling_ms", ("--settling-ms",), 1e-3, "ms"),),
     "overshoot_pct": (("overshoot_pct", ("--overshoot-pct",), 1.0, "%"),),
     "workers": (("workers", ("--workers",), 1.0, ""),),
+    "timing.io_delay": (("io_delay", ("--io-delay",), 1.0, "samples"),),
+    "io_delay": (("io_delay", ("--io-delay",), 1.0, "samples"),),
 }
 
 
@@ -88,11 +91,43 @@ def load_rig(args: argparse.Namespace) -> RigParams:
                                  if getattr(args, dest, None) is not None}
     if getattr(args, "no_amplifier_limit", False):
         overrides["amplifier.enabled"] = False
-    return rig.replace_dotted(overrides) if overrides else rig
+    rig = rig.replace_dotted(overrides) if overrides else rig
+    if path:
+        from ..params import inert_notes
+        from ..presets import load_overrides
+
+        for note in inert_notes(rig, load_overrides(path)):
+            print(f"twostage: note: {note}", file=sys.stderr)
+    return rig
+
+
+def load_true_rig(args: argparse.Namespace, nominal: RigParams) -> tuple[RigParams,
+                                                                         dict[str, Any]]:
+    """The simulated truth: ``nominal`` with ``--true-preset`` and then ``--true-config``
+    applied (neither: the nominal rig itself), and the overrides applied."""
+    from ..presets import load_overrides, preset_overrides, true_rig
+
+    overrides: dict[str, Any] = {}
+    if getattr(args, "true_preset", None):
+        overrides.update(preset_overrides(args.true_preset))
+    path = getattr(args, "true_config", None)
+    if path:
+        try:
+            overrides.update(load_overrides(path))
+        except TwostageError as exc:
+            exc.parameter = None
+            raise
+    if not overrides:
+        return nominal, {}
+    try:
+        return true_rig(nominal, overrides), overrides
+    except TwostageError as exc:
+        exc.parameter = None
+        raise ParameterError(f"--true-config/--true-preset: {exc}") from None
 
 
 #: Destinations that name files the command reads, and those it writes.
-INPUTS = ("config", "reference", "step", "sine", "spec")
+INPUTS = ("config", "true_config", "reference", "step", "sine", "spec")
 OUTPUT_FILES = ("csv", "json", "plot")
 OUTPUT_FOLDERS = ("out", "report")
 

@@ -29,6 +29,18 @@ def _config_option(p: argparse.ArgumentParser, text: str = "rig parameters (see 
     p.add_argument("--config", metavar="FILE.toml", help=text)
 
 
+def _true_options(p: argparse.ArgumentParser) -> None:
+    from ..presets import TRUE_PRESETS
+
+    p.add_argument("--true-config", metavar="FILE.toml",
+                   help="overrides applied to the simulated rig only (any keys of 'twostage "
+                        "params'); the controllers are designed from --config")
+    p.add_argument("--true-preset", choices=tuple(TRUE_PRESETS),
+                   help="a named simulated truth, applied before --true-config: realistic = "
+                        "one sample of I/O delay, a 500 Hz load cell, a 16-bit ADC, creep, "
+                        "the stiffening pad (docs/parameters.md)")
+
+
 def _out_option(p: argparse.ArgumentParser, default: str | None, what: str) -> None:
     p.add_argument("--out", default=default, required=default is None, metavar="DIR",
                    help=f"folder for {what}" + (f" (default ./{default})" if default else ""))
@@ -72,6 +84,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="load-cell noise seed (default: config)")
     p.add_argument("--no-amplifier-limit", action="store_true",
                    help="ideal amplifier (no slew-rate limit)")
+    p.add_argument("--io-delay", type=float, dest="io_delay", metavar="SAMPLES",
+                   help="I/O and computation delay [samples, 0-2]: the voltage computed at "
+                        "sample k acts from (k + SAMPLES) T (sets timing.io_delay)")
+    _true_options(p)
     p.add_argument("--noise-N", type=float, dest="noise_N", metavar="N",
                    help="load-cell noise standard deviation [N]")
     for flags, dest, _, scenarios, text in SCENARIO_OPTIONS:
@@ -103,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", choices=SCENARIO_KEYS, metavar="KEY",
                    help="the scenarios (default: all of " + ", ".join(SCENARIO_KEYS) + ")")
     p.add_argument("--no-tune", action="store_true", help="skip the tuner example")
+    _true_options(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("tune", help="find lambda (and the horizon) for a settling time and "
@@ -161,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="run the paper's experiments and write a report")
     _config_option(p)
+    _true_options(p)
     _out_option(p, "twostage-report", "the report")
     p.set_defaults(func=cmd_reproduce)
     return parser

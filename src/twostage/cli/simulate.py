@@ -15,6 +15,7 @@ from .common import (
     OptionError,
     input_paths,
     load_rig,
+    load_true_rig,
     print_summary,
     typed,
     write_file,
@@ -174,8 +175,9 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
         raise OptionError("--scenario engage needs --target-force-kN F (the clamp "
                                   "force, kN)")
     target = args.target_force_kN
-    plant_rig = rig.replace_dotted({"load.gap": args.gap_mm * 1e-3}) \
-        if args.gap_mm is not None else rig
+    truth, overrides = load_true_rig(args, rig)
+    plant_rig = truth.replace_dotted({"load.gap": args.gap_mm * 1e-3}) \
+        if args.gap_mm is not None else truth
     if args.stiffness_scale is not None:
         plant_rig = with_contact_stiffness(plant_rig, args.stiffness_scale)
     faults: tuple[Any, ...] = ()
@@ -198,6 +200,7 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
         "model": _model_block(rig, result),
         "rig": to_dict(rig),
         "true_rig": to_dict(plant_rig),
+        "true_overrides": overrides,
     })
     summary = {k: metrics[k] for k in ("contact_time_s", "detection_delay_s", "preload_kN",
                                        "engagement_time_s", "release_time_s", "fault")}
@@ -222,16 +225,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     law = getattr(ctl, "law", None)
     label = entry(name).label if law is None else \
         f"{entry(name).label} (lambda = {law.lam:g}, N = {law.horizon})"
-    result = simulate(rig, ctl, ref, duration=duration, name=label)
+    truth, overrides = load_true_rig(args, rig)
+    result = simulate(rig, ctl, ref, duration=duration, name=label, true_rig=truth)
     metrics = result.metrics()
     _run_files(args, result, {
         "twostage_version": __version__,
         "scenario": {"name": args.scenario, "duration_s": duration,
-                     "plant": rig.simulation.plant, "controller": name,
-                     "seed": rig.simulation.seed},
+                     "plant": truth.simulation.plant, "controller": name,
+                     "seed": rig.simulation.seed, "io_delay": truth.timing.io_delay},
         "metrics": metrics,
         "model": _model_block(rig, ctl),
         "rig": to_dict(rig),
+        **({"true_rig": to_dict(truth), "true_overrides": overrides} if overrides else {}),
     })
     print_summary(args, {"metrics": metrics})
     return 0

@@ -46,6 +46,7 @@ class PIModel:
     thresholds: Array
     weights: Array
     rms_residual: float  #: fit residual, in volts of the linear model
+    preload: float  #: the force at the identification's start, given or fitted [N]
 
     def response(self, v: Array) -> Array:
         """The operator's output along ``v`` from the initial state [V]."""
@@ -79,9 +80,13 @@ def identification_run(rig: RigParams, *, cycles: int = 6, freq: float = 0.5) ->
     return {"t": np.arange(len(command)) * dt, "voltage": np.array(v), "force": np.array(f)}
 
 
-def identify_pi(voltage: Array, force: Array, *, preload: float, force_per_volt: float,
+def identify_pi(voltage: Array, force: Array, *, preload: float | None, force_per_volt: float,
                 n_plays: int = 12, r_max: float = 300.0) -> PIModel:
-    """Fit a Prandtl-Ishlinskii operator to quasi-static open-loop data (NNLS)."""
+    """Fit a Prandtl-Ishlinskii operator to quasi-static open-loop data (NNLS).
+
+    ``(F - preload) / force_per_volt = sum_i a_i play_{r_i}(v)``; ``preload = None`` fits it
+    too (a constant column, so nothing but the data and ``force_per_volt`` -- the model's
+    scale, the controller's nominal value -- is needed)."""
     voltage, force = np.asarray(voltage, float), np.asarray(force, float)
     if voltage.shape != force.shape or voltage.ndim != 1 or len(voltage) < 10 * n_plays:
         raise DataError(f"identify_pi needs two equal 1-D series of at least {10 * n_plays} "
@@ -90,13 +95,19 @@ def identify_pi(voltage: Array, force: Array, *, preload: float, force_per_volt:
         raise DataError("identify_pi: the data contain NaN or infinite values")
     thresholds = np.linspace(0.0, r_max, n_plays)
     X = play_outputs(voltage, thresholds)
-    y = (force - preload) / force_per_volt
-    weights, _ = scipy.optimize.nnls(X, y)
+    if preload is None:  # the constant column carries the preload (in volts of the model)
+        y = force / force_per_volt
+        X = np.column_stack([X, np.ones(len(y))])
+    else:
+        y = (force - preload) / force_per_volt
+    solution, _ = scipy.optimize.nnls(X, y)
+    weights = solution[:n_plays]
     if weights[0] <= 0.0:
         raise DataError("identify_pi: the fitted play of threshold 0 has no weight; the data "
                         "do not excite the operator")
-    rms = float(np.sqrt(np.mean((X @ weights - y) ** 2)))
-    return PIModel(thresholds=thresholds, weights=weights, rms_residual=rms)
+    rms = float(np.sqrt(np.mean((X @ solution - y) ** 2)))
+    fitted = float(solution[-1] * force_per_volt) if preload is None else float(preload)
+    return PIModel(thresholds=thresholds, weights=weights, rms_residual=rms, preload=fitted)
 
 
 class InversePI:
@@ -143,7 +154,7 @@ class Compensated:
         """Wrap ``inner`` with the inverse of ``model`` (default: identified on ``rig``)."""
         if model is None:
             data = identification_run(rig)
-            model = identify_pi(data["voltage"], data["force"], preload=rig.load.preload,
+            model = identify_pi(data["voltage"], data["force"], preload=None,
                                 force_per_volt=rig.force_per_volt)
         return cls(inner, InversePI(model), u_min=rig.piezo.u_min, u_max=rig.piezo.u_max)
 

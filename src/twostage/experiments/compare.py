@@ -91,16 +91,20 @@ SCENARIO_KEYS = tuple(sc.key for sc in SCENARIOS)
 NOISE = (("noise", None), ("no noise", 0.0))  #: (label, load-cell noise override [N])
 
 
-def _pi_model(rig: RigParams) -> PIModel:
-    data = identification_run(rig)
-    return identify_pi(data["voltage"], data["force"], preload=rig.load.preload,
+def _pi_model(rig: RigParams, bench: RigParams) -> PIModel:
+    """The inverse-PI model as a user would get it: an open-loop run on the ``bench`` (the
+    true rig), the preload fitted from the data with the operator, and the weights scaled by
+    the nominal force per volt (the controller's own model), never the bench's."""
+    data = identification_run(bench)
+    return identify_pi(data["voltage"], data["force"], preload=None,
                        force_per_volt=rig.force_per_volt)
 
 
-def controllers(rig: RigParams, names: Sequence[str] = COMPARED
-                ) -> dict[str, Callable[[RigParams], Any]]:
-    """Row label -> factory(rig) of the compared controllers (a PI model identified once)."""
-    model = _pi_model(rig) if "mpc-inverse-pi" in names else None
+def controllers(rig: RigParams, names: Sequence[str] = COMPARED,
+                bench: RigParams | None = None) -> dict[str, Callable[[RigParams], Any]]:
+    """Row label -> factory(nominal rig) of the compared controllers; the inverse-PI model is
+    identified once, from an open-loop run on ``bench`` (the true rig, default ``rig``)."""
+    model = _pi_model(rig, bench or rig) if "mpc-inverse-pi" in names else None
 
     def factory(name: str) -> Callable[[RigParams], Any]:
         return lambda r: make_controller(name, r, lam=PAPER_ROWS_LAM.get(name), pi_model=model)
@@ -123,24 +127,28 @@ def command_metrics(res: SimResult, rig: RigParams) -> dict[str, float]:
 
 
 def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None, *,
-                   names: Sequence[str] = COMPARED, scenarios: Sequence[str] = SCENARIO_KEYS
+                   names: Sequence[str] = COMPARED, scenarios: Sequence[str] = SCENARIO_KEYS,
+                   true_rig: RigParams | None = None
                    ) -> tuple[list[dict[str, Any]], dict[str, SimResult]]:
     """Every controller x scenario x noise condition: (table rows, kept results).
 
-    Kept results: every controller's run in the :data:`HEADLINE` cell (the 10 Hz sine with
-    the load cell's noise), for the plots.
+    Every controller is designed from the nominal ``rig``; the runs simulate ``true_rig``
+    (default ``rig``). Kept results: every controller's run in the :data:`HEADLINE` cell
+    (the 10 Hz sine with the load cell's noise), for the plots.
     """
     rows: list[dict[str, Any]] = []
     kept: dict[str, SimResult] = {}
     chosen = [sc for sc in SCENARIOS if sc.key in scenarios]
-    for name, make in controllers(rig, names).items():
+    truth = rig if true_rig is None else true_rig
+    for name, make in controllers(rig, names, truth).items():
         if progress is not None:
             progress(name)
         for noise_label, noise in NOISE:
             r = rig if noise is None else rig.replace_dotted({"sensor.noise_std": noise})
+            t = truth if noise is None else truth.replace_dotted({"sensor.noise_std": noise})
             for sc in chosen:
                 res = simulate(r, make(r), sc.reference, duration=sc.duration, name=name,
-                               time_steps=True)
+                               time_steps=True, true_rig=t)
                 m = res.metrics()
                 times = res.info["step_times_s"]
                 rows.append({
@@ -192,7 +200,8 @@ class ComparisonRuns:
 
     Attributes
     ----------
-    rig : the rig every controller met (and was designed for)
+    rig : the nominal rig every controller was designed for
+    true_rig : the rig simulated (the nominal one unless a true rig was given)
     rows : one dict per controller x scenario x noise condition
     kept : each controller's run in the :data:`HEADLINE` cell, by label
     labels : the controllers' labels, in the table's order
@@ -205,6 +214,7 @@ class ComparisonRuns:
     """
 
     rig: RigParams
+    true_rig: RigParams
     rows: list[dict[str, Any]]
     kept: dict[str, SimResult]
     labels: tuple[str, ...]
@@ -235,14 +245,17 @@ class ComparisonRuns:
 def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None = None, *,
                         names: Sequence[str] = COMPARED,
                         scenarios: Sequence[str] = SCENARIO_KEYS,
-                        tune: bool = True) -> ComparisonRuns:
-    """The comparison of ``names`` on ``scenarios``, its verdict, and (``tune``) the tuner."""
+                        tune: bool = True, true_rig: RigParams | None = None
+                        ) -> ComparisonRuns:
+    """The comparison of ``names`` on ``scenarios``, its verdict, and (``tune``) the tuner;
+    controllers from the nominal ``rig``, runs on ``true_rig`` (default ``rig``)."""
     for name in names:
         entry(name)  # a clear error for an unknown name
     for key in scenarios:
         if key not in SCENARIO_KEYS:
             raise ParameterError(f"scenario = {key!r}: accepted " + ", ".join(SCENARIO_KEYS))
-    rows, kept = run_comparison(rig, progress, names=names, scenarios=scenarios)
+    rows, kept = run_comparison(rig, progress, names=names, scenarios=scenarios,
+                                true_rig=true_rig)
     labels = tuple(entry(name).label for name in names)
     verdict = None
     if REFERENCE in labels and HEADLINE[0] in scenarios:
@@ -266,6 +279,6 @@ def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None =
         check = TuneCheck(spec=dict(TUNE_SPEC), result=result, settling_time_s=t_ts,
                           overshoot_pct=t_os, meets=meets)
     shown = tuple(entry(n).label for n in SHOWN if n in names)
-    return ComparisonRuns(rig=rig, rows=rows, kept=kept, labels=labels, shown=shown,
+    return ComparisonRuns(rig=rig, true_rig=rig if true_rig is None else true_rig, rows=rows, kept=kept, labels=labels, shown=shown,
                           scenarios=tuple(sc for sc in SCENARIOS if sc.key in scenarios),
                           reference_lam=BEST_LAM, verdict=verdict, tune=check)

@@ -40,16 +40,23 @@ class Reproduction:
 
 
 def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
-              engagement: bool = True, comparison: bool = True) -> Reproduction:
-    """Run the report's experiments on ``rig``; ``progress`` receives one line per step."""
+              engagement: bool = True, comparison: bool = True,
+              true_rig: RigParams | None = None, realistic: bool = True) -> Reproduction:
+    """Run the report's experiments: controllers from the nominal ``rig``, runs on
+    ``true_rig`` (default ``rig``); with ``realistic``, every paper check again on the
+    realistic rig (the nominal rig with :data:`twostage.presets.TRUE_PRESETS`
+    ``realistic``). ``progress`` receives one line per step."""
+    from ..presets import preset_overrides, true_rig as make_true
+
     say = progress or (lambda text: None)
 
     def paper_progress(i: int, n: int, run: Run) -> None:
         say(f"[{i + 1:2d}/{n}] {run.key} ({run.duration:g} s simulated)")
 
-    paper = run_paper(rig, paper_progress)
+    real = make_true(rig, preset_overrides("realistic")) if realistic else None
+    paper = run_paper(rig, paper_progress, true_rig=true_rig, realistic=real, scan=True)
     engage = run_engagements(rig, lambda text: say(f"[engage] {text}")) if engagement else None
-    compared = run_comparison_runs(rig, lambda text: say(f"[compare] {text}")) \
-        if comparison else None
+    compared = run_comparison_runs(rig, lambda text: say(f"[compare] {text}"),
+                                   true_rig=true_rig) if comparison else None
     return Reproduction(rig=rig, model=ForceModel.from_rig(rig).summary(), paper=paper,
                         engagement=engage, comparison=compared)

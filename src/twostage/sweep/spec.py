@@ -43,7 +43,7 @@ import numpy as np
 
 from ..errors import ParameterError, Range, TwostageError
 from ..limits import MAX_SCENARIOS, SECONDS_PER_SAMPLE
-from ..params import RigParams, check_dotted
+from ..params import RigParams, check_dotted, inert_reason
 from ..textfiles import parse_toml, read_text
 
 SAMPLINGS = ("grid", "random", "lhs")
@@ -176,6 +176,9 @@ def _axis(key: str, data: Any, rig: RigParams) -> Axis:
             raise ParameterError(f"{where}.points = {points!r}: expected an integer >= 2")
         axis = Axis(key=key, low=low, high=high, points=points, scale=scale)
     current = getattr_dotted(rig, key)
+    why = inert_reason(rig, key)
+    if why is not None and not why[1]:  # nothing can make it act: refuse (see also parse_spec)
+        raise ParameterError(f"{where}: sweeping it changes no output: {why[0]}")
     if key == "simulation.seed":
         raise ParameterError(f"{where}: the noise seed is set per scenario, from [sweep] seed and "
                              "the scenario's id; sweep repetitions = K for K seeds instead")
@@ -240,6 +243,12 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
     if not params:
         raise ParameterError(f"{source}: [parameters] is empty: nothing to sweep")
     axes = tuple(_axis(k, v, rig) for k, v in params.items())
+    swept = {a.key for a in axes}
+    for a in axes:  # a key that cannot act unless another is swept too (or set in [rig])
+        why = inert_reason(rig, a.key)
+        if why is not None and not swept.intersection(why[1]):
+            raise ParameterError(f"[parameters] {a.key!r}: sweeping it changes no output: "
+                                 f"{why[0]}; set {' or '.join(why[1])} in [rig] or sweep it too")
     if sampling == "grid":
         for a in axes:
             if not a.values and a.points is None:
