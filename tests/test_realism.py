@@ -378,3 +378,21 @@ def test_batch_engine_names_what_it_cannot_vectorise() -> None:
         simulate_batch([nom.replace_dotted({"hysteresis.creep.gamma": 0.01})], [nom],
                        [Step(initial=1250.0, final=2000.0, t_step=0.01)], duration=0.05,
                        seeds=[0])
+
+
+def test_the_delay_predictor_makes_the_delayed_linear_loop_the_undelayed_one_later() -> None:
+    # Independent of the predictor's formulas: the undelayed loop (no predictor) run on the
+    # reference one sample ahead, shifted by one sample, must be the compensated delayed
+    # loop (1e-9 N: rounding; the predictor is exact on the exact plant).
+    from twostage.control.catalog import make_controller
+
+    rig = ts.RigParams().replace_dotted({"simulation.plant": "linear", "timing.io_delay": 1.0})
+    dt = rig.controller.dt
+    ref = Step(initial=1250.0, final=3000.0, t_step=0.05)
+    comp = ts.simulate(rig, make_controller("mpc-delay-compensated", rig), ref, duration=0.2)
+    ahead = Step(initial=1250.0, final=3000.0, t_step=0.05 - dt)
+    plain = ts.simulate(rig.replace_dotted({"timing.io_delay": 0.0}), ts.MPC.from_rig(rig),
+                        ahead, duration=0.2)
+    assert np.max(np.abs(comp.force[1:] - plain.force[:-1])) < 1e-9
+    late = ts.simulate(rig, ts.MPC.from_rig(rig), ref, duration=0.2)
+    assert np.max(np.abs(late.force[1:] - plain.force[:-1])) > 10.0  # uncompensated differs

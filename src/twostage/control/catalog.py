@@ -11,6 +11,8 @@ name                            controller                                     l
 ``constrained-mpc-no-preview``  the same, the reference extrapolated           :data:`FAST_LAM`
 ``mpc-inverse-pi``              inverse Prandtl-Ishlinskii feedforward around  :data:`FAST_LAM`
                                 the unconstrained MPC (identified on the rig)
+``mpc-delay-compensated``       the paper's MPC fed with the state predicted   ``controller.lam``
+                                over the nominal ``timing.io_delay``
 ``mpsmc``                       model predictive sliding mode control          1e-5
 ``pid``                         the tuned PID                                  (none)
 ``open-loop``                   the static inverse of the nominal gain         (none)
@@ -80,6 +82,13 @@ def _mpc(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
     return MPC.from_rig(rig, lam=lam, horizon=horizon)
 
 
+def _mpc_delay(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
+    from .delay import DelayCompensated
+    from .mpc import MPC
+
+    return DelayCompensated.from_rig(rig, MPC.from_rig(rig, lam=lam, horizon=horizon))
+
+
 def _mpsmc(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
     from .mpsmc import MPSMC
 
@@ -120,6 +129,10 @@ CATALOG: dict[str, Entry] = {e.name: e for e in (
     Entry(name="mpc-inverse-pi", label="MPC + inverse PI",
           summary="inverse Prandtl-Ishlinskii feedforward (identified on the rig) around "
                   "the MPC", lam=FAST_LAM, uses_lam=True, uses_horizon=True, build=_pi_inner),
+    Entry(name="mpc-delay-compensated", label="paper MPC + delay predictor",
+          summary="the paper's MPC fed with the state predicted over the nominal "
+                  "timing.io_delay (whole samples)", lam=None, uses_lam=True,
+          uses_horizon=True, build=_mpc_delay),
     Entry(name="mpsmc", label="MPSMC", summary="model predictive sliding mode control",
           lam=MPSMC_LAM, uses_lam=True, uses_horizon=True, build=_mpsmc),
     Entry(name="pid", label="PID", summary="the tuned PID with feedforward and anti-windup",

@@ -91,11 +91,11 @@ SCENARIO_KEYS = tuple(sc.key for sc in SCENARIOS)
 NOISE = (("noise", None), ("no noise", 0.0))  #: (label, load-cell noise override [N])
 
 
-def _pi_model(rig: RigParams, bench: RigParams) -> PIModel:
+def _pi_model(rig: RigParams, bench: RigParams | None = None) -> PIModel:
     """The inverse-PI model as a user would get it: an open-loop run on the ``bench`` (the
     true rig), the preload fitted from the data with the operator, and the weights scaled by
     the nominal force per volt (the controller's own model), never the bench's."""
-    data = identification_run(bench)
+    data = identification_run(bench or rig)
     return identify_pi(data["voltage"], data["force"], preload=None,
                        force_per_volt=rig.force_per_volt)
 
