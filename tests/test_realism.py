@@ -396,3 +396,67 @@ def test_the_delay_predictor_makes_the_delayed_linear_loop_the_undelayed_one_lat
     assert np.max(np.abs(comp.force[1:] - plain.force[:-1])) < 1e-9
     late = ts.simulate(rig, ts.MPC.from_rig(rig), ref, duration=0.2)
     assert np.max(np.abs(late.force[1:] - plain.force[:-1])) > 10.0  # uncompensated differs
+
+
+def test_cli_true_config_moves_only_the_simulated_rig(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    # The figure: pad stiffness -15 % on the simulated rig only, the MPC designed
+    # for the nominal one: 10 Hz RMS 20.7 % -> 24.6 %.
+    import json
+
+    from twostage.cli import main
+
+    soft = tmp_path / "soft.toml"
+    soft.write_text("[load]\npad_stiffness = 3.4e7\n")
+    out = tmp_path / "run.json"
+    assert main(["simulate", "--scenario", "sine", "--freq-hz", "10", "--true-config",
+                 str(soft), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["metrics"]["rms_error_pct"] == pytest.approx(24.6, abs=0.1)
+    assert data["rig"]["load"]["pad_stiffness"] == 4.0e7  # the controller's rig: nominal
+    assert data["true_rig"]["load"]["pad_stiffness"] == 3.4e7
+    assert data["true_overrides"] == {"load.pad_stiffness": 3.4e7}
+
+
+def test_cli_io_delay_and_its_range(capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from twostage.cli import main
+
+    assert main(["simulate", "--scenario", "step", "--io-delay", "1"]) == 0
+    metrics = json.loads(capsys.readouterr().out)["metrics"]
+    assert metrics["overshoot_pct"] == pytest.approx(3.7, abs=0.3)  # the figure
+    assert main(["simulate", "--scenario", "step", "--io-delay", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "--io-delay = 3.0 is out of range: accepted [0, 2] samples (timing.io_delay)" in err
+
+
+def test_cli_true_preset_realistic_runs_an_engagement(capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from twostage.cli import main
+
+    assert main(["simulate", "--scenario", "engage", "--target-force-kN", "3",
+                 "--true-preset", "realistic"]) == 0
+    metrics = json.loads(capsys.readouterr().out)["metrics"]
+    assert metrics["fault"] is None and metrics["engagement_time_s"] is not None
+
+
+def test_inert_parameters_say_so_where_set_and_swept(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from twostage.cli import main
+    from twostage.errors import ParameterError
+    from twostage.sweep.spec import parse_spec
+
+    cfg = tmp_path / "b.toml"
+    cfg.write_text("[piezo]\nbeta = 0.2\n[sensor]\nadc_range = 1e4\n")
+    assert main(["params", "--config", str(cfg)]) == 0
+    captured = capsys.readouterr()
+    assert "piezo.beta cancels out of every force" in captured.err
+    assert "sensor.adc_range has no effect while sensor.adc_bits = 0" in captured.err
+    assert "beta cancels out of every output" in captured.out  # the commented TOML says so
+    with pytest.raises(ParameterError, match=r"'piezo\.beta': sweeping it changes no output"):
+        parse_spec({"parameters": {"piezo.beta": {"low": 0.1, "high": 0.2}}})
+    with pytest.raises(ParameterError, match=r"set hysteresis\.creep\.gamma in \[rig\]"):
+        parse_spec({"parameters": {"hysteresis.creep.tau_min": {"low": 0.01, "high": 0.1}}})
+    spec = parse_spec({"parameters": {"hysteresis.creep.tau_min": {"values": [0.01, 0.1]}},
+                       "rig": {"hysteresis.creep.gamma": 0.01}})
+    assert spec is not None
