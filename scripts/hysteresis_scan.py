@@ -2,7 +2,8 @@
 
 Prints the open-loop loop width of the paper's Fig. 9 experiment (1 Hz sine,
 2-4 kN reference, static-inverse voltage) and of the quasi-static full-range
-loop (-200 <-> 1000 V) for Bouc-Wen alpha and Prandtl-Ishlinskii r_max values:
+loop (-200 <-> 1000 V) for Bouc-Wen alpha, Prandtl-Ishlinskii r_max and Preisach width
+values:
 
     python scripts/hysteresis_scan.py
 """
@@ -41,6 +42,11 @@ def main() -> None:
                                    "hysteresis.prandtl_ishlinskii.r_max": r_max})
         fig9, full = widths(rig)
         print(f"PI r_max [V]       {r_max:6.0f}    {fig9:8.1f}           {full:8.1f}")
+    for width in (0.15, 0.2, 0.25, 0.3):
+        rig = base.replace_dotted({"hysteresis.model": "preisach",
+                                   "hysteresis.preisach.width": width})
+        fig9, full = widths(rig)
+        print(f"Preisach width     {width:6.2f}    {fig9:8.1f}           {full:8.1f}")
 
 
 if __name__ == "__main__":

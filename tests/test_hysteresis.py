@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import twostage as ts
-from twostage.hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, make_hysteresis
+from twostage.hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, make_hysteresis, Preisach
 from twostage.sim.metrics import hysteresis_width_pct
 from twostage.sim.references import Sine
 
@@ -37,12 +37,14 @@ def test_bouc_wen_exact_solution_matches_fine_euler() -> None:
 
 @settings(max_examples=30, deadline=None)
 @given(points=st.lists(st.floats(-200.0, 1000.0), min_size=2, max_size=12),
-       refine=st.integers(2, 7), model=st.sampled_from(["bw", "pi"]))
+       refine=st.integers(2, 7), model=st.sampled_from(["bw", "pi", "preisach"]))
 def test_operators_are_rate_independent(points: list[float], refine: int, model: str) -> None:
     """Inserting intermediate samples on each monotone piece changes nothing."""
     def make():  # type: ignore[no-untyped-def]
         if model == "bw":
             return BoucWen(alpha=0.3, b=2e-3, g=2e-3, u_min=-200.0, u_max=1000.0)
+        if model == "preisach":
+            return Preisach(n_levels=40, share=0.3, width=0.25, u_min=-200.0, u_max=1000.0)
         return PrandtlIshlinskii(n_plays=10, r_max=110.0, decay=2.0, u_min=-200.0,
                                  u_max=1000.0)
     v = np.array([0.0, *points])
@@ -73,7 +75,7 @@ def test_prandtl_ishlinskii_equals_textbook_recurrence() -> None:
     np.testing.assert_allclose(pi.response(v), expected, atol=1e-9)
 
 
-@pytest.mark.parametrize("model", ["bouc-wen", "prandtl-ishlinskii"])
+@pytest.mark.parametrize("model", ["bouc-wen", "prandtl-ishlinskii", "preisach"])
 def test_normalised_full_range_loop_spans_voltage_range(rig: ts.RigParams, model: str) -> None:
     h = make_hysteresis(rig.replace_dotted({"hysteresis.model": model}))
     # Six full cycles: the Bouc-Wen loop converges geometrically to the periodic one.
@@ -85,7 +87,7 @@ def test_normalised_full_range_loop_spans_voltage_range(rig: ts.RigParams, model
     assert np.ptp(tail) == pytest.approx(1200.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("model", ["bouc-wen", "prandtl-ishlinskii"])
+@pytest.mark.parametrize("model", ["bouc-wen", "prandtl-ishlinskii", "preisach"])
 def test_defaults_give_10_to_15_percent_open_loop_hysteresis(rig: ts.RigParams,
                                                              model: str) -> None:
     """The paper: "Hysteresis ... approximately 10-15%" (its Fig. 9, open loop, 1 Hz)."""

@@ -287,7 +287,7 @@ class PreisachParams(_Section):
     share: float = _spec(0.3, "", 0.0, 1.0,
                          "hysteretic share: u_eff = (1 - share) v + share P[v] (the rest is "
                          "reversible)")
-    width: float = _spec(0.15, "", 1e-3, 10.0,
+    width: float = _spec(0.25, "", 1e-3, 10.0,
                          "relay weights exp(-(alpha - beta)^2 / (2 (width span)^2)): "
                          "loop width as a fraction of the span")
 
