@@ -3,7 +3,7 @@
 Every controller is designed from the nominal rig in both; the second table simulates the
 realistic rig (``--true-preset realistic``: one sample of I/O delay, a 500 Hz load cell, a
 16-bit ADC, creep, the stiffening pad). RMS errors [%] with the load cell's noise, the step's
-settling time and overshoot:
+settling time and overshoot; then the paper's MPC at 10 Hz with each change alone:
 
     python scripts/compare_tables.py
 
@@ -36,12 +36,28 @@ def table(rows: list[dict]) -> str:  # type: ignore[type-arg]
     return "\n".join(lines)
 
 
+def breakdown(rig: ts.RigParams) -> None:
+    """The paper's MPC at 10 Hz with each of the realistic rig's changes alone."""
+    from twostage.sim.references import Sine
+
+    sine = Sine(mean=3000.0, amplitude=1000.0, freq=10.0)
+    print("\npaper MPC, 10 Hz RMS [%], one change of the realistic rig at a time\n")
+    changes = [{}] + [{k: v} for k, v in preset_overrides("realistic").items()
+                      if k != "sensor.adc_range"]
+    for change in changes:
+        truth = rig.replace_dotted(change)
+        rms = ts.simulate(rig, ts.MPC.from_rig(rig), sine, duration=1.0,
+                          true_rig=truth).metrics()["rms_error_pct"]
+        print(f"  {change or 'nominal'}: {rms:.2f}")
+
+
 def main() -> None:
     rig = ts.RigParams()
     print("nominal rig (the truth is the nominal rig)\n")
     print(table(run_comparison(rig)[0]))
     print("\nrealistic rig (controllers still designed from the nominal rig)\n")
     print(table(run_comparison(rig, true_rig=true_rig(rig, preset_overrides("realistic")))[0]))
+    breakdown(rig)
 
 
 if __name__ == "__main__":

@@ -194,7 +194,8 @@ def test_no_preview_controllers_do_not_see_the_future(preview: str) -> None:
 def test_inverse_pi_is_the_exact_inverse_of_its_operator() -> None:
     rng = np.random.default_rng(3)
     weights = np.abs(rng.normal(size=8)) + 0.05
-    model = PIModel(thresholds=np.linspace(0.0, 200.0, 8), weights=weights, rms_residual=0.0, preload=0.0)
+    model = PIModel(thresholds=np.linspace(0.0, 200.0, 8), weights=weights, rms_residual=0.0,
+                    preload=0.0)
     inv = InversePI(model)
     v = np.cumsum(rng.normal(0.0, 40.0, 500))
     u = np.array([inv(x) for x in v])

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import twostage as ts
-from twostage.hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, make_hysteresis, Preisach
+from twostage.hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, Preisach, make_hysteresis
 from twostage.sim.metrics import hysteresis_width_pct
 from twostage.sim.references import Sine
 

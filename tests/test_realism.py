@@ -460,3 +460,14 @@ def test_inert_parameters_say_so_where_set_and_swept(tmp_path, capsys) -> None: 
     spec = parse_spec({"parameters": {"hysteresis.creep.tau_min": {"values": [0.01, 0.1]}},
                        "rig": {"hysteresis.creep.gamma": 0.01}})
     assert spec is not None
+
+
+def test_a_creep_sweep_runs_on_the_single_engine_and_io_delay_on_the_batch_one() -> None:
+    from twostage.sweep.run import batchable
+    from twostage.sweep.spec import parse_spec
+
+    creep = parse_spec({"parameters": {"hysteresis.creep.gamma": {"values": [0.0, 0.02]}}})
+    delay = parse_spec({"parameters": {"timing.io_delay": {"values": [0.0, 1.0]}}})
+    preisach = parse_spec({"parameters": {"timing.io_delay": {"values": [0.0, 1.0]}},
+                           "rig": {"hysteresis.model": "preisach"}})
+    assert not batchable(creep) and batchable(delay) and not batchable(preisach)

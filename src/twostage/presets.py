@@ -77,3 +77,11 @@ def preset_overrides(name: str) -> dict[str, Any]:
     if name not in TRUE_PRESETS:
         raise ParameterError(f"true-rig preset {name!r}: accepted " + ", ".join(TRUE_PRESETS))
     return dict(TRUE_PRESETS[name])
+
+
+def differences(nominal: RigParams, truth: RigParams) -> dict[str, tuple[Any, Any]]:
+    """Dotted key -> (nominal value, true value) for every parameter that differs."""
+    from .params import to_dict
+
+    a, b = flatten(to_dict(nominal)), flatten(to_dict(truth))
+    return {k: (a[k], b[k]) for k in a if a[k] != b[k]}

@@ -279,6 +279,7 @@ def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None =
         check = TuneCheck(spec=dict(TUNE_SPEC), result=result, settling_time_s=t_ts,
                           overshoot_pct=t_os, meets=meets)
     shown = tuple(entry(n).label for n in SHOWN if n in names)
-    return ComparisonRuns(rig=rig, true_rig=rig if true_rig is None else true_rig, rows=rows, kept=kept, labels=labels, shown=shown,
+    return ComparisonRuns(rig=rig, true_rig=rig if true_rig is None else true_rig, rows=rows,
+                          kept=kept, labels=labels, shown=shown,
                           scenarios=tuple(sc for sc in SCENARIOS if sc.key in scenarios),
                           reference_lam=BEST_LAM, verdict=verdict, tune=check)

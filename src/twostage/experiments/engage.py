@@ -44,16 +44,19 @@ FAULT_CASES: dict[str, tuple[str | None, float]] = {
 REPORT_FAULT = "stall"  #: the fault case drawn in the report
 
 
-def timeline_run(rig: RigParams) -> EngagementResult:
-    """A full engagement to 4 kN, 0.3 s hold, release, on ``rig``."""
-    return simulate_engagement(rig, TARGET, hold_time=0.3, release=True)
+def timeline_run(rig: RigParams, true_rig: RigParams | None = None) -> EngagementResult:
+    """A full engagement to 4 kN, 0.3 s hold, release: the supervisor from ``rig``, the
+    plant ``true_rig`` (default ``rig``)."""
+    return simulate_engagement(rig, TARGET, plant_rig=true_rig, hold_time=0.3, release=True)
 
 
-def grid_runs(rig: RigParams) -> list[dict[str, Any]]:
-    """One engagement per (true gap, stiffness scale): its metrics, with the grid point."""
+def grid_runs(rig: RigParams, true_rig: RigParams | None = None) -> list[dict[str, Any]]:
+    """One engagement per (true gap, stiffness scale) of ``true_rig`` (default ``rig``): its
+    metrics, with the grid point."""
     rows = []
+    base = rig if true_rig is None else true_rig
     for gap, scale in itertools.product(GAPS, STIFFNESS):
-        true = with_contact_stiffness(rig.replace_dotted({"load.gap": gap}), scale)
+        true = with_contact_stiffness(base.replace_dotted({"load.gap": gap}), scale)
         res = simulate_engagement(rig, TARGET, plant_rig=true, hold_time=0.1, release=True)
         rows.append({"gap_mm": gap * 1e3, "stiffness_scale": scale, **res.metrics()})
     return rows
@@ -91,11 +94,14 @@ def check_grid(rows: list[dict[str, Any]]) -> GridCheck:
     return GridCheck(ok=ok, preload_error_pct=pe, detection_delay_ms=dd, text=text)
 
 
-def fault_runs(rig: RigParams) -> dict[str, EngagementResult]:
-    """One run per fault case, keyed by the fault it should end in."""
+def fault_runs(rig: RigParams, true_rig: RigParams | None = None
+               ) -> dict[str, EngagementResult]:
+    """One run per fault case (injected into ``true_rig``, default ``rig``), keyed by the
+    fault it should end in."""
     out = {}
+    base = rig if true_rig is None else true_rig
     for name, (injection, target) in FAULT_CASES.items():
-        plant_rig, faults = inject(injection, rig) if injection else (rig, ())
+        plant_rig, faults = inject(injection, base) if injection else (base, ())
         out[name] = simulate_engagement(rig, target, plant_rig=plant_rig, faults=faults,
                                         hold_time=0.3, release=True)
     return out
@@ -165,17 +171,18 @@ class EngagementRuns:
         }
 
 
-def run_engagements(rig: RigParams, progress: Callable[[str], None] | None = None
-                    ) -> EngagementRuns:
-    """Simulate the timeline, the gap x stiffness grid and the fault cases, and judge them."""
+def run_engagements(rig: RigParams, progress: Callable[[str], None] | None = None, *,
+                    true_rig: RigParams | None = None) -> EngagementRuns:
+    """Simulate the timeline, the gap x stiffness grid and the fault cases, and judge them:
+    the supervisor from the nominal ``rig``, the plant ``true_rig`` (default ``rig``)."""
     say = progress or (lambda text: None)
     say(f"engagement timeline ({TARGET / 1e3:g} kN, hold, release)")
-    timeline = timeline_run(rig)
+    timeline = timeline_run(rig, true_rig)
     say(f"gap x stiffness grid ({len(GAPS) * len(STIFFNESS)} engagements)")
-    grid = grid_runs(rig)
+    grid = grid_runs(rig, true_rig)
     say(f"fault cases ({len(FAULT_CASES)})")
     faults = {}
-    for name, res in fault_runs(rig).items():
+    for name, res in fault_runs(rig, true_rig).items():
         m, safe = res.metrics(), res.safe_state()
         faults[name] = FaultCase(name=name, description=describe_case(name), result=res,
                                  fault=m["fault"], fault_time_s=m["fault_time_s"],

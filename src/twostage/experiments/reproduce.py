@@ -46,7 +46,8 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
     ``true_rig`` (default ``rig``); with ``realistic``, every paper check again on the
     realistic rig (the nominal rig with :data:`twostage.presets.TRUE_PRESETS`
     ``realistic``). ``progress`` receives one line per step."""
-    from ..presets import preset_overrides, true_rig as make_true
+    from ..presets import preset_overrides
+    from ..presets import true_rig as make_true
 
     say = progress or (lambda text: None)
 
@@ -55,7 +56,8 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
 
     real = make_true(rig, preset_overrides("realistic")) if realistic else None
     paper = run_paper(rig, paper_progress, true_rig=true_rig, realistic=real, scan=True)
-    engage = run_engagements(rig, lambda text: say(f"[engage] {text}")) if engagement else None
+    engage = run_engagements(rig, lambda text: say(f"[engage] {text}"), true_rig=true_rig) \
+        if engagement else None
     compared = run_comparison_runs(rig, lambda text: say(f"[compare] {text}"),
                                    true_rig=true_rig) if comparison else None
     return Reproduction(rig=rig, model=ForceModel.from_rig(rig).summary(), paper=paper,

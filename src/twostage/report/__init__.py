@@ -28,6 +28,19 @@ if TYPE_CHECKING:
 __all__ = ["render_comparison", "render_identification", "render_report"]
 
 
+def _truth_note(rep: Reproduction) -> str:
+    """What the simulated rig changes of the nominal one (``--true-config``), if anything."""
+    from ..presets import differences
+
+    diff = differences(rep.paper.rig, rep.paper.true_rig)
+    if not diff:
+        return ""
+    return ("<p><b>Nominal versus true.</b> The controllers and the supervisor are designed "
+            "from the rig above; the simulated rig differs in: " + ", ".join(
+                f"<code>{esc(k)}</code> {esc(str(v[0]))} -> {esc(str(v[1]))}"
+                for k, v in diff.items()) + ".</p>")
+
+
 def render_report(rep: Reproduction) -> dict[str, bytes]:
     """Every file of the ``twostage reproduce`` report (``report.html`` among them)."""
     rig = rep.rig
@@ -73,7 +86,7 @@ def render_report(rep: Reproduction) -> dict[str, bytes]:
         "where it can be checked, whether the simulation agrees "
         f"({agree} of {len(checked)} checked claims agree). The CSV of every run is in "
         "<code>runs/</code>, every metric in <code>metrics.json</code>.</p>"
-        f"<h2>Rig</h2><table>{rig_rows}</table>"
+        f"<h2>Rig</h2><table>{rig_rows}</table>{_truth_note(rep)}"
         "<h2>The paper's claims</h2><p>Each claim is judged at the figure's own condition "
         "(frequency, lambda, metric), on the rig of the runs and again on the <i>realistic "
         "rig</i>: the same nominal controllers, simulated with one sample of I/O delay, a "

@@ -10,6 +10,7 @@ from .. import __version__, plotting
 from ..experiments.compare import COLUMNS, HEADLINE, RATIO_TARGET, REFERENCE
 from ..io import csv_text, json_text
 from ..params import to_dict
+from ..presets import differences
 from ._html import esc, fmt, img, page
 
 if TYPE_CHECKING:
@@ -89,8 +90,16 @@ def section(runs: ComparisonRuns) -> tuple[str, dict[str, bytes], dict[str, Any]
             detail.append(f"<tr><td class='l'>{sc_key}</td><td class='l'>{esc(name)}</td>"
                           + "".join(f"<td>{fmt(r[k], d)}</td>" for k, _, d in COLUMNS)
                           + "</tr>")
+    diff = differences(runs.rig, runs.true_rig)
+    truth_html = "<p>The simulated rig is the nominal rig the controllers were designed for.</p>" \
+        if not diff else (
+            "<p><b>Nominal versus true.</b> Every controller is designed from the nominal rig; "
+            "the simulated rig differs in: " + ", ".join(
+                f"<code>{esc(k)}</code> {esc(str(v[0]))} -> {esc(str(v[1]))}"
+                for k, v in diff.items()) + ".</p>")
     html = (
         "<h1 id='compare'>Beyond the paper: every controller on the same rig</h1>"
+        f"{truth_html}"
         f"<p>Each controller meets the same simulated rig ({rig.hysteresis.model} hysteresis, "
         "the amplifier's slew "
         f"limit), the same references and the same noise seed ({seed}); the paper's MPC at "
@@ -115,7 +124,10 @@ def section(runs: ComparisonRuns) -> tuple[str, dict[str, bytes], dict[str, Any]
 def render_comparison(runs: ComparisonRuns) -> dict[str, bytes]:
     """The files of ``twostage compare``: compare.html, compare.csv, compare.json, figures."""
     html, files, summary = section(runs)
-    files["compare.json"] = json_text({"twostage_version": __version__, **summary,
-                                       "rig": to_dict(runs.rig)}).encode("utf-8")
+    files["compare.json"] = json_text({
+        "twostage_version": __version__, **summary, "rig": to_dict(runs.rig),
+        "true_rig_differences": {k: {"nominal": v[0], "true": v[1]}
+                                 for k, v in differences(runs.rig, runs.true_rig).items()},
+    }).encode("utf-8")
     files["compare.html"] = page("twostage: controllers compared", html)
     return files

@@ -62,6 +62,25 @@ def _bouc_wen_up(z0: Array, w: Array, alpha: Array, b: Array, g: Array) -> Array
     return np.where((z0 >= 0)[:, None], up, neg)
 
 
+#: Swept keys that can turn on what the batch engine does not vectorise.
+NOT_VECTORISED_KEYS = ("hysteresis.creep.gamma", "hysteresis.prandtl_ishlinskii.rate_coefficient",
+                       "hysteresis.preisach.")
+
+
+def not_vectorised(rig: RigParams) -> str | None:
+    """The first key of ``rig`` whose value the batch engine does not vectorise, or None."""
+    h = rig.hysteresis
+    if h.creep.gamma != 0.0:
+        return "hysteresis.creep.gamma"
+    if h.model == "preisach":
+        return "hysteresis.model"
+    if h.model == "prandtl-ishlinskii" and h.prandtl_ishlinskii.rate_coefficient != 0.0:
+        return "hysteresis.prandtl_ishlinskii.rate_coefficient"
+    if rig.load.force_law != "linear":
+        return "load.force_law"
+    return None
+
+
 def shown_value(rig: RigParams, key: str) -> str:
     """The value of a dotted parameter of ``rig``, for a message."""
     node: object = rig
@@ -113,16 +132,11 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
         raise ScenarioError("simulate_batch: only the hysteretic plant with the 'difference' "
                             "state estimate is vectorised")
     for r in rigs:
-        for key, off in (("hysteresis.creep.gamma", r.hysteresis.creep.gamma == 0.0),
-                         ("hysteresis.model", r.hysteresis.model != "preisach"),
-                         ("hysteresis.prandtl_ishlinskii.rate_coefficient",
-                          r.hysteresis.prandtl_ishlinskii.rate_coefficient == 0.0
-                          or r.hysteresis.model != "prandtl-ishlinskii"),
-                         ("load.force_law", r.load.force_law == "linear")):
-            if not off:
-                raise ScenarioError(f"simulate_batch: {key} = {shown_value(r, key)} is not "
-                                    "vectorised; simulate such rigs one by one "
-                                    "(twostage.simulate)")
+        bad = not_vectorised(r)
+        if bad is not None:
+            raise ScenarioError(f"simulate_batch: {bad} = {shown_value(r, bad)} is not "
+                                "vectorised; simulate such rigs one by one "
+                                "(twostage.simulate)")
     n = int(round(duration / dt))
     M = rigs[0].simulation.substeps
     times = np.linspace(0.0, dt, M + 1)
@@ -187,8 +201,8 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
     switch = np.rint((delays - whole) * M).astype(int)  # the substep the command switches at
     delayed = bool(delays.any())
     split = bool(switch.any())
-    bw = np.array([r.sensor.bandwidth for r in rigs])
-    pole = np.where(bw > 0, np.exp(-2.0 * np.pi * bw * dt), 0.0)
+    band = np.array([r.sensor.bandwidth for r in rigs])
+    pole = np.where(band > 0, np.exp(-2.0 * np.pi * band * dt), 0.0)
     lsb = np.array([2.0 * r.sensor.adc_range / 2**r.sensor.adc_bits if r.sensor.adc_bits else 0.0
                     for r in rigs])
     adc = np.array([r.sensor.adc_range for r in rigs])

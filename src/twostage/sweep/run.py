@@ -114,15 +114,20 @@ def _fault_row(spec: SweepSpec, row: dict[str, Any], exc: TwostageError) -> dict
 
 def batchable(spec: SweepSpec) -> bool:
     """Whether the sweep's scenarios can run on the batch engine (force phase, hysteretic
-    plant, the 'difference' state estimate, one horizon)."""
+    plant, the 'difference' state estimate, one horizon, nothing
+    :func:`~twostage.sweep.batch.not_vectorised` names)."""
     if spec.scenario.get("kind", "step") == "engage":
         return False
     keys = {a.key for a in spec.axes}
     if keys & {"controller.horizon", "controller.dt", "simulation.substeps"}:
         return False
+    from .batch import NOT_VECTORISED_KEYS, not_vectorised
+
     base = RigParams().replace_dotted(spec.base) if spec.base else RigParams()
     return base.simulation.plant == "hysteretic" and base.sensor.state_estimate == "difference" \
-        and not any(k.startswith(("simulation.plant", "sensor.state_estimate")) for k in keys)
+        and not_vectorised(base) is None \
+        and not any(k.startswith(("simulation.plant", "sensor.state_estimate",
+                                  *NOT_VECTORISED_KEYS)) for k in keys)
 
 
 def _reference(spec: SweepSpec, nominal: RigParams) -> Any:
@@ -376,8 +381,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
     if engine == "auto":
         engine = "batch" if batchable(spec) else "single"
     if engine == "batch" and not batchable(spec):
-        raise ScenarioError("engine = 'batch': this sweep (engagement, or a swept horizon, "
-                            "plant or estimator) needs engine = 'single'")
+        raise ScenarioError("engine = 'batch': this sweep (engagement, a swept horizon, plant "
+                            "or estimator, creep, Preisach, rate-dependent hysteresis or the "
+                            "contact force law) needs engine = 'single'")
 
     out = Path(out)
     with SweepFolder(out, spec, engine):
