@@ -471,3 +471,20 @@ def test_a_creep_sweep_runs_on_the_single_engine_and_io_delay_on_the_batch_one()
     preisach = parse_spec({"parameters": {"timing.io_delay": {"values": [0.0, 1.0]}},
                            "rig": {"hysteresis.model": "preisach"}})
     assert not batchable(creep) and batchable(delay) and not batchable(preisach)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[load]\nnope = 1\n", "--true-config/--true-preset: the true rig: unknown parameter "
+                           "'load.nope'"),
+    ("[timing]\nio_delay = 5\n", "timing.io_delay = 5 is out of range: accepted [0, 2] samples"),
+    ("[load]\nforce_law = \"rubber\"\n", "load.force_law = 'rubber': accepted one of"),
+])
+def test_a_bad_true_config_is_one_line_naming_the_key(tmp_path, capsys, text: str,  # type: ignore[no-untyped-def]
+                                                      message: str) -> None:
+    from twostage.cli import main
+
+    cfg = tmp_path / "true.toml"
+    cfg.write_text(text)
+    assert main(["simulate", "--true-config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1

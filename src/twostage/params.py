@@ -225,9 +225,9 @@ class MotorParams(_Section):
     supply_voltage: float = _spec(24.0, "V", 0.1, 1e3,
                                   "largest motor voltage the driver applies")
     driver_current_limit: float = _spec(0.0, "A", 0.0, 1e4,
-                                        "H-bridge current limit: the driver lowers its voltage "
-                                        "so |i| stays at most this (0: an ideal voltage "
-                                        "source, the paper's eq. 2)")
+                                        "H-bridge current limit: the driver regulates its "
+                                        "voltage (within +-supply) so |i| stays at most this "
+                                        "(0: an ideal voltage source, the paper's eq. 2)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -56,20 +56,10 @@ def load_overrides(path: str | Path) -> dict[str, Any]:
 
 def true_rig(nominal: RigParams, overrides: dict[str, Any]) -> RigParams:
     """``nominal`` with ``overrides`` (dotted keys, units allowed as in a config file)."""
-    from .params import from_dict, to_dict
-
-    data = to_dict(nominal)
-    for dotted, value in overrides.items():
-        node = data
-        *path, last = dotted.split(".")
-        for part in path:
-            if not isinstance(node.get(part), dict):
-                raise ParameterError(f"unknown parameter {dotted!r} in the true rig")
-            node = node[part]
-        if last not in node or isinstance(node[last], dict):
-            raise ParameterError(f"unknown parameter {dotted!r} in the true rig")
-        node[last] = value
-    return from_dict(data)
+    try:
+        return nominal.replace_dotted(overrides)
+    except ParameterError as exc:
+        raise ParameterError(f"the true rig: {exc}") from None
 
 
 def preset_overrides(name: str) -> dict[str, Any]:
