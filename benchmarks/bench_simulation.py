@@ -2,7 +2,8 @@
 
 Times one run of 1 simulated second (1000 samples) of the paper's MPC on the
 default hysteretic rig (Bouc-Wen, amplifier limit, load-cell noise), for each
-hysteresis model, and the exact linear plant as the baseline in the same run;
+hysteresis model, the realistic rig (``--true-preset realistic``: delay, load-cell filter,
+ADC, creep, contact law), and the exact linear plant as the baseline in the same run;
 then a whole two-stage engagement (stroke phase, supervisor, force phase):
 
     python benchmarks/bench_simulation.py
@@ -19,13 +20,13 @@ import twostage as ts
 from twostage.sim.references import Sine
 
 
-def time_run(rig: ts.RigParams, repeat: int) -> list[float]:
+def time_run(rig: ts.RigParams, repeat: int, truth: ts.RigParams | None = None) -> list[float]:
     ref = Sine(mean=3000.0, amplitude=1000.0, freq=10.0)
     times = []
     for _ in range(repeat):
         ctl = ts.MPC.from_rig(rig)
         t0 = time.perf_counter()
-        ts.simulate(rig, ctl, ref, duration=1.0)
+        ts.simulate(rig, ctl, ref, duration=1.0, true_rig=truth)
         times.append(time.perf_counter() - t0)
     return times
 
@@ -42,11 +43,16 @@ def main() -> None:
         "hysteretic, no hysteresis": base.replace_dotted({"hysteresis.model": "none"}),
         "linear plant (baseline)": base.replace_dotted({"simulation.plant": "linear"}),
     }
+    from twostage.presets import preset_overrides, true_rig
+
+    truths = {"realistic rig (true preset)": true_rig(base, preset_overrides("realistic"))}
     time_run(base, 2)  # warm-up
     print(f"1 simulated second (1000 samples, {base.simulation.substeps} substeps), "
           f"median of {args.repeat} runs")
     medians = {name: float(np.median(time_run(rig, args.repeat)))
                for name, rig in cases.items()}
+    medians.update({name: float(np.median(time_run(base, args.repeat, truth)))
+                    for name, truth in truths.items()})
     baseline = medians["linear plant (baseline)"]
     for name, med in medians.items():
         print(f"  {name:32s} {med * 1e3:7.1f} ms per run  {1.0 / med:7.1f} sim-s per wall-s  "

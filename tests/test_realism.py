@@ -488,3 +488,15 @@ def test_a_bad_true_config_is_one_line_naming_the_key(tmp_path, capsys, text: st
     assert main(["simulate", "--true-config", str(cfg)]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_creep_on_short_paths_equals_the_step_by_step_recursion() -> None:
+    # The matrix form used per sample against the plain recursion (long paths), 1e-12.
+    rng = np.random.default_rng(5)
+    w = np.cumsum(rng.normal(0, 20, 301))
+    a = Creep(gamma=0.02, tau_min=0.001, decades=4, spacing=1e-4)
+    b = Creep(gamma=0.02, tau_min=0.001, decades=4, spacing=1e-4)
+    pieces = [a.path(w[i:i + 11]) for i in range(0, 300, 10)]
+    short = np.concatenate([pieces[0]] + [p[1:] for p in pieces[1:]])
+    long = b.path(w)
+    np.testing.assert_allclose(short, long, rtol=1e-12, atol=1e-9)

@@ -23,6 +23,9 @@ import numpy as np
 
 from ..linear import Array
 
+#: Paths up to this many steps are evaluated as matrix products (a sample's substeps).
+_SHORT = 64
+
 
 class Creep:
     """The creep operator; see the module docstring.
@@ -43,7 +46,19 @@ class Creep:
         e = np.exp(-h / self.tau)
         a = 1.0 - e
         self._e, self._a, self._c = e, a, (h - self.tau * a) / h
+        self._cache: dict[int, tuple[Array, Array]] = {}
         self.reset()
+
+    def _kernels(self, n: int) -> tuple[Array, Array]:
+        """(e^k for k = 1..n, the lower-triangular e^(k-m)) per element, cached by ``n``."""
+        if n not in self._cache:
+            k = np.arange(1, n + 1)
+            powers = self._e[:, None] ** k[None, :]
+            diff = k[:, None] - k[None, :]
+            lower = np.where(diff[None] >= 0, self._e[:, None, None] ** np.maximum(diff, 0)[None],
+                             0.0)
+            self._cache[n] = (powers, lower)
+        return self._cache[n]
 
     def reset(self) -> None:
         """No creep history: every element at 0 (and the last input 0)."""
@@ -57,6 +72,16 @@ class Creep:
         the elements move to the last point.
         """
         w = np.asarray(w, dtype=float)
+        n = len(w) - 1
+        if 0 < n <= _SHORT:  # one sample's points: the recursion unrolled as matrix products
+            powers, lower = self._kernels(n)
+            g = self._a[:, None] * w[None, :-1] + self._c[:, None] * np.diff(w)[None, :]
+            ys = powers * self.y[:, None] + np.einsum("dkm,dm->dk", lower, g)
+            out = np.empty_like(w)
+            out[0] = w[0] + self.gamma * float(self.y.sum())
+            out[1:] = w[1:] + self.gamma * ys.sum(axis=0)
+            self.y, self.w = ys[:, -1].copy(), float(w[-1])
+            return out
         out = np.empty_like(w)
         y = self.y
         out[0] = w[0] + self.gamma * float(y.sum())
