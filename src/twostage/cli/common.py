@@ -97,7 +97,7 @@ def load_rig(args: argparse.Namespace) -> RigParams:
         from ..presets import load_overrides
 
         for note in inert_notes(rig, load_overrides(path)):
-            print(f"twostage: note: {note}", file=sys.stderr)
+            print(f"twostage: warning: {note}", file=sys.stderr)
     return rig
 
 
