@@ -500,3 +500,23 @@ def test_creep_on_short_paths_equals_the_step_by_step_recursion() -> None:
     short = np.concatenate([pieces[0]] + [p[1:] for p in pieces[1:]])
     long = b.path(w)
     np.testing.assert_allclose(short, long, rtol=1e-12, atol=1e-9)
+
+
+def test_a_swept_io_delay_acts_on_both_sweep_engines() -> None:
+    # Rows of the single engine equal the batch engine's, and the delay changes them.
+    from twostage.sweep.run import run_chunk
+    from twostage.sweep.spec import parse_spec
+
+    spec = parse_spec({"sweep": {"sampling": "grid"},
+                       "parameters": {"timing.io_delay": {"values": [0.0, 0.5, 1.0]},
+                                      "sensor.bandwidth": {"values": [0.0, 300.0]}},
+                       "scenario": {"kind": "step", "duration": 0.2}})
+    from twostage.sweep.spec import scenarios
+
+    chunk = list(scenarios(spec))
+    single = run_chunk(spec, chunk, "single")
+    batch = run_chunk(spec, chunk, "batch")
+    for a, b in zip(single, batch):
+        assert a["overshoot_pct"] == pytest.approx(b["overshoot_pct"], abs=1e-9)
+    over = {(r["timing.io_delay"], r["sensor.bandwidth"]): r["overshoot_pct"] for r in single}
+    assert over[(1.0, 0.0)] > over[(0.0, 0.0)] + 1.0

@@ -21,7 +21,6 @@ Every scenario is deterministic in its seed, so all backends give identical rows
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 import os
@@ -71,7 +70,6 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     """Simulate one scenario; its row (plain Python values)."""
     from ..control import MPC
     from ..sim import simulate, simulate_engagement
-    from ..sim.loop import make_plant
 
     s = spec.scenario
     kind = s.get("kind", "step")
@@ -79,8 +77,6 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     kN = 1e3
     try:  # an invalid combination of swept values is a fault row, never a failed sweep
         nominal, true = rigs(spec, sc)
-        # The measurement: the nominal conversion from force to state, the true sensor's noise.
-        meas = dataclasses.replace(nominal, sensor=true.sensor, simulation=true.simulation)
         if kind == "engage":
             eng = simulate_engagement(nominal, s.get("target_kN", 4.0) * kN, plant_rig=true,
                                       hold_time=0.1, release=True, seed=sc.seed)
@@ -91,8 +87,10 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
             span = eng.target
         else:
             ref = _reference(spec, nominal)
-            res = simulate(meas, MPC.from_rig(nominal), ref, duration=s.get("duration", 1.0),
-                           plant=make_plant(true), seed=sc.seed)
+            # The controller and the state estimate from the nominal rig; the plant, the
+            # load-cell chain, the noise and the I/O delay of the true one.
+            res = simulate(nominal, MPC.from_rig(nominal), ref, duration=s.get("duration", 1.0),
+                           true_rig=true, seed=sc.seed)
             m = res.metrics()
             row.update({k: m[k] for k in METRIC_KEYS})
             row["fault"] = ""
