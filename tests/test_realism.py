@@ -520,3 +520,18 @@ def test_a_swept_io_delay_acts_on_both_sweep_engines() -> None:
         assert a["overshoot_pct"] == pytest.approx(b["overshoot_pct"], abs=1e-9)
     over = {(r["timing.io_delay"], r["sensor.bandwidth"]): r["overshoot_pct"] for r in single}
     assert over[(1.0, 0.0)] > over[(0.0, 0.0)] + 1.0
+
+
+def test_a_hot_winding_and_a_worn_lining_end_in_named_faults() -> None:
+    # By hand: at 120 degC, R is 1.373 R_nom, above the squeeze margin 1.05 the supervisor
+    # designed at 25 degC: the stall current R_nom * 1.05 * I_lim / R_hot < I_lim. A 1 mm
+    # wear makes the gap 3.5 mm, the supervisor's travel limit (max_travel).
+    rig = ts.RigParams()
+    hot = rig.replace_dotted({"thermal.winding_temperature": 120.0})
+    assert 1 + 0.00393 * 95 > 1 + rig.supervisor.squeeze_margin
+    m = ts.simulate_engagement(rig, 4000.0, plant_rig=hot, hold_time=0.05).metrics()
+    assert m["fault"] == "stall"
+    worn = rig.replace_dotted({"load.wear": 1e-3})
+    assert worn.load.effective_gap >= rig.supervisor.max_travel
+    m = ts.simulate_engagement(rig, 4000.0, plant_rig=worn, hold_time=0.05).metrics()
+    assert m["fault"] == "no_contact"
