@@ -309,9 +309,9 @@ def _controllers() -> list[str]:
 
 @pytest.fixture(scope="module")
 def pi_model():  # type: ignore[no-untyped-def]
-    from twostage.experiments.compare import _pi_model
+    from twostage.experiments.compare import pi_model_from_bench
 
-    return _pi_model(ts.RigParams())
+    return pi_model_from_bench(ts.RigParams())
 
 
 @pytest.mark.parametrize("name", _controllers())

@@ -364,10 +364,10 @@ def _pair(name: str) -> Any:
     """Two controllers ``name`` of the default rig (made once; reset for each case)."""
     if name not in _PAIRS:
         from twostage.control.catalog import make_controller
-        from twostage.experiments.compare import _pi_model
+        from twostage.experiments.compare import pi_model_from_bench
 
         rig = RigParams()
-        pi = _PAIRS.setdefault("_pi", _pi_model(rig))
+        pi = _PAIRS.setdefault("_pi", pi_model_from_bench(rig))
         _PAIRS[name] = tuple(make_controller(name, rig, pi_model=pi) for _ in range(2))
     return _PAIRS[name]
 

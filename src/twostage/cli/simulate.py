@@ -221,11 +221,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return cmd_engage(args, rig)
     ref, duration = _reference(args, rig)
     name = args.controller or "mpc"
-    ctl = make_controller(name, rig, lam=args.lam, horizon=args.horizon)
+    truth, overrides = load_true_rig(args, rig)
+    pi_model = None
+    if name == "mpc-inverse-pi":  # identified on the simulated rig (the bench), as compare does
+        from ..experiments.compare import pi_model_from_bench
+
+        pi_model = pi_model_from_bench(rig, truth)
+    ctl = make_controller(name, rig, lam=args.lam, horizon=args.horizon, pi_model=pi_model)
     law = getattr(ctl, "law", None)
     label = entry(name).label if law is None else \
         f"{entry(name).label} (lambda = {law.lam:g}, N = {law.horizon})"
-    truth, overrides = load_true_rig(args, rig)
     result = simulate(rig, ctl, ref, duration=duration, name=label, true_rig=truth)
     metrics = result.metrics()
     _run_files(args, result, {

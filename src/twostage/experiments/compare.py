@@ -91,7 +91,7 @@ SCENARIO_KEYS = tuple(sc.key for sc in SCENARIOS)
 NOISE = (("noise", None), ("no noise", 0.0))  #: (label, load-cell noise override [N])
 
 
-def _pi_model(rig: RigParams, bench: RigParams | None = None) -> PIModel:
+def pi_model_from_bench(rig: RigParams, bench: RigParams | None = None) -> PIModel:
     """The inverse-PI model as a user would get it: an open-loop run on the ``bench`` (the
     true rig), the preload fitted from the data with the operator, and the weights scaled by
     the nominal force per volt (the controller's own model), never the bench's."""
@@ -104,7 +104,7 @@ def controllers(rig: RigParams, names: Sequence[str] = COMPARED,
                 bench: RigParams | None = None) -> dict[str, Callable[[RigParams], Any]]:
     """Row label -> factory(nominal rig) of the compared controllers; the inverse-PI model is
     identified once, from an open-loop run on ``bench`` (the true rig, default ``rig``)."""
-    model = _pi_model(rig, bench or rig) if "mpc-inverse-pi" in names else None
+    model = pi_model_from_bench(rig, bench or rig) if "mpc-inverse-pi" in names else None
 
     def factory(name: str) -> Callable[[RigParams], Any]:
         return lambda r: make_controller(name, r, lam=PAPER_ROWS_LAM.get(name), pi_model=model)
