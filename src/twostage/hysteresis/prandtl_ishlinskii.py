@@ -9,7 +9,10 @@ Rate dependence (optional, ``rate_coefficient = c > 0``, the form of Ang, Khosla
 Riviere, IEEE/ASME Trans. Mechatronics 2007, with thresholds linear in the rate):
 the thresholds become ``r_i (1 + c |dv/dt|)``, with ``dv/dt`` the slope of the input
 between consecutive points ``spacing`` seconds apart, so loops widen with the input
-rate and the operator tends to the rate-independent one as the rate goes to 0.
+rate and the operator tends to the rate-independent one as the rate goes to 0. A point
+equal to the one before keeps the last rate, so a held input keeps its widened thresholds
+until the input moves again (then they follow the new rate and the output may relax into
+the narrower band: the model's own behaviour, not creep).
 """
 
 from __future__ import annotations
