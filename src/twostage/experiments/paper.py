@@ -375,21 +375,22 @@ class Claim:
 SLEW_SCAN = (1e4, 2e4, 4e4, 1e5, 2e5, 4e5)
 
 
-def slew_scan(rig: RigParams, rates: Sequence[float] = SLEW_SCAN) -> list[dict[str, float | bool]]:
-    """For each amplifier slew rate: Fig. 8's open-loop overshoot and Fig. 10's step overshoot
-    at lambda = 2.5e-4 and 5e-4, and whether each figure's claim holds there (Fig. 8: an
-    overshoot above 1 %; Fig. 10: above 2 % at 2.5e-4 and at most 2 % at 5e-4)."""
-    fig8 = next(r for r in paper_runs(rig) if r.key == "fig08_openloop_square")
+def slew_scan(rig: RigParams, rates: Sequence[float] = SLEW_SCAN,
+              true_rig: RigParams | None = None) -> list[dict[str, float | bool]]:
+    """For each amplifier slew rate of the simulated rig (``true_rig``, default ``rig``; the
+    controllers from the nominal ``rig``): Fig. 8's open-loop overshoot and Fig. 10's step
+    overshoot at lambda = 2.5e-4 and 5e-4, and whether each figure's claim holds there
+    (Fig. 8: an overshoot above 1 %; Fig. 10: above 2 % at 2.5e-4 and at most 2 % at 5e-4)."""
+    truth = rig if true_rig is None else true_rig
+    runs = {r.key: r for r in paper_runs(rig)}
     out: list[dict[str, float | bool]] = []
     for rate in rates:
-        r = rig.replace_dotted({"amplifier.enabled": True,
-                                "amplifier.current_limit": rate * rig.piezo.effective_capacitance})
-        f8 = response_step_metrics(run_one(r, fig8))["response_overshoot_pct"] or 0.0
-        steps = {}
-        for lam in LAMBDAS[:2]:
-            run = Run(key="step", label="", controller="mpc", lam=lam, duration=0.5,
-                      reference=Step(initial=rig.load.preload, final=3500.0, t_step=0.05))
-            steps[lam] = run_one(r, run).metrics()["overshoot_pct"] or 0.0
+        t = truth.replace_dotted({"amplifier.enabled": True, "amplifier.current_limit":
+                                  rate * truth.piezo.effective_capacitance})
+        f8 = response_step_metrics(run_one(rig, runs["fig08_openloop_square"], t))[
+            "response_overshoot_pct"] or 0.0
+        steps = {lam: run_one(rig, runs[f"step_lam{lam:g}"], t).metrics()["overshoot_pct"] or 0.0
+                 for lam in LAMBDAS[:2]}
         ok8 = f8 > FIG8_OVERSHOOT_PCT
         ok10 = steps[LAMBDAS[0]] > OVERSHOOT_PRESENT_PCT and \
             steps[LAMBDAS[1]] <= OVERSHOOT_PRESENT_PCT
@@ -474,10 +475,10 @@ def run_paper(rig: RigParams, progress: Callable[[int, int, Run], None] | None =
                             realistic_agrees=r_ok, realistic_check=r_text))
     rows: tuple[dict[str, float | bool], ...] = ()
     if scan:
-        rows = tuple(slew_scan(truth))
+        rows = tuple(slew_scan(rig, true_rig=truth))
         claim = slew_claim(list(rows))
         if realistic is not None:
-            r_claim = slew_claim(slew_scan(realistic))
+            r_claim = slew_claim(slew_scan(rig, true_rig=realistic))
             claim = Claim(figure=claim.figure, claim=claim.claim, agrees=claim.agrees,
                           check=claim.check, realistic_agrees=r_claim.agrees,
                           realistic_check=r_claim.check)
