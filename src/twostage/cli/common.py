@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError, TwostageError
-from ..params import RigParams, load_toml
+from ..params import RigParams, from_dict, inert_notes
+from ..textfiles import parse_toml, read_text
 
 #: Options that set a configuration key: destination -> dotted key.
 RIG_OPTIONS = {"lam": "controller.lam", "horizon": "controller.horizon",
@@ -82,8 +83,11 @@ def in_option_terms(exc: TwostageError, args: argparse.Namespace, argv: Sequence
 def load_rig(args: argparse.Namespace) -> RigParams:
     """The rig of ``--config`` (the defaults without one) with the options' overrides."""
     path = getattr(args, "config", None)
+    data: dict[str, Any] = {}
     try:
-        rig = load_toml(path) if path else RigParams()
+        if path:  # read and parsed once: the rig, and the keys the file sets
+            data = parse_toml(read_text(Path(path), ParameterError), str(path), ParameterError)
+        rig = from_dict(data)
     except TwostageError as exc:
         exc.parameter = None  # an error in the file: about the file, never an option
         raise
@@ -92,11 +96,10 @@ def load_rig(args: argparse.Namespace) -> RigParams:
     if getattr(args, "no_amplifier_limit", False):
         overrides["amplifier.enabled"] = False
     rig = rig.replace_dotted(overrides) if overrides else rig
-    if path:
-        from ..params import inert_notes
-        from ..presets import load_overrides
+    if data:
+        from ..presets import flatten
 
-        for note in inert_notes(rig, load_overrides(path)):
+        for note in inert_notes(rig, flatten(data)):
             print(f"twostage: warning: {note}", file=sys.stderr)
     return rig
 
