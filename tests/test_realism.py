@@ -491,15 +491,27 @@ def test_a_bad_true_config_is_one_line_naming_the_key(tmp_path, capsys, text: st
 
 
 def test_creep_on_short_paths_equals_the_step_by_step_recursion() -> None:
-    # The matrix form used per sample against the plain recursion (long paths), 1e-12.
+    # The operator (matrix products per piece, called per sample and on one long path)
+    # against the first-order-hold recursion written out here, 1e-12.
     rng = np.random.default_rng(5)
     w = np.cumsum(rng.normal(0, 20, 301))
-    a = Creep(gamma=0.02, tau_min=0.001, decades=4, spacing=1e-4)
-    b = Creep(gamma=0.02, tau_min=0.001, decades=4, spacing=1e-4)
-    pieces = [a.path(w[i:i + 11]) for i in range(0, 300, 10)]
+    gamma, h = 0.02, 1e-4
+    tau = 0.001 * 10.0 ** np.arange(4)
+    e = np.exp(-h / tau)
+    a = 1 - e
+    c = (h - tau * a) / h
+    y = np.zeros(4)
+    want = [w[0]]
+    for k in range(1, len(w)):
+        y = e * y + a * w[k - 1] + c * (w[k] - w[k - 1])
+        want.append(w[k] + gamma * y.sum())
+    a_op = Creep(gamma=gamma, tau_min=0.001, decades=4, spacing=h)
+    b_op = Creep(gamma=gamma, tau_min=0.001, decades=4, spacing=h)
+    pieces = [a_op.path(w[i:i + 11]) for i in range(0, 300, 10)]
     short = np.concatenate([pieces[0]] + [p[1:] for p in pieces[1:]])
-    long = b.path(w)
-    np.testing.assert_allclose(short, long, rtol=1e-12, atol=1e-9)
+    long = b_op.path(w)
+    np.testing.assert_allclose(short, want, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(long, want, rtol=1e-12, atol=1e-9)
 
 
 def test_a_swept_io_delay_acts_on_both_sweep_engines() -> None:

@@ -23,8 +23,8 @@ import numpy as np
 
 from ..linear import Array
 
-#: Paths up to this many steps are evaluated as matrix products (a sample's substeps).
-_SHORT = 64
+#: Steps per matrix product of :meth:`Creep.path` (a sample's substeps fit in one).
+_PIECE = 64
 
 
 class Creep:
@@ -61,34 +61,24 @@ class Creep:
         return self._cache[n]
 
     def reset(self) -> None:
-        """No creep history: every element at 0 (and the last input 0)."""
+        """No creep history: every element at 0."""
         self.y = np.zeros_like(self.tau)
-        self.w = 0.0
 
     def path(self, w: Array) -> Array:
         """Outputs at points ``spacing`` apart, ``w[0]`` at the current time [V].
 
         ``w[0]`` must equal the last point of the previous call (the input is continuous);
-        the elements move to the last point.
+        the elements move to the last point. The recursion is unrolled as matrix products
+        over pieces of at most :data:`_PIECE` steps (a sample's substeps are one piece).
         """
         w = np.asarray(w, dtype=float)
-        n = len(w) - 1
-        if 0 < n <= _SHORT:  # one sample's points: the recursion unrolled as matrix products
-            powers, lower = self._kernels(n)
-            g = self._a[:, None] * w[None, :-1] + self._c[:, None] * np.diff(w)[None, :]
-            ys = powers * self.y[:, None] + np.einsum("dkm,dm->dk", lower, g)
-            out = np.empty_like(w)
-            out[0] = w[0] + self.gamma * float(self.y.sum())
-            out[1:] = w[1:] + self.gamma * ys.sum(axis=0)
-            self.y, self.w = ys[:, -1].copy(), float(w[-1])
-            return out
         out = np.empty_like(w)
-        y = self.y
-        out[0] = w[0] + self.gamma * float(y.sum())
-        e, a, c = self._e, self._a, self._c
-        for k in range(1, len(w)):
-            w0, w1 = w[k - 1], w[k]
-            y = e * y + a * w0 + c * (w1 - w0)
-            out[k] = w1 + self.gamma * float(y.sum())
-        self.y, self.w = y, float(w[-1])
+        out[0] = w[0] + self.gamma * float(self.y.sum())
+        for start in range(0, len(w) - 1, _PIECE):
+            piece = w[start:start + _PIECE + 1]
+            powers, lower = self._kernels(len(piece) - 1)
+            g = self._a[:, None] * piece[None, :-1] + self._c[:, None] * np.diff(piece)[None, :]
+            ys = powers * self.y[:, None] + np.einsum("dkm,dm->dk", lower, g)
+            out[start + 1:start + len(piece)] = piece[1:] + self.gamma * ys.sum(axis=0)
+            self.y = ys[:, -1].copy()
         return out
