@@ -520,6 +520,12 @@ class RigParams:
 
     # --- derived quantities -------------------------------------------------
     @property
+    def free_extension_per_state(self) -> float:
+        """Stack free extension per unit of the state x of eq. (8) [m/m]: u_max gives the
+        free stroke (at the stack's temperature)."""
+        return self.piezo.effective_free_stroke / (self.static_gain * self.piezo.u_max)
+
+    @property
     def static_gain(self) -> float:
         """Static displacement per volt of eq. (8), beta / wn^2 [m/V]."""
         return self.piezo.beta / self.piezo.wn**2

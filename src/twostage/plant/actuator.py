@@ -61,7 +61,7 @@ class TwoStagePlant:
         self.current_limit = rig.motor.driver_current_limit
         self._build_motor(rig.thermal.winding_temperature)
         # x of eq. (8) -> stack free extension: u_max gives the free stroke.
-        self._x_to_free = rig.piezo.effective_free_stroke / (rig.static_gain * rig.piezo.u_max)
+        self._x_to_free = rig.free_extension_per_state
         self.reset()
 
     def _build_motor(self, temperature: float) -> None:

@@ -88,7 +88,7 @@ class HystereticPlant:
         if rig.load.force_law == "contact":
             self._contact = ContactLoad.from_rig(rig)
             self._e0 = self._contact.approach_for_force(self._preload)
-            self._x_to_free = rig.piezo.effective_free_stroke / (rig.static_gain * p.u_max)
+            self._x_to_free = rig.free_extension_per_state
         self._split: dict[int, tuple[Array, Array]] = {}
         self.reset()
 

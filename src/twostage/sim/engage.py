@@ -30,7 +30,7 @@ from ..linear import Array
 from ..params import RigParams
 from ..plant.actuator import TwoStagePlant
 from ..plant.sensor import LoadCell
-from .timing import IODelay
+from .timing import IODelay, check_sample_time
 
 #: Metric keys of an engagement, in the order the JSON and the report list them.
 ENGAGE_METRICS = ("contact_time_s", "detection_delay_s", "preload_kN", "engagement_time_s",
@@ -260,14 +260,11 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     check_range("target_force", target_force, Range(0.0, None, lo_open=True, unit="N"),
                 ScenarioError)
     truth = plant_rig or rig
-    if truth.controller.dt != dt:
-        raise ScenarioError(f"the true rig's controller.dt = {truth.controller.dt:g} s differs "
-                            f"from the nominal {dt:g} s: the sample time is the controller's")
+    check_sample_time(rig, truth)
     plant = TwoStagePlant(truth)
     cell = LoadCell.from_rig(truth)
-    delay = IODelay(truth.timing.io_delay)
+    delay = IODelay(truth.timing.io_delay, rig.supervisor.piezo_rest_voltage)
     motor_delay = IODelay(truth.timing.io_delay)
-    delay.reset(rig.supervisor.piezo_rest_voltage)
     full_state = rig.sensor.state_estimate == "full"
     sup = Supervisor(rig)
     n_max = int(round(max_duration / dt))

@@ -15,7 +15,7 @@ from ..params import RigParams
 from ..plant import HystereticPlant, LinearPlant, LoadCell, StateSensor
 from .references import Reference
 from .result import SimResult
-from .timing import IODelay
+from .timing import IODelay, check_sample_time
 
 
 class Controller(Protocol):
@@ -113,9 +113,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     if seed is not None:
         check_range("seed", seed, Range(0, 2**63 - 1, integer=True), ScenarioError)
     truth = rig if true_rig is None else true_rig
-    if truth.controller.dt != dt:
-        raise ScenarioError(f"the true rig's controller.dt = {truth.controller.dt:g} s differs "
-                            f"from the nominal {dt:g} s: the sample time is the controller's")
+    check_sample_time(rig, truth)
     horizon = controller.horizon
     r_grid = reference(np.arange(n + horizon) * dt)
     check_reference(reference, duration, dt, values=r_grid)

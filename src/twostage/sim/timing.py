@@ -11,11 +11,23 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import TYPE_CHECKING
 
 from ..errors import Range, ScenarioError, check_range
 
+if TYPE_CHECKING:
+    from ..params import RigParams
+
 #: The accepted delay [samples].
 IO_DELAY_RANGE = Range(0.0, 2.0, unit="samples")
+
+
+def check_sample_time(nominal: RigParams, truth: RigParams) -> None:
+    """Refuse a true rig sampled at another rate: the sample time is the controller's."""
+    dt = nominal.controller.dt
+    if truth.controller.dt != dt:
+        raise ScenarioError(f"the true rig's controller.dt = {truth.controller.dt:g} s differs "
+                            f"from the nominal {dt:g} s: the sample time is the controller's")
 
 
 class IODelay:
@@ -35,10 +47,8 @@ class IODelay:
         self.rest = float(rest)
         self.reset()
 
-    def reset(self, rest: float | None = None) -> None:
+    def reset(self) -> None:
         """Forget every command; the plant holds ``rest`` until the first one arrives."""
-        if rest is not None:
-            self.rest = float(rest)
         self._queue: deque[float] = deque([self.rest] * (self.whole + 1),
                                           maxlen=self.whole + 2)
 
