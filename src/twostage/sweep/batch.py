@@ -40,6 +40,15 @@ class BatchResult:
     voltage: Array
 
 
+def _slew(v: Array, target: Array, reach: Array) -> Array:
+    """The amplifier's paths (rows: scenarios) from ``v`` towards ``target``, moving at most
+    ``reach`` at each point (:meth:`twostage.plant.Amplifier.path`, vectorised)."""
+    delta = target - v
+    moved: Array = np.where((delta >= 0)[:, None], v[:, None] + np.minimum(reach, delta[:, None]),
+                            v[:, None] - np.minimum(reach, -delta[:, None]))
+    return moved
+
+
 def _bouc_wen_up(z0: Array, w: Array, alpha: Array, b: Array, g: Array) -> Array:
     """Vectorised :func:`twostage.hysteresis.bouc_wen.branch_up`: rows are scenarios."""
     def relax(z: Array, ww: Array, c: Array) -> Array:
@@ -271,20 +280,10 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
         target = np.minimum(np.maximum(after, rails[:, 0]), rails[:, 1])   # amplifier
         if split:
             first = np.minimum(np.maximum(before, rails[:, 0]), rails[:, 1])
-            delta = first - v
-            path_a = np.where((delta >= 0)[:, None],
-                              v[:, None] + np.minimum(reach, delta[:, None]),
-                              v[:, None] - np.minimum(reach, -delta[:, None]))
-            v_sw = path_a[rows, switch]
-            delta = target - v_sw
-            path_b = np.where((delta >= 0)[:, None],
-                              v_sw[:, None] + np.minimum(reach_late, delta[:, None]),
-                              v_sw[:, None] - np.minimum(reach_late, -delta[:, None]))
-            path = np.where(late, path_b, path_a)
+            path_a = _slew(v, first, reach)
+            path = np.where(late, _slew(path_a[rows, switch], target, reach_late), path_a)
         else:
-            delta = target - v
-            path = np.where((delta >= 0)[:, None], v[:, None] + np.minimum(reach, delta[:, None]),
-                            v[:, None] - np.minimum(reach, -delta[:, None]))
+            path = _slew(v, target, reach)
         v = path[:, -1].copy()
         u_eff = path.copy()                                    # hysteresis (none: identity)
         if is_bw.any() and split:  # two monotone pieces: exact substep by substep
