@@ -82,6 +82,7 @@ def inputs_csv(folder: Path, controller: object, runs: list[tuple[object, float]
 
     class Record:
         horizon, disturbance = rig.controller.horizon, None
+        measurement = "state"  # the built-in interface: X_k in
 
         def reset(self) -> None:
             controller.reset()  # type: ignore[attr-defined]

@@ -66,6 +66,8 @@ def _python(constrained: bool, horizon: int = 10):  # type: ignore[no-untyped-de
 class _Lockstep:
     """The Python controller drives the loop; the C one gets the same inputs each step."""
 
+    measurement = "state"  # the built-in interface: X_k in
+
     def __init__(self, py, c) -> None:  # type: ignore[no-untyped-def]
         self.py, self.c, self.horizon = py, c, py.horizon
         self.worst, self.steps = 0.0, 0
@@ -94,6 +96,7 @@ def _record(py, ref: Reference, duration: float, horizon: int  # type: ignore[no
 
     class Record:
         disturbance = None
+        measurement = "state"  # the built-in interface: X_k in
 
         def __init__(self) -> None:
             self.horizon = horizon

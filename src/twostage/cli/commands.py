@@ -62,8 +62,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     applied = None
     if not args.no_application:
         from ..experiments.application import APPLIED, run_applications
+        from ..robust.study import NO_HANDOVER
 
-        chosen = [n for n in (args.controller or APPLIED) if n in APPLIED]
+        # every chosen controller that can take over from the stroke phase (yours too)
+        chosen = [n for n in (args.controller or APPLIED) if n not in NO_HANDOVER]
         applied = run_applications(say_to_stderr("[application] "), names=chosen) \
             if chosen else None
     write_files(args.out, render_comparison(runs, applied), last="compare.html",
@@ -197,7 +199,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``twostage sweep``: run (or resume) a sweep into --out, then summarise it."""
-    from ..sweep.spec import load_spec
+    from ..sweep.spec import load_spec, with_controller
 
     try:
         import pyarrow.parquet as pq
@@ -208,6 +210,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise OptionError(f"twostage sweep needs pyarrow ({exc.name} is missing): "
                                   "pip install 'twostage[sweep]'") from None
     spec = load_spec(args.spec)
+    if args.controller:
+        spec = with_controller(spec, args.controller)
     backend = "dask" if args.scheduler or args.dask else "local"
     final = run_sweep(spec, args.out, backend=backend, workers=args.workers,
                       scheduler=args.scheduler)

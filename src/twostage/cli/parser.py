@@ -59,6 +59,25 @@ def _controller_help(names: Sequence[str]) -> str:
     return "; ".join(f"{n}: {CATALOG[n].summary}" for n in names)
 
 
+#: How --controller names a controller of the user's.
+YOURS = ("; or module:ClassOrFactory (a twostage.Controller of yours, e.g. "
+         "examples.my_controller:MyController, imported from the current directory) or an "
+         "installed plug-in's name (entry points 'twostage.controllers')")
+
+
+def controller_name(name: str) -> str:
+    """An argparse type: a built-in controller's name, ``module:ClassOrFactory`` or an
+    installed plug-in's name, loaded now so that a bad one fails before any work."""
+    from ..control.catalog import entry
+    from ..errors import ParameterError
+
+    try:
+        entry(name)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return name
+
+
 class Parser(argparse.ArgumentParser):
     """argparse, with its errors on one line (``twostage simulate: error: ...``), exit 2."""
 
@@ -80,8 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one closed-loop (or open-loop) run")
     _config_option(p)
     p.add_argument("--scenario", choices=SCENARIOS, default="step")
-    p.add_argument("--controller", choices=NAMES, metavar="NAME",
-                   help="the controller (default mpc): " + _controller_help(NAMES))
+    p.add_argument("--controller", type=controller_name, metavar="NAME",
+                   help="the controller (default mpc): " + _controller_help(NAMES) + YOURS)
     p.add_argument("--lam", type=float, help="lambda of eq. (19) [kN^2/V^2] (default: "
                                              "config's controller.lam for mpc, the tuned value "
                                              "for the others)")
@@ -137,8 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="the controllers on the same scenarios: table, plots")
     _config_option(p)
     _out_option(p, "twostage-compare", "compare.html, compare.csv, compare.json, figures")
-    p.add_argument("--controller", nargs="+", choices=NAMES, metavar="NAME",
-                   help="the controllers to compare (default: all of " + ", ".join(NAMES) + ")")
+    p.add_argument("--controller", nargs="+", type=controller_name, metavar="NAME",
+                   help="the controllers to compare (default: all of " + ", ".join(NAMES)
+                        + ")" + YOURS)
     from ..experiments.compare import SCENARIO_KEYS
 
     p.add_argument("--scenario", nargs="+", choices=SCENARIO_KEYS, metavar="KEY",
@@ -172,6 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local processes, or Dask workers (default: the CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
     p.add_argument("--dask", action="store_true", help="a Dask local cluster of --workers")
+    p.add_argument("--controller", type=controller_name, metavar="NAME",
+                   help="the controller every scenario runs (default: the spec's [scenario] "
+                        "controller, else mpc): " + ", ".join(NAMES) + YOURS)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("robustness", help="every controller over an uncertainty set: "
@@ -179,9 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", metavar="SET.toml",
                    help="the uncertainty set (default: the shipped one, --print-set)")
     _out_option(p, "twostage-robustness", "robustness.parquet, summary.json, report.html")
-    p.add_argument("--controller", nargs="+", choices=NAMES, metavar="NAME",
+    p.add_argument("--controller", nargs="+", type=controller_name, metavar="NAME",
                    help="controllers to score (default: the set's): "
-                        + ", ".join(NAMES))
+                        + ", ".join(NAMES) + YOURS)
     p.add_argument("--samples", type=int, metavar="K", help="rigs drawn (default: the set's)")
     p.add_argument("--seed", type=int, metavar="S", help="the draw's and the noise's seed "
                                                         "(default: the set's)")

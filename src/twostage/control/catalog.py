@@ -18,9 +18,10 @@ name                            controller                                     l
 ``open-loop``                   the static inverse of the nominal gain         (none)
 ==============================  =============================================  ===============
 
-``docs/controllers.md`` describes each and how its defaults were tuned. Every
-controller is built from the rig it is given -- the nominal one -- and never sees
-the simulated truth.
+A controller of yours joins them as ``module:ClassOrFactory`` or as an installed
+plug-in (:mod:`twostage.control.plugin`). ``docs/controllers.md`` describes each and how
+its defaults were tuned. Every controller is built from the rig it is given -- the
+nominal one -- and never sees the simulated truth.
 """
 
 from __future__ import annotations
@@ -155,11 +156,18 @@ NAMES = tuple(CATALOG)
 
 
 def entry(name: str) -> Entry:
-    """The catalog's entry ``name``; a clear error naming the accepted names otherwise."""
-    try:
+    """The catalog's entry ``name`` -- a built-in name, ``module:ClassOrFactory`` or an
+    installed plug-in's name (:mod:`twostage.control.plugin`); a clear error naming the
+    accepted names otherwise."""
+    if name in CATALOG:
         return CATALOG[name]
-    except KeyError:
-        raise ParameterError(f"controller = {name!r}: accepted " + ", ".join(NAMES)) from None
+    from .plugin import installed, plugin_entry
+
+    if isinstance(name, str) and (":" in name or name in installed()):
+        return plugin_entry(name)  # type: ignore[no-any-return]
+    raise ParameterError(f"controller = {name!r}: accepted " + ", ".join(NAMES)
+                         + ", module:ClassOrFactory (your own, see twostage.Controller) or "
+                         "an installed plug-in's name")
 
 
 def make_controller(name: str, rig: RigParams, *, lam: float | None = None,

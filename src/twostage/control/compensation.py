@@ -144,6 +144,8 @@ class Compensated:
     u_min, u_max : rails of the stack voltage [V]
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     def __init__(self, inner: Any, inverse: InversePI, *, u_min: float, u_max: float) -> None:
         self.inner, self.inverse = inner, inverse
         self.horizon = inner.horizon

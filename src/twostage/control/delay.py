@@ -35,6 +35,8 @@ class DelayCompensated:
     delay : whole samples to predict over (0: ``inner`` itself)
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     def __init__(self, inner: Any, model: ForceModel, delay: int) -> None:
         self.inner = inner
         self.A, self.B = model.A, model.B

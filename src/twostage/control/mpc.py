@@ -46,9 +46,8 @@ def _step_source(law: ControlLaw) -> str:
     preview = " + ".join(f"{g[i]!r} * r{i}" for i in range(N))
     size = " + ".join(["abs(x0)", "abs(x1)"] + [f"abs(r{i})" for i in range(N)])
     return f"""
-def make(u, p0, p1, first):
-    pp0 = pp1 = 0.0  # X_(k-1) and U_(k-1) of the last step, kept to form d on request
-    up = None
+def make(u, p0, p1, first, pp0=0.0, pp1=0.0, up=None):
+    # pp0, pp1, up: X_(k-1) and U_(k-1) of the last step, kept to form d on request
 
     def step(x_meas, r_preview):
         nonlocal u, p0, p1, first, pp0, pp1, up
@@ -86,10 +85,18 @@ def make(u, p0, p1, first):
         return v
 
     def memory():
-        return u, p0, p1, pp0, pp1, up
+        return u, p0, p1, pp0, pp1, up, first
 
     return step, memory
 """
+
+
+def _compiled(source: str) -> Any:
+    """The ``make`` function of a step's source (:func:`_step_source`)."""
+    namespace: dict[str, Any] = {"ParameterError": ParameterError,
+                                 "NonFiniteInput": NonFiniteInput, "shown": shown}
+    exec(compile(source, "<twostage.MPC.step>", "exec"), namespace)
+    return namespace["make"]
 
 
 class MPC:
@@ -106,19 +113,33 @@ class MPC:
     u_initial : U_{-1}, the voltage the stack holds when control starts [V]
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     def __init__(self, law: ControlLaw, u_initial: float = 0.0) -> None:
         self.law = law
         self.horizon = law.horizon
         self.dt = law.model.dt
         self.u_initial = float(u_initial)
         self.source = _step_source(law)
-        namespace: dict[str, Any] = {"ParameterError": ParameterError,
-                                     "NonFiniteInput": NonFiniteInput, "shown": shown}
-        exec(compile(self.source, "<twostage.MPC.step>", "exec"), namespace)
-        self._make = namespace["make"]
+        self._make = _compiled(self.source)
         A, B = law.model.A, law.model.B
         self._ab = tuple(float(v) for v in (*A.ravel(), *B))  # for `disturbance`
         self.reset()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What pickles: everything but the compiled step, which is rebuilt from
+        ``source`` with the controller's memory (so a copy continues where it stood)."""
+        state = {k: v for k, v in self.__dict__.items() if k not in ("step", "_make",
+                                                                      "_memory")}
+        state["_memory_values"] = self._memory()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        u, p0, p1, pp0, pp1, up, first = state.pop("_memory_values")
+        self.__dict__.update(state)
+        self._make = _compiled(self.source)
+        self.step, self._memory = self._make(  # type: ignore[method-assign]
+            u, p0, p1, first, pp0, pp1, up)
 
     @classmethod
     def from_rig(cls, rig: RigParams, *, horizon: int | None = None, lam: float | None = None,
@@ -171,7 +192,7 @@ class MPC:
 
         Zero before the first step and when the last step had no X_{k-1}.
         """
-        _, x0, x1, p0, p1, u = self._memory()
+        _, x0, x1, p0, p1, u, _ = self._memory()
         if u is None:
             return (0.0, 0.0)
         a00, a01, a10, a11, b0, b1 = self._ab

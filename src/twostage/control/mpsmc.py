@@ -48,6 +48,8 @@ class MPSMC:
         amplifier cannot make; None: no limit
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     def __init__(self, model: ForceModel, *, settling_time: float, lam: float, horizon: int,
                  u_min: float, u_max: float, force_per_displacement: float,
                  slew_rate: float | None = None) -> None:

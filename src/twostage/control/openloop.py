@@ -22,6 +22,8 @@ class OpenLoop:
     u_min, u_max : saturation limits [V]
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     horizon = 1
 
     def __init__(self, *, force_per_volt: float, preload: float, u_min: float,

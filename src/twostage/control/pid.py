@@ -43,6 +43,8 @@ class PID:
     anti_windup : back-calculation (off only to show what it prevents)
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     horizon = 1
 
     def __init__(self, *, kp: float, ti: float, td: float, tf: float, dt: float,

@@ -64,6 +64,8 @@ class PredictiveMPC:
     u_initial : U_{-1} [V]
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     def __init__(self, law: ControlLaw, *, slew_rate: float | None = None,
                  constrained: bool = True, estimator: str = "delayed",
                  kalman: dict[str, Any] | None = None, d_order: int = 0,
@@ -103,17 +105,30 @@ class PredictiveMPC:
         MUs = MU / half
         MUs[:, -1] -= mid / half
         self._M = np.vstack([M * self._du_scale, MUs])  # (2N, N + 8)
-        self._qp = None
-        if constrained:
-            import daqp
-
-            self._qp = daqp.Model()
-            # Simple bounds on dU (slew) first, then T dU (voltage, shifted by U_{k-1}).
-            self._bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, law.u_max)])
-            self._bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, law.u_min)])
-            self._qp.setup(law.hessian, np.zeros(N), T, self._bu.copy(), self._bl.copy())
+        # Simple bounds on dU (slew) first, then T dU (voltage, shifted by U_{k-1}).
+        self._bu = np.concatenate([np.full(N, min(step, 1e30)), np.full(N, law.u_max)])
+        self._bl = np.concatenate([np.full(N, max(-step, -1e30)), np.full(N, law.u_min)])
+        self._qp = self._new_qp() if constrained else None
         self.u_initial = float(u_initial)
         self.reset()
+
+    def _new_qp(self) -> Any:
+        """A DAQP model of this controller's QP (bounds filled in at each solve)."""
+        import daqp
+
+        qp = daqp.Model()
+        qp.setup(self.law.hessian, np.zeros(self.horizon), self.law.cumulative,
+                 self._bu.copy(), self._bl.copy())
+        return qp
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What pickles: everything but the DAQP model (a C object), which a copy rebuilds
+        from the law (the same QP; only its warm start is lost)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_qp"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._qp = self._new_qp() if self.constrained else None
 
     @classmethod
     def from_rig(cls, rig: RigParams, *, lam: float | None = None, horizon: int | None = None,

@@ -62,6 +62,7 @@ from .monitors import (
     force_out_of_range,
 )
 from .mpc import MPC
+from .plugin import adapt, check_command
 
 #: The phase names, in order (``Phase`` members are these strings).
 PHASES = tuple(p.value for p in Phase)
@@ -88,6 +89,9 @@ class Fault:
     name: str
     time: float
     message: str
+
+
+_INF = math.inf
 
 
 class ForceController(Protocol):
@@ -478,7 +482,9 @@ class Supervisor:
             return
         # The measured preload is the new operating point of the force-phase model.
         rig = self.rig.replace_dotted({"load.preload": preload})
-        self.controller = self.controller_factory(rig)
+        made = self.controller_factory(rig)
+        # a controller of yours (twostage.Controller) gets the force, a built-in one X_k
+        self.controller = adapt(made, rig, type(made).__name__)
         self._sensor = StateSensor(mode=rig.sensor.state_estimate,
                                    force_per_displacement=rig.force_per_displacement,
                                    preload=preload, dt=self.dt)
@@ -497,7 +503,12 @@ class Supervisor:
         rate = self.sp.force_rate * self.dt
         preview = [r0 + max(-rate * j, min(rate * j, target - r0))
                    for j in range(1, self.controller.horizon + 1)]
-        self._u_piezo = self.controller.step(x, preview)
+        u = self.controller.step(x, preview)
+        if type(u) is not float or not -_INF < u < _INF:  # a NaN, or not a plain float
+            u = check_command(u, getattr(self.controller, "name",
+                                         type(self.controller).__name__),
+                              round(self._t / self.dt), self._t)
+        self._u_piezo = u
         self._reference = preview[0]
 
     def _new_target(self, pending: str | None) -> bool:

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.catalog import entry, make_controller
+from ..control.catalog import CATALOG, entry, make_controller
 from ..control.compensation import PIModel, identification_run, identify_pi
 from ..errors import ParameterError
 from ..params import RigParams
@@ -345,7 +345,9 @@ def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None =
         if progress is not None:
             progress("training set (what the tuned defaults were chosen on)")
         trained = training_vs_held_out(rig, names, rows, true_rig, makers)
-    shown = tuple(entry(n).label for n in SHOWN if n in names)
+    # the report's figure draws SHOWN and every controller of the user's
+    shown = tuple(entry(n).label for n in (*SHOWN, *(n for n in names if n not in CATALOG))
+                  if n in names)
     return ComparisonRuns(rig=rig, true_rig=rig if true_rig is None else true_rig, rows=rows,
                           kept=kept, labels=labels, shown=shown,
                           scenarios=tuple(sc for sc in scenarios_for(rig)

@@ -58,6 +58,8 @@ class CController:
     horizon : N of the export
     """
 
+    measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
+
     def __init__(self, library: Path, horizon: int) -> None:
         self.lib = ctypes.CDLL(str(library))
         self.lib.tsmpc_init.argtypes = [ctypes.c_void_p, ctypes.c_double]

@@ -8,18 +8,24 @@ from typing import Protocol
 
 import numpy as np
 
+from ..control.plugin import adapt, check_command
 from ..errors import Range, ScenarioError, check_range
 from ..limits import MAX_FORCE, check_duration
 from ..linear import Array
 from ..params import RigParams
 from ..plant import HystereticPlant, LinearPlant, LoadCell, StateSensor
-from .references import Reference
+from .references import Reference, as_reference
 from .result import SimResult
 from .timing import IODelay, check_sample_time
 
+_INF = float("inf")
+
 
 class Controller(Protocol):
-    """What :func:`simulate` needs of a controller."""
+    """What :func:`simulate` needs of a controller: the built-in controllers' interface,
+    the state estimate X_k in; a controller of yours implements the public
+    :class:`twostage.Controller` (the force in) and is adapted to this one
+    (:class:`~twostage.control.plugin.ForceMeasured`)."""
 
     horizon: int
 
@@ -97,8 +103,11 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     rig : the nominal rig: what the controller and the state estimate believe (the
         measurement's force-to-state conversion), and the simulated truth unless
         ``true_rig`` is given
-    controller : an object with ``reset()``, ``step(x_meas, r_preview)`` and ``horizon``
-    reference : the reference force [N]
+    controller : a :class:`twostage.Controller` (``horizon``, ``reset()``, ``step(force,
+        preview)``: the measured force [N] in), or a built-in controller
+        (``measurement = "state"``: ``step(x_meas, r_preview)``, the state estimate in)
+    reference : the reference force [N]: one of :mod:`twostage.references`, or a function
+        of time [s] (:class:`~twostage.sim.references.Function`)
     duration : simulated time [s]
     plant : a plant to use instead of the true rig's ``simulation.plant``. The
         ``linear`` plant has no noise and hands the controller its exact state.
@@ -114,7 +123,10 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
         check_range("seed", seed, Range(0, 2**63 - 1, integer=True), ScenarioError)
     truth = rig if true_rig is None else true_rig
     check_sample_time(rig, truth)
+    label = name or type(controller).__name__
+    controller = adapt(controller, rig, label)  # a controller of yours gets the force
     horizon = controller.horizon
+    reference = as_reference(reference, np.arange(n) * dt)  # a plain function too
     r_grid = reference(np.arange(n + horizon) * dt)
     check_reference(reference, duration, dt, values=r_grid)
     if plant is None:
@@ -147,6 +159,8 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
             step_times.append(perf_counter() - t0)
         else:
             u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
+        if type(u) is not float or not -_INF < u < _INF:  # a NaN, or not a plain float
+            u = check_command(u, label, k, k * dt)
         log_force.append(force)                               # log
         log_x.append(plant.state[0])
         log_meas.append(measured)
@@ -162,7 +176,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
                      force=np.array(log_force), force_measured=np.array(log_meas),
                      voltage=np.array(log_u), voltage_applied=np.array(log_v),
                      disturbance=np.array(log_d).reshape(n, 2), ref=reference,
-                     controller=name or type(controller).__name__,
+                     controller=label,
                      displacement=np.array(log_x),
                      info={"plant": "linear" if exact else "hysteretic", "duration_s": duration,
                            "io_delay": delay.delay,

@@ -7,7 +7,9 @@ the facts the metrics need: ``amplitude`` (the size metrics are relative to),
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -182,4 +184,52 @@ class Tabulated(_Aperiodic):
         return float(self.times[0])
 
 
-Reference = Step | Sine | Square | Ramp | Tabulated
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Function(_Aperiodic):
+    """A plain function of time as a reference: ``func(t)`` [N] for an array of times [s]
+    (a function of one scalar time is called sample by sample). ``amplitude`` is the half
+    range over the run, which :func:`as_reference` measures; the metrics start at 0."""
+
+    func: Callable[[Any], Any]
+    amplitude: float = 0.0
+    name: str = "<function>"
+    kind: str = "function"
+
+    def __call__(self, t: Array) -> Array:
+        times = np.asarray(t, dtype=float)
+        try:
+            out = np.asarray(self.func(times), dtype=float)
+        except (TypeError, ValueError):
+            out = np.empty(0)
+        if out.shape != times.shape:  # a scalar function, or one that ignores its input
+            try:
+                out = np.array([float(self.func(float(v))) for v in times.ravel()]
+                               ).reshape(times.shape)
+            except (TypeError, ValueError) as exc:
+                raise ScenarioError(f"reference {self.name}: expected a force [N] for each "
+                                    f"time [s] ({exc})") from None
+        if not np.all(np.isfinite(out)):
+            k = int(np.argmax(~np.isfinite(out.ravel())))
+            raise ScenarioError(f"reference {self.name} is {out.ravel()[k]!r} at t = "
+                                f"{times.ravel()[k]:g} s: expected finite forces [N]")
+        return out
+
+    @property
+    def eval_start(self) -> float:
+        return 0.0
+
+
+Reference = Step | Sine | Square | Ramp | Tabulated | Function
+
+
+def as_reference(reference: Any, grid: Array) -> Any:
+    """``reference`` as it is if it is one of this module's, else (a plain callable) a
+    :class:`Function` whose amplitude is half its range over ``grid`` [s]."""
+    if hasattr(reference, "kind") and hasattr(reference, "amplitude"):
+        return reference
+    if not callable(reference):
+        raise ScenarioError(f"reference = {type(reference).__name__}: expected a reference of "
+                            "twostage.references or a function of time [s] -> force [N]")
+    name = getattr(reference, "__name__", type(reference).__name__)
+    probe = Function(func=reference, name=name)
+    return Function(func=reference, name=name, amplitude=float(np.ptp(probe(grid))) / 2.0)

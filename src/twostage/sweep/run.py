@@ -106,7 +106,7 @@ def rigs(spec: SweepSpec, sc: Scenario) -> tuple[RigParams, RigParams]:
 
 def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     """Simulate one scenario; its row (plain Python values)."""
-    from ..control import MPC
+    from ..control.catalog import make_controller
     from ..sim import simulate, simulate_engagement
 
     s = spec.scenario
@@ -115,13 +115,18 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
     kN = 1e3
     try:  # an invalid combination of swept values is a fault row, never a failed sweep
         nominal, true = rigs(spec, sc)
+        name = spec.controller
+
+        def factory(r: RigParams) -> Any:  # the controller from the nominal rig
+            return make_controller(name, r)
+
         if kind in APPLICATION_KINDS:
-            row.update(application_row(s, nominal, true, sc.seed))
+            row.update(application_row(s, nominal, true, sc.seed, factory))
             return _criteria(spec, row)
         if kind == "engage":
             target = s["target_kN"] * kN if "target_kN" in s else \
                 nominal.experiments.engage_target
-            eng = simulate_engagement(nominal, target, plant_rig=true,
+            eng = simulate_engagement(nominal, target, plant_rig=true, controller_factory=factory,
                                       hold_time=0.1, release=True, seed=sc.seed)
             m = eng.metrics()
             row.update({k: m[k] for k in ENGAGE_KEYS})
@@ -132,8 +137,8 @@ def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
             ref = _reference(spec, nominal)
             # The controller and the state estimate from the nominal rig; the plant, the
             # load-cell chain, the noise and the I/O delay of the true one.
-            res = simulate(nominal, MPC.from_rig(nominal), ref, duration=s.get("duration", 1.0),
-                           true_rig=true, seed=sc.seed)
+            res = simulate(nominal, factory(nominal), ref, duration=s.get("duration", 1.0),
+                           true_rig=true, seed=sc.seed, name=name)
             m = res.metrics()
             row.update({k: m[k] for k in METRIC_KEYS})
             row["fault"] = ""
@@ -157,7 +162,8 @@ def batchable(spec: SweepSpec) -> bool:
     """Whether the sweep's scenarios can run on the batch engine (force phase, hysteretic
     plant, the 'difference' state estimate, one horizon, nothing
     :func:`~twostage.sweep.batch.not_vectorised` names)."""
-    if spec.scenario.get("kind", "step") in ("engage", *APPLICATION_KINDS):
+    if spec.scenario.get("kind", "step") in ("engage", *APPLICATION_KINDS) or \
+            spec.controller != "mpc":  # the batch engine runs the paper's MPC only
         return False
     keys = {a.key for a in spec.axes}
     if keys & {"controller.horizon", "controller.dt", "simulation.substeps"}:

@@ -19,6 +19,7 @@ A specification is a TOML file::
     kind = "sine"            # "step", "sine", "square", "engage", "abs", "clutch-launch"
     freq = 10.0              # sine / square [Hz]
     duration = 1.0           # [s]
+    controller = "mpc"       # any --controller name, yours too (module:ClassOrFactory)
 
     [criteria]               # optional: what counts as meeting the specification
     rms_error_pct = 5.0      # at most
@@ -117,6 +118,11 @@ class SweepSpec:
     engine: str = "auto"  #: "batch", "single" or "auto" (batch when possible)
 
     @property
+    def controller(self) -> str:
+        """The controller every scenario runs (``[scenario] controller``, default mpc)."""
+        return str(self.scenario.get("controller", "mpc"))
+
+    @property
     def points(self) -> int:
         """Number of parameter points (scenarios without the repetitions)."""
         return math.prod(a.count for a in self.axes) if self.sampling == "grid" \
@@ -126,6 +132,26 @@ class SweepSpec:
     def size(self) -> int:
         """Number of scenarios (computed, never made: a 1e20-point grid is refused fast)."""
         return self.points * self.repetitions
+
+
+def check_controller(kind: str, name: Any) -> None:
+    """Refuse a controller that does not exist, or cannot run a scenario of ``kind``."""
+    from ..control.catalog import entry
+    from ..robust.study import NO_HANDOVER
+
+    if not isinstance(name, str):
+        raise ParameterError(f"[scenario] controller = {name!r}: expected a controller name")
+    entry(name)  # a clear error for an unknown one, or one of the user's that fails to load
+    if name in NO_HANDOVER and kind in ("engage", "abs", "clutch-launch"):
+        raise ParameterError(f"[scenario] controller = {name!r} cannot run kind = {kind!r}: "
+                             "it cannot take over from the stroke phase at the latched voltage")
+
+
+def with_controller(spec: SweepSpec, name: str) -> SweepSpec:
+    """``spec`` with every scenario run by controller ``name`` (``twostage sweep
+    --controller``); recorded in the spec, so a resumed sweep must name the same one."""
+    check_controller(spec.scenario.get("kind", "step"), name)
+    return dataclasses.replace(spec, scenario={**spec.scenario, "controller": name})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -264,7 +290,7 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
     if kind not in KINDS:
         raise ParameterError(f"[scenario] kind = {kind!r}: accepted " + ", ".join(KINDS))
     allowed = {"kind", "duration", "freq", "final_kN", "target_kN", "mean_kN", "amplitude_kN",
-               "low_kN", "high_kN", "road", "speed_kmh"}
+               "low_kN", "high_kN", "road", "speed_kmh", "controller"}
     extra = set(sc) - allowed
     if extra:
         raise ParameterError(f"[scenario]: unknown keys {sorted(extra)}; accepted "
@@ -275,8 +301,10 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
 
     if "road" in sc and sc["road"] not in ROADS:
         raise ParameterError(f"[scenario] road = {sc['road']!r}: accepted " + ", ".join(ROADS))
+    if "controller" in sc:
+        check_controller(kind, sc["controller"])
     for key, value in sc.items():
-        if key not in ("kind", "road"):
+        if key not in ("kind", "road", "controller"):
             v = _number(f"[scenario] {key}", value)
             if v <= 0 and key in ("duration", "freq", "target_kN", "speed_kmh"):
                 raise ParameterError(f"[scenario] {key} = {v!r} is out of range: accepted (0, inf)")
