@@ -201,24 +201,27 @@ def _split_header(name: str) -> tuple[str, str | None]:
     return name.lower(), None
 
 
-def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
-    """A bench log from CSV: time, voltage, force (and optional displacement, current).
+#: Log formats by file suffix (anything else is read as CSV).
+LOG_FORMATS = {".mat": "mat", ".mf4": "mdf", ".mdf": "mdf"}
 
-    Units come from the header (``t_s``, ``voltage_V``, ``force_kN``, ``displacement_um``
-    ...) or from ``units`` (``{"force": "kN"}``), which overrides the header. Returns a
-    validated :class:`twostage.ident.data.TestLog`; raises :class:`DataError` naming the
-    file, the column or row and the problem.
+
+def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
+    """A bench log: time, voltage, force (and optional displacement, current).
+
+    Formats, by suffix: CSV (any other suffix), MATLAB ``.mat`` (v4 to v7, read by scipy:
+    one numeric vector per variable, named like the CSV columns -- what ``twostage simulate
+    --mat`` writes), and MDF4 ``.mf4`` / ``.mdf`` (the ASAM measurement format of bench
+    loggers such as Vector CANape and ETAS INCA, read by ``asammdf``: ``pip install
+    'twostage[mdf]'``).
+
+    Units come from the names (``t_s``, ``voltage_V``, ``force_kN``, ``displacement_um``
+    ...), from an MDF channel's own unit, or from ``units`` (``{"force": "kN"}``), which
+    overrides both. Returns a validated :class:`twostage.ident.data.TestLog`; raises
+    :class:`DataError` naming the file, the column or row and the problem.
     """
     from .ident.data import prepare_log
 
     path = Path(path)
-    stream = csv_rows(path, DataError)
-    first = next(stream, None)
-    if first is None:
-        raise DataError(f"{str(path)!r}: empty file; expected columns like t_s, voltage_V, "
-                        "force_kN")
-    heads = first[1]
-    header = [_split_header(c) for c in heads]
     units = dict(units or {})
     for q, u in units.items():
         if q not in LOG_UNITS:
@@ -227,13 +230,24 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
         if u not in LOG_UNITS[q]:
             raise DataError(f"--units {q}={u}: unknown unit; accepted "
                             + ", ".join(LOG_UNITS[q]))
+    kind = LOG_FORMATS.get(path.suffix.lower(), "csv")
+    reader = {"csv": _csv_log, "mat": _mat_log, "mdf": _mdf_log}[kind]
+    return prepare_log(reader(path, units), source=str(path))
+
+
+def _pick(path: Path, heads: list[str], units: dict[str, str],
+          own_units: list[str | None] | None = None) -> dict[str, tuple[int, float]]:
+    """quantity -> (index into ``heads``, factor to SI) for the log's columns; a unit from
+    ``units`` (--units), else the name's suffix, else ``own_units`` (an MDF channel's)."""
+    header = [_split_header(c) for c in heads]
     picked: dict[str, tuple[int, float]] = {}
     for quantity, names in LOG_COLUMNS.items():
         for wanted in names:
             hits = [i for i, (base, _) in enumerate(header) if base == wanted]
             if hits:
                 i = hits[0]
-                unit = units.get(quantity) or header[i][1]
+                own = (own_units[i] or None) if own_units else None
+                unit = units.get(quantity) or header[i][1] or own
                 if unit is None:
                     raise DataError(
                         f"{str(path)!r}: column {heads[i].strip()!r} has no unit; name it "
@@ -249,6 +263,18 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
             raise DataError(f"{str(path)!r}: no {quantity} column among "
                             f"{[c.strip() for c in heads]}; accepted names: "
                             + ", ".join(LOG_COLUMNS[quantity]) + " (with a unit suffix)")
+    return picked
+
+
+def _csv_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
+    """The SI columns of a CSV log (read row by row)."""
+    stream = csv_rows(path, DataError)
+    first = next(stream, None)
+    if first is None:
+        raise DataError(f"{str(path)!r}: empty file; expected columns like t_s, voltage_V, "
+                        "force_kN")
+    heads = first[1]
+    picked = _pick(path, heads, units)
     columns: dict[str, array[float]] = {q: array("d") for q in picked}
     for r, row in stream:
         for q, (i, factor) in picked.items():
@@ -258,8 +284,70 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
                 cell = row[i] if i < len(row) else "<missing>"
                 raise DataError(f"{str(path)!r}, row {r}, column {heads[i].strip()!r}: not a "
                                 f"number: {cell!r}") from None
-    return prepare_log({q: np.frombuffer(v, dtype=float).copy() for q, v in columns.items()},
-                       source=str(path))
+    return {q: np.frombuffer(v, dtype=float).copy() for q, v in columns.items()}
+
+
+def _mat_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
+    """The SI columns of a MATLAB log: one numeric vector per variable."""
+    from scipy.io import loadmat
+
+    try:
+        data = loadmat(path, squeeze_me=True)
+    except FileNotFoundError:
+        raise DataError(f"{str(path)!r}: no such file") from None
+    except NotImplementedError:  # scipy reads v4 to v7; v7.3 is HDF5
+        raise DataError(f"{str(path)!r}: a MAT v7.3 (HDF5) file; save it with "
+                        "save(..., '-v7') in MATLAB, or export CSV") from None
+    except (ValueError, TypeError, OSError) as exc:
+        raise DataError(f"{str(path)!r}: not a readable MAT file ({exc})") from None
+    heads = [k for k in data if not k.startswith("__")]
+    picked = _pick(path, heads, units)
+    out = {}
+    for q, (i, factor) in picked.items():
+        value = np.asarray(data[heads[i]])
+        if value.dtype.kind not in "fiu" or value.ndim != 1:
+            raise DataError(f"{str(path)!r}: variable {heads[i]!r} is a {value.dtype} array "
+                            f"of shape {value.shape}; expected a numeric vector")
+        out[q] = value.astype(float) * factor
+    return out
+
+
+def _mdf_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
+    """The SI columns of an MDF4 log (asammdf): the channels named like the CSV columns,
+    their units from the name or the channel; time from the voltage channel's time stamps,
+    the other channels interpolated linearly onto them where their rasters differ."""
+    try:
+        from asammdf import MDF
+    except ImportError:
+        raise DataError(f"{str(path)!r}: reading MDF4 needs asammdf: "
+                        "pip install 'twostage[mdf]'") from None
+    if not path.is_file():
+        raise DataError(f"{str(path)!r}: no such file")
+    try:
+        mdf = MDF(str(path))
+    except Exception as exc:  # asammdf raises many kinds on a damaged file
+        raise DataError(f"{str(path)!r}: not a readable MDF file ({exc})") from None
+    try:
+        names = [n for n in mdf.channels_db if n not in ("t", "time")]
+        signals = [mdf.get(n) for n in names]
+    finally:
+        mdf.close()
+    heads = ["t_s", *names]  # the time stamps are the t column, in seconds
+    picked = _pick(path, heads, units,
+                   own_units=[None, *[str(sig.unit or "") or None for sig in signals]])
+    base = signals[picked["voltage"][0] - 1]
+    t = np.asarray(base.timestamps, dtype=float)
+    out = {"t": t * picked["t"][1]}
+    for q, (i, factor) in picked.items():
+        if q == "t":
+            continue
+        sig = signals[i - 1]
+        values = np.asarray(sig.samples, dtype=float)
+        stamps = np.asarray(sig.timestamps, dtype=float)
+        if not np.array_equal(stamps, t):
+            values = np.interp(t, stamps, values)
+        out[q] = values * factor
+    return out
 
 
 def read_reference_csv(path: str | Path) -> Tabulated:

@@ -15,7 +15,7 @@ from .common import (
     load_rig,
     load_true_rig,
     print_summary,
-    say_to_stderr,
+    progress,
     write_file,
     write_files,
 )
@@ -38,13 +38,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     rig = load_rig(args)
     truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
-    rep = reproduce(rig, say_to_stderr(), true_rig=truth)
-    print(f"simulated in {time.perf_counter() - start:.1f} s; writing the report",
-          file=sys.stderr, flush=True)
+    say = progress(args)
+    rep = reproduce(rig, say, true_rig=truth)
+    say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
     write_files(args.out, render_report(rep), last="report.html",
                 protect=input_paths(args))
-    print(f"report: {Path(args.out) / 'report.html'} ({time.perf_counter() - start:.1f} s)",
-          file=sys.stderr)
+    say(f"report: {Path(args.out) / 'report.html'} ({time.perf_counter() - start:.1f} s)")
     return 0
 
 
@@ -56,7 +55,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     rig = load_rig(args)
     truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
-    runs = run_comparison_runs(rig, say_to_stderr("[compare] "), names=args.controller or COMPARED,
+    runs = run_comparison_runs(rig, progress(args, "[compare] "),
+                               names=args.controller or COMPARED,
                                scenarios=args.scenario or SCENARIO_KEYS, tune=not args.no_tune,
                                true_rig=truth)
     applied = None
@@ -66,7 +66,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
         # every chosen controller that can take over from the stroke phase (yours too)
         chosen = [n for n in (args.controller or APPLIED) if n not in NO_HANDOVER]
-        applied = run_applications(say_to_stderr("[application] "), names=chosen) \
+        applied = run_applications(progress(args, "[application] "), names=chosen) \
             if chosen else None
     write_files(args.out, render_comparison(runs, applied), last="compare.html",
                 protect=input_paths(args))
@@ -78,8 +78,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if runs.tune is not None:
         line.append(f"tuner: {runs.tune.result.summary()}")
     print("; ".join(line) or f"{len(runs.rows)} runs")
-    print(f"report: {Path(args.out) / 'compare.html'} ({time.perf_counter() - start:.1f} s)",
-          file=sys.stderr)
+    progress(args)(f"report: {Path(args.out) / 'compare.html'} "
+                   f"({time.perf_counter() - start:.1f} s)")
     return 0
 
 
@@ -100,7 +100,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     result = tune_lambda(rig, settling_time=args.settling_ms * 1e-3,
                          overshoot_pct=args.overshoot_pct,
                          horizons=tuple(args.horizons) if args.horizons else (5, 10, 20),
-                         kind=kind)
+                         kind=kind, progress=progress(args, "twostage tune: "))
     print(result.summary())
     if args.json:
         check = step_response(rig, result.kind, result.lam, result.horizon)
@@ -133,13 +133,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
                                       "force=kN")
         q, u = item.split("=", 1)
         units[q.strip()] = u.strip()
+    say = progress(args, "twostage identify: ")
+    say(f"reading {args.step}" + "".join(f", {p}" for p in args.sine or []))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ResampleWarning)
         step = io.read_log(args.step, units)
         sines = [io.read_log(p, units) for p in args.sine or []]
     for w in caught:
         print(f"twostage: warning: {w.message}", file=sys.stderr)
-    idn = identify(step, sines, base=base)
+    idn = identify(step, sines, base=base, progress=say)
     for text in idn.warnings:
         print(f"twostage: warning: {text}", file=sys.stderr)
     legacy = str(args.out).endswith(".toml")  # the earlier form: --out names the config file
@@ -151,12 +153,12 @@ def cmd_identify(args: argparse.Namespace) -> int:
     if report is not None:
         from ..report import render_identification
 
+        say("writing the report")
         write_files(report, render_identification(idn, str(toml_path)), last="identify.html",
                     protect=input_paths(args))
     s = idn.summary()
     print_summary(args, {k: v for k, v in s.items() if not k.startswith("hysteresis_")})
-    print(f"wrote {toml_path}" + (f" and {report / 'identify.html'}" if report else ""),
-          file=sys.stderr)
+    say(f"wrote {toml_path}" + (f" and {report / 'identify.html'}" if report else ""))
     return 0
 
 
@@ -214,7 +216,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         spec = with_controller(spec, args.controller)
     backend = "dask" if args.scheduler or args.dask else "local"
     final = run_sweep(spec, args.out, backend=backend, workers=args.workers,
-                      scheduler=args.scheduler)
+                      scheduler=args.scheduler, progress=not args.quiet)
     table = pq.read_table(final)
     write_files(args.out, dict(summary_files(spec, table)), protect=input_paths(args))
     print_summary(args, summarise(spec, table))
@@ -269,11 +271,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     if args.replay is not None:
         return _replay(args, uset, out)
     backend = "dask" if args.scheduler or args.dask else "local"
-    say = say_to_stderr("twostage robustness: ")
+    say = progress(args, "twostage robustness: ")
     t0 = time.perf_counter()
     data = run_study(uset, out, backend=backend, workers=args.workers,
                      scheduler=args.scheduler, worst=not args.no_worst_case,
-                     popsize=args.worst_popsize, maxiter=args.worst_iterations, say=say)
+                     popsize=args.worst_popsize, maxiter=args.worst_iterations, say=say,
+                     progress=not args.quiet)
     assert data is not None
     say(f"{data['rows']} rows in {time.perf_counter() - t0:.1f} s; report: "
         f"{out / 'report.html'}")
@@ -322,7 +325,7 @@ def cmd_size(args: argparse.Namespace) -> int:
     supply = args.supply_V if args.supply_V is not None else base.motor.supply_voltage
     spec = SizingSpec(clamp=args.clamp_kN * 1e3, apply_time=args.apply_time_s, gaps=gaps,
                       supply=supply)
-    res = size(spec, base, max_verify=args.max_verify, progress=say_to_stderr())
+    res = size(spec, base, max_verify=args.max_verify, progress=progress(args))
     files = render(res)
     out = Path(args.out)
     if out.is_dir():  # a design file of an earlier run must not pass for one of this run
@@ -349,7 +352,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from ..plotting import loop_bode, loop_nyquist, to_png
 
     rig = load_rig(args)
+    say = progress(args, "twostage analyze: ")
+    say("the loop from the MPC's linear law: margins, peaks, poles")
     a = analyze(rig, lam=args.lam, horizon=args.horizon)
+    say("Bode and Nyquist plots")
     summary = {"twostage_version": __version__, **a.summary(), "rig": to_dict(rig)}
     files: dict[str, bytes | str] = {
         "analysis.csv": csv_text(a.columns()), "bode.png": to_png(loop_bode(a)),

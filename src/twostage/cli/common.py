@@ -140,7 +140,7 @@ def load_true_rig(args: argparse.Namespace, nominal: RigParams) -> tuple[RigPara
 
 #: Destinations that name files the command reads, and those it writes.
 INPUTS = ("config", "true_config", "reference", "step", "sine", "spec", "set")
-OUTPUT_FILES = ("csv", "json", "plot")
+OUTPUT_FILES = ("csv", "json", "plot", "mat")
 OUTPUT_FOLDERS = ("out", "report")
 
 
@@ -250,6 +250,19 @@ def print_summary(args: argparse.Namespace, data: dict[str, Any]) -> None:
 
     to_stdout = all(path != "-" for _, path in _paths(args, OUTPUT_FILES))
     print(json_text(data), end="", file=sys.stdout if to_stdout else sys.stderr)
+
+
+def progress(args: argparse.Namespace, prefix: str = "") -> Callable[[str], None]:
+    """The command's progress callback: each line to stderr, after ``prefix``, at once --
+    never to standard output, so piped JSON or CSV stays clean; nothing with ``--quiet``
+    (warnings and errors are not progress: they are still printed)."""
+    if getattr(args, "quiet", False):
+        return _silent
+    return say_to_stderr(prefix)
+
+
+def _silent(text: str) -> None:
+    """Progress that says nothing (``--quiet``)."""
 
 
 def say_to_stderr(prefix: str = "") -> Callable[[str], None]:

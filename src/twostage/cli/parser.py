@@ -150,6 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="OUT.csv", help="write the time series")
     p.add_argument("--json", metavar="OUT.json", help="write metrics and the model")
     p.add_argument("--plot", metavar="OUT.png", help="write a plot of the run")
+    p.add_argument("--mat", metavar="OUT.mat",
+                   help="write the time series as a MATLAB file (one variable per CSV column, "
+                        "the same names)")
     p.add_argument("--out", metavar="DIR", help="write run.csv, run.json and run.png there")
     p.set_defaults(func=cmd_simulate)
 
@@ -242,9 +245,10 @@ def build_parser() -> argparse.ArgumentParser:
     _config_option(p, "base parameters for what the logs do not determine")
     p.add_argument("--step", required=True, metavar="STEP.csv",
                    help="step or square-wave test: time, voltage on the stack, load cell "
-                        "(optional displacement)")
+                        "(optional displacement); CSV, MATLAB .mat or MDF4 .mf4 (asammdf: "
+                        "pip install 'twostage[mdf]')")
     p.add_argument("--sine", action="append", metavar="SINE.csv",
-                   help="sine test for the hysteresis fit (repeatable)")
+                   help="sine test for the hysteresis fit (repeatable; CSV, .mat or .mf4)")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="folder for rig.toml and the report (identify.html, identify.json, "
                         "figures); a path ending in .toml is the earlier form: the config "
@@ -286,4 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     _true_options(p)
     _out_option(p, "twostage-report", "the report")
     p.set_defaults(func=cmd_reproduce)
+    for command in sub.choices.values():  # one meaning in every command
+        command.add_argument("-q", "--quiet", action="store_true",
+                             help="no progress on standard error (warnings and errors are "
+                                  "still printed)")
     return parser

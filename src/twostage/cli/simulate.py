@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,6 +18,7 @@ from .common import (
     load_rig,
     load_true_rig,
     print_summary,
+    progress,
     typed,
     write_file,
     write_files,
@@ -167,7 +169,8 @@ def _model_block(rig: RigParams, ctl: Any = None) -> dict[str, Any]:
 
 
 def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -> None:
-    """Write ``--csv``, ``--json``, ``--plot`` and, with ``--out DIR``, all three there."""
+    """Write ``--csv``, ``--json``, ``--plot``, ``--mat`` and, with ``--out DIR``, the first
+    three there (and run.mat with ``--mat``)."""
     from ..io import csv_text, json_text
 
     files: dict[str, bytes | str] = {"run.csv": csv_text(result.columns()),
@@ -176,8 +179,13 @@ def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -
         from ..plotting import to_png
 
         files["run.png"] = to_png(result.plot())
+    if args.mat:
+        from ..sim.tables import mat_bytes
+
+        files["run.mat"] = mat_bytes(result.columns())
     protect = input_paths(args)
-    for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "run.png")):
+    for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "run.png"),
+                       (args.mat, "run.mat")):
         if path:
             write_file(path, files[name], protect=protect)
     if args.out:
@@ -238,6 +246,8 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
     """``--scenario abs`` and ``--scenario clutch-launch``: the actuator in its application."""
     name = args.controller or "mpc"
     truth, overrides = load_true_rig(args, rig)
+    say = progress(args, "twostage simulate: ")
+    start = time.perf_counter()
 
     def factory(r: RigParams) -> Any:
         return make_controller(name, r, lam=args.lam, horizon=args.horizon)
@@ -249,6 +259,7 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
             rig = rig.replace_dotted({"vehicle.tyre": args.tyre})
         speed = _option(args, "speed_kmh", 100.0)
         road = _option(args, "road", "dry")
+        say(f"ABS stop from {speed:g} km/h on {road}")
         result: Any = simulate_abs(rig, road=road, speed=speed / 3.6, plant_rig=truth,
                                    controller_factory=factory, max_duration=args.duration)
         scenario = {"name": "abs", "controller": name, "speed_kmh": speed, "road": road,
@@ -260,12 +271,14 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
     else:
         from ..vehicle.launch import simulate_launch
 
+        say("clutch launch (engine, clutch, driveline and the actuator)")
         result = simulate_launch(rig, plant_rig=truth, controller_factory=factory,
                                  max_duration=args.duration if args.duration is not None
                                  else 10.0)
         scenario = {"name": "clutch-launch", "controller": name}
         shown = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J", "engine_stalled",
                  "fault")
+    say(f"simulated {result.engagement.t[-1]:.2f} s in {time.perf_counter() - start:.1f} s")
     metrics = result.metrics()
     _run_files(args, result, {
         "twostage_version": __version__, "scenario": scenario, "metrics": metrics,

@@ -17,7 +17,7 @@ the held-out step (preload -> 3.5 kN, :func:`step_response`).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -106,7 +106,8 @@ def training_response(rig: RigParams, kind: str, lam: float, horizon: int
 
 def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
                 horizons: Sequence[int] = (5, 10, 20), kind: str = "paper",
-                grid: int = 25, refine: int = 6) -> TuneResult:
+                grid: int = 25, refine: int = 6,
+                progress: Callable[[str], None] | None = None) -> TuneResult:
     """The largest lambda (over ``horizons``) whose training step meets both limits on
     every training rig (:func:`training_response`).
 
@@ -119,6 +120,7 @@ def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
     kind : ``"paper"`` (eq. 21-22, clipped) or ``"constrained"`` (the QP MPC)
     grid : lambda values per horizon on [1e-7, 1e-1], log-spaced
     refine : bisection steps on the boundary
+    progress : told each horizon as its search starts
     """
     check_range("settling_time", settling_time, Range(0.0, None, lo_open=True, unit="s"))
     check_range("overshoot_pct", overshoot_pct, Range(0.0, None, unit="%"))
@@ -140,7 +142,10 @@ def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
     lams = np.logspace(-7, -1, grid)
     best: tuple[float, int, float | None, float | None] | None = None
     closest: tuple[float, float, int, float | None, float | None] | None = None
-    for horizon in horizons:
+    for n_done, horizon in enumerate(horizons):
+        if progress is not None:
+            progress(f"horizon N = {horizon} ({n_done + 1} of {len(horizons)}): {grid} lambdas "
+                     f"on [1e-7, 1e-1], then {refine} bisections")
         results = []
         for lam in lams:
             ts, os_ = training_response(rig, kind, float(lam), int(horizon))

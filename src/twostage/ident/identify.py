@@ -22,7 +22,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -149,11 +149,15 @@ def _pad_stiffness(base: RigParams, force_per_volt: float) -> float:
 
 def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | None = None,
              models: Sequence[str] = tuple(MODELS), max_rounds: int = 6,
-             tol: float = 5e-4) -> Identification:
-    """Fit the rig's model to a step log and sine logs; see the module docstring."""
+             tol: float = 5e-4,
+             progress: Callable[[str], None] | None = None) -> Identification:
+    """Fit the rig's model to a step log and sine logs; see the module docstring.
+    ``progress`` is told each fit as it starts (one line each)."""
+    say = progress or (lambda text: None)
     base = base or RigParams()
     u_min, u_max = base.piezo.u_min, base.piezo.u_max
     slew = slew_of(step)
+    say(f"linear fit of {step.source} (wn, zeta, gain, preload)")
     lin = fit_linear(step, slew=slew, static_gain=base.static_gain)
     fits: dict[str, HysteresisFit] = {}
     best = "none"
@@ -162,10 +166,12 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
         for rounds in range(1, max_rounds + 1):
             # Every model in the first round; then only the better one is refined.
             for m in (models if rounds == 1 else (best,)):
+                say(f"round {rounds}: {m} hysteresis fit to {len(sines)} sine log(s)")
                 fits[m] = fit_hysteresis(sines, lin, model=m, u_min=u_min, u_max=u_max,
                                          slew=slew)
             if rounds == 1:
                 best = max(fits, key=lambda m: fits[m].fit_pct)
+            say(f"round {rounds}: linear fit with the {best} operator")
             new = fit_linear(step, hysteresis=fits[best].operator(u_min, u_max), slew=slew,
                              static_gain=base.static_gain, guess=(lin.wn, lin.zeta))
             change = abs(new.wn - lin.wn) / lin.wn

@@ -194,6 +194,29 @@ class EngagementResult:
             "voltage_applied_V": self.voltage_applied,
         }
 
+    def to_dataframe(self) -> Any:
+        """The time series as a ``pandas.DataFrame`` indexed by ``t_s``, with the CSV's
+        column names (units in the names); the target, the fault, the transitions and the
+        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage[pandas]'``)."""
+        from .tables import dataframe
+
+        return dataframe(self.columns(), {"target_kN": self.target / 1e3,
+                                          "fault": None if self.fault is None
+                                          else self.fault.name,
+                                          "transitions": self.transition_log(),
+                                          "metrics": self.metrics()})
+
+    def _repr_html_(self) -> str:
+        """The notebook summary: target, final phase, fault and the metrics."""
+        from .tables import html_summary
+
+        m = self.metrics()
+        facts = {"target [kN]": self.target / 1e3, "samples": len(self.t),
+                 "final phase": m["final_phase"], "fault": m["fault"],
+                 "transitions": len(self.transitions)}
+        shown = {k: v for k, v in m.items() if k not in ("fault", "final_phase")}
+        return html_summary("EngagementResult", facts, shown)
+
     def transition_log(self) -> list[dict[str, Any]]:
         """The transitions as plain dicts (``time_s``, ``from``, ``to``, ``cause``), for JSON."""
         return [{"time_s": tr.time, "from": tr.source, "to": tr.target, "cause": tr.cause}

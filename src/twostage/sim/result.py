@@ -82,6 +82,30 @@ class SimResult:
             **({} if self.displacement is None else {"displacement_m": self.displacement}),
         }
 
+    def to_dataframe(self) -> Any:
+        """The time series as a ``pandas.DataFrame`` indexed by ``t_s``, with the CSV's
+        column names (units in the names); the controller, the reference's kind and the
+        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage[pandas]'``)."""
+        from .tables import dataframe
+
+        return dataframe(self.columns(), {"controller": self.controller,
+                                          "reference": self.ref.kind,
+                                          "metrics": self.metrics(), **self.info_plain()})
+
+    def info_plain(self) -> dict[str, Any]:
+        """The scalar facts of ``info`` (plant, duration, delay)."""
+        return {k: v for k, v in self.info.items() if isinstance(v, (str, int, float, bool))}
+
+    def _repr_html_(self) -> str:
+        """The notebook summary: controller, reference, samples and metrics."""
+        from .tables import html_summary
+
+        facts = {"controller": self.controller, "reference": self.ref.kind,
+                 "samples": len(self.t), "duration [s]": float(self.t[-1] - self.t[0])
+                 + (float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0),
+                 **self.info_plain()}
+        return html_summary("SimResult", facts, self.metrics())
+
     def plot(self) -> Figure:
         """Force, reference and voltage against time (a matplotlib Figure)."""
         from ..plotting import result_overview
