@@ -36,3 +36,16 @@ def test_controller_functions_name_their_equation() -> None:
                  law.ControlLaw.optimal_moves, mpc.MPC.step, predictive.PredictiveMPC.step,
                  estimators.DelayedEstimate, mpsmc.MPSMC.step, stroke.MotorModel.matrices):
         assert re.search(r"eq\. \(?\d+", func.__doc__ or ""), func.__qualname__
+
+
+def test_the_api_reference_documents_every_public_name() -> None:
+    """Every name of ``twostage.__all__`` has its entry in docs/api (which .ci/run builds with
+    warnings as errors, numpydoc validating each docstring)."""
+    from pathlib import Path
+
+    api = "".join(p.read_text() for p in
+                  (Path(__file__).resolve().parents[1] / "docs" / "api").glob("*.rst"))
+    missing = [name for name in twostage.__all__ if not name.startswith("_")
+               and name not in ("references",) and f"twostage.{name}\n" not in api]
+    assert missing == []
+    assert ".. automodule:: twostage.sim.references" in api

@@ -38,17 +38,30 @@ N_FREQ = 4000
 class LoopAnalysis:
     """The loop of a rig's MPC: its systems, margins, peaks, poles and frequency response.
 
-    Attributes
+    Parameters
     ----------
-    dt : sample time T [s]; lam, horizon : the law's
-    plant : (A, B, C, D) of P, voltage [V] -> force above the preload [N]
-    controller : (A, B, C, D) of K, measured force [N] -> U [V], reference zero
-    gain_margin : the factor on the loop gain that reaches instability (inf: none)
-    phase_margin_deg : [deg] at the gain crossover (nan: |L| never crosses 1)
-    gain_crossover_rad_s, phase_crossover_rad_s : where they are taken [rad/s]
-    sensitivity_peak, complementary_peak : max |S| and max |T| over the grid
-    closed_loop_poles : the loop's poles (z-plane); stable : all inside the unit circle
-    freq_rad_s, loop : the grid and L on it
+    dt
+        sample time T [s]
+    lam, horizon
+        the law's lambda [kN^2/V^2] and N
+    plant
+        (A, B, C, D) of P, voltage [V] -> force above the preload [N]
+    controller
+        (A, B, C, D) of K, measured force [N] -> U [V], reference zero
+    gain_margin
+        the factor on the loop gain that reaches instability (inf: none)
+    phase_margin_deg
+        [deg] at the gain crossover (nan: ``|L|`` never crosses 1)
+    gain_crossover_rad_s, phase_crossover_rad_s
+        where they are taken [rad/s]
+    sensitivity_peak, complementary_peak
+        max ``|S|`` and max ``|T|`` over the grid
+    closed_loop_poles
+        the loop's poles (z-plane)
+    stable
+        all inside the unit circle
+    freq_rad_s, loop
+        the grid and L on it
     """
 
     dt: float
@@ -62,10 +75,10 @@ class LoopAnalysis:
     phase_crossover_rad_s: float
     sensitivity_peak: float
     complementary_peak: float
-    closed_loop_poles: Any  #: complex array
+    closed_loop_poles: Any  #: A complex array.
     stable: bool
     freq_rad_s: Array
-    loop: Any  #: complex array
+    loop: Any  #: A complex array.
 
     def summary(self) -> dict[str, Any]:
         """The figures as plain numbers (``analysis.json``)."""
@@ -99,7 +112,17 @@ class LoopAnalysis:
 
 def response(A: Array, B: Array, C: Array, D: Array, w: Array, dt: float) -> Array:
     """The frequency response of a single-input, single-output discrete system at the
-    frequencies ``w`` [rad/s]: ``C (z I - A)^-1 B + D`` with ``z = exp(j w T)``."""
+    frequencies ``w`` [rad/s]: ``C (z I - A)^-1 B + D`` with ``z = exp(j w T)``.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        The system's matrices (n x n, n, n and a scalar).
+    w : ndarray
+        Frequencies [rad/s].
+    dt : float
+        Sample time T [s].
+    """
     n = A.shape[0]
     z = np.exp(1j * np.asarray(w, dtype=float) * dt)
     out = np.empty(z.shape, dtype=complex)
@@ -110,14 +133,28 @@ def response(A: Array, B: Array, C: Array, D: Array, w: Array, dt: float) -> Arr
 
 
 def feedback_part(law: Any) -> tuple[Array, Array, Array, Array]:
-    """(A, B, C, D) of the law's measured-force-to-U part (the reference inputs dropped)."""
+    """(A, B, C, D) of the law's measured-force-to-U part (the reference inputs dropped).
+
+    Parameters
+    ----------
+    law : scipy.signal.StateSpace
+        The controller of :meth:`twostage.ControlLaw.linear_law` (measurement ``force``).
+    """
     sys = law.linear_law("force")
     return (np.asarray(sys.A), np.asarray(sys.B)[:, :1], np.asarray(sys.C),
             np.asarray(sys.D)[:, :1])
 
 
 def closed_loop(plant: tuple[Array, ...], ctl: tuple[Array, ...]) -> Array:
-    """The state matrix of the loop ``u = K y``, ``y = P u`` (P strictly proper)."""
+    """The state matrix of the loop ``u = K y``, ``y = P u`` (P strictly proper).
+
+    Parameters
+    ----------
+    plant : tuple of ndarray
+        (A, B, C, D) of the plant P, from u [V] to y [kN] (D = 0).
+    ctl : tuple of ndarray
+        (A, B, C, D) of the controller K, from y to u.
+    """
     Ap, Bp, Cp, _ = plant
     Ak, Bk, Ck, Dk = ctl
     top = np.hstack([Ap + Bp @ Dk @ Cp, Bp @ Ck])
@@ -135,7 +172,19 @@ def _refine(f: Any, a: float, b: float) -> float:
 def analyze(rig: RigParams, *, lam: float | None = None, horizon: int | None = None,
             n_freq: int = N_FREQ) -> LoopAnalysis:
     """The loop of ``rig``'s nominal MPC (module docstring); ``lam`` and ``horizon``
-    default to ``rig.controller``'s."""
+    default to ``rig.controller``'s.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The nominal rig (its model and ``controller`` settings).
+    lam : float, optional
+        Lambda of eq. (19) [kN^2/V^2]; default ``rig.controller.lam``.
+    horizon : int, optional
+        N; default ``rig.controller.horizon``.
+    n_freq : int
+        Frequencies of the grid, log-spaced up to the Nyquist frequency.
+    """
     from .control.law import ControlLaw
 
     law = ControlLaw.from_rig(rig, lam=lam, horizon=horizon)

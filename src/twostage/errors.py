@@ -67,16 +67,20 @@ class TwostageError(Exception):
 
     Attributes
     ----------
-    parameter : the parameter the error is about (``"hold_time"``, ``"load.gap"``), or None
-    value : the value it was given
-    accepted : the accepted :class:`Range`, when the value was out of one
-    note : the rest of the message after the range (an estimate, a hint)
+    parameter
+        the parameter the error is about (``"hold_time"``, ``"load.gap"``), or None
+    value
+        the value it was given
+    accepted
+        the accepted :class:`Range`, when the value was out of one
+    note
+        the rest of the message after the range (an estimate, a hint)
     """
 
     parameter: str | None = None
     value: Any = None
     accepted: Range | None = None
-    note: str = ""  #: what the message adds after the range (an estimate, a hint)
+    note: str = ""  #: What the message adds after the range (an estimate, a hint).
 
 
 class ParameterError(TwostageError, ValueError):

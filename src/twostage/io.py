@@ -218,6 +218,13 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
     ...), from an MDF channel's own unit, or from ``units`` (``{"force": "kN"}``), which
     overrides both. Returns a validated :class:`twostage.ident.data.TestLog`; raises
     :class:`DataError` naming the file, the column or row and the problem.
+
+    Parameters
+    ----------
+    path : str or Path
+        The log file.
+    units : dict of str, optional
+        Quantity -> unit, over the names' (``--units``).
     """
     from .ident.data import prepare_log
 

@@ -25,15 +25,22 @@ Array = NDArray[np.floating[Any]]
 class ForceModel:
     """Discrete force-phase model of eq. (9)-(10) with its output map.
 
-    Attributes
+    Parameters
     ----------
-    Ac : (2, 2) continuous system matrix of eq. (8) [1/s, 1/s^2]
-    Bc : (2,) continuous input vector of eq. (8) [m/(V s^2)]
-    A : (2, 2) discrete system matrix, eq. (9)
-    B : (2,) discrete input vector, eq. (9) [m/V]
-    C : (2,) output map, eq. (10) [kN/m, kN s/m]
-    y_offset : output offset, the preload [kN]
-    dt : sample time T [s]
+    Ac
+        (2, 2) continuous system matrix of eq. (8) [1/s, 1/s^2]
+    Bc
+        (2,) continuous input vector of eq. (8) [m/(V s^2)]
+    A
+        (2, 2) discrete system matrix, eq. (9)
+    B
+        (2,) discrete input vector, eq. (9) [m/V]
+    C
+        (2,) output map, eq. (10) [kN/m, kN s/m]
+    y_offset
+        output offset, the preload [kN]
+    dt
+        sample time T [s]
     """
 
     Ac: Array
@@ -46,7 +53,15 @@ class ForceModel:
 
     @classmethod
     def from_rig(cls, rig: RigParams, dt: float | None = None) -> ForceModel:
-        """The nominal model of a rig (Table 1 values), discretised at ``dt``."""
+        """The nominal model of a rig (Table 1 values), discretised at ``dt``.
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        dt : float, optional
+            Sample time [s]; default ``rig.controller.dt``.
+        """
         dt = rig.controller.dt if dt is None else dt
         Ac, Bc = continuous_matrices(rig.piezo.wn, rig.piezo.zeta, rig.piezo.beta)
         A, B = discretize(Ac, Bc, dt)
@@ -59,7 +74,13 @@ class ForceModel:
         """The model as :class:`scipy.signal.StateSpace` with 2-D matrices: discrete
         (``A``, ``B``, ``C``, 0, ``dt`` = T; eq. 9-10) or, with ``continuous``, eq. (8)
         (``Ac``, ``Bc``, ``C``, 0). Input U [V], state [m, m/s], output the force above
-        the preload [kN] (add :attr:`y_offset` for the clamp force)."""
+        the preload [kN] (add :attr:`y_offset` for the clamp force).
+
+        Parameters
+        ----------
+        continuous : bool
+            Eq. (8) instead of the discrete model.
+        """
         import scipy.signal
 
         A, B = (self.Ac, self.Bc) if continuous else (self.A, self.B)
@@ -70,7 +91,13 @@ class ForceModel:
     def to_control(self, *, continuous: bool = False) -> Any:
         """The model as :class:`control.StateSpace` (python-control, the ``control``
         extra), discrete with ``dt`` = T or, with ``continuous``, eq. (8); the same
-        matrices and units as :meth:`to_statespace`."""
+        matrices and units as :meth:`to_statespace`.
+
+        Parameters
+        ----------
+        continuous : bool
+            Eq. (8) instead of the discrete model.
+        """
         try:
             import control
         except ImportError:
@@ -94,6 +121,15 @@ class ForceModel:
         system must have no eigenvalue on the negative real axis, or none exists). A
         continuous system is discretised at ``dt`` (required). ``y_offset``: the preload
         [kN]. Anything else is refused with the reason.
+
+        Parameters
+        ----------
+        sys : scipy.signal.StateSpace or control.StateSpace
+            The user's system, as above.
+        y_offset : float
+            The preload [kN].
+        dt : float, optional
+            Sample time [s].
         """
         import scipy.linalg
 
@@ -158,9 +194,12 @@ def continuous_matrices(wn: float, zeta: float, beta: float) -> tuple[Array, Arr
 
     Parameters
     ----------
-    wn : natural frequency [rad/s]
-    zeta : damping ratio [-]
-    beta : input gain [m/(V s^2)]
+    wn
+        natural frequency [rad/s]
+    zeta
+        damping ratio [-]
+    beta
+        input gain [m/(V s^2)]
 
     Returns
     -------

@@ -235,7 +235,7 @@ class MotorParams(_Section):
                                   "largest motor voltage the driver applies")
     driver_current_limit: float = _spec(0.0, "A", 0.0, 1e4,
                                         "H-bridge current limit: the driver regulates its "
-                                        "voltage (within +-supply) so |i| stays at most this "
+                                        "voltage (within +-supply) so ``|i|`` stays at most this "
                                         "(0: an ideal voltage source, the paper's eq. 2)")
 
 
@@ -282,7 +282,7 @@ class PrandtlIshlinskiiParams(_Section):
     normalise: bool = _spec(True, "", None, None,
                             "rescale so the full-range loop spans u_max - u_min")
     rate_coefficient: float = _spec(0.0, "s/V", 0.0, 1.0,
-                                    "rate dependence: thresholds r_i (1 + c |dv/dt|) (0: "
+                                    "rate dependence: thresholds r_i (1 + c ``|dv/dt|``) (0: "
                                     "rate-independent)")
 
 
@@ -392,7 +392,13 @@ class ThermalParams(_Section):
                                  "winding thermal time constant R_th C_th")
 
     def factor(self, temperature: float | None = None) -> tuple[float, float]:
-        """(R, K) scale factors at ``temperature`` (default: the winding's) [-]."""
+        """(R, K) scale factors at ``temperature`` (default: the winding's) [-].
+
+        Parameters
+        ----------
+        temperature : float, optional
+            Winding temperature [degC].
+        """
         dT = (self.winding_temperature if temperature is None else temperature) \
             - self.reference_temperature
         return 1.0 + self.resistance_tc * dT, 1.0 + self.torque_constant_tc * dT
@@ -610,11 +616,23 @@ class ExperimentParams(_Section):
                                  "clamp force of the report's engagement experiments")
 
     def force(self, level: float) -> float:
-        """The paper's (clutch) force ``level`` [N] mapped to this actuator [N]."""
+        """The paper's (clutch) force ``level`` [N] mapped to this actuator [N].
+
+        Parameters
+        ----------
+        level : float
+            A force of the paper's experiments [N].
+        """
         return self.force_offset + self.force_scale * level
 
     def span(self, amplitude: float) -> float:
-        """A paper force difference or amplitude [N] mapped to this actuator [N]."""
+        """A paper force difference or amplitude [N] mapped to this actuator [N].
+
+        Parameters
+        ----------
+        amplitude : float
+            A paper force difference or amplitude [N].
+        """
         return self.force_scale * amplitude
 
 
@@ -695,6 +713,11 @@ class RigParams:
         Plain values rebuild only the sections they change (each section and the rig
         validated as on construction); a value given as text with a unit (``"2.5 mm"``)
         goes through :func:`from_dict`, which parses it.
+
+        Parameters
+        ----------
+        values : dict
+            Dotted key -> value.
         """
         tree: dict[str, Any] = {}
         for dotted, value in values.items():
@@ -764,6 +787,46 @@ _SECTIONS: dict[str, type] = {
     "vehicle": VehicleParams,
     "launch": LaunchParams,
 }
+
+
+def _parameters_section(cls: type, where: str) -> str:
+    """The numpydoc Parameters section of a section class, from its fields' specs (the one
+    place each parameter's doc, unit and range are written)."""
+    lines = ["", "", "    Parameters", "    ----------"]
+    for f in dataclasses.fields(cls):
+        kind = f.type if isinstance(f.type, str) else f.type.__name__
+        if f.metadata:
+            doc = f.metadata["doc"]
+            accepted = "true or false" if kind == "bool" else _range_text(f.metadata)
+            text = f"{doc[:1].upper()}{doc[1:]}; accepted {accepted}."
+        else:
+            text = f"The ``{where}{f.name}`` section."
+        lines.append(f"    {f.name} : {kind}")
+        lines.extend("        " + part for part in _wrap(text))
+    return "\n".join(lines) + "\n    "
+
+
+def _wrap(text: str, width: int = 80) -> list[str]:
+    import textwrap
+
+    return textwrap.wrap(text, width) or [""]
+
+
+def _document(cls: type, where: str) -> None:
+    """Append the generated Parameters section to ``cls``'s docstring (and its nested
+    sections' to theirs), unless it has one."""
+    doc = (cls.__doc__ or "").rstrip()
+    if "\n    Parameters\n" not in doc:
+        cls.__doc__ = doc + _parameters_section(cls, where)
+    for f in dataclasses.fields(cls):
+        nested = f.default_factory  # a nested section's class
+        if not f.metadata and isinstance(nested, type) and dataclasses.is_dataclass(nested):
+            _document(nested, f"{where}{f.name}.")
+
+
+for _name, _cls in _SECTIONS.items():
+    _document(_cls, f"{_name}.")
+_document(RigParams, "")
 
 
 def check_dotted(key: str, value: Any) -> None:
@@ -838,12 +901,26 @@ def from_dict(data: dict[str, Any]) -> RigParams:
 
 
 def loads_toml(text: str, source: str = "<string>") -> RigParams:
-    """Parse rig parameters from TOML text."""
+    """Parse rig parameters from TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    source : str
+        Its name in error messages.
+    """
     return from_dict(parse_toml(text, source, ParameterError))
 
 
 def load_toml(path: str | Path) -> RigParams:
-    """Read rig parameters from a TOML file (see ``twostage params``)."""
+    """Read rig parameters from a TOML file (see ``twostage params``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    """
     path = Path(path)
     return loads_toml(read_text(path, ParameterError), str(path))
 
@@ -876,7 +953,13 @@ def _dump_section(obj: Any, name: str, lines: list[str]) -> None:
 
 
 def dumps_toml(rig: RigParams) -> str:
-    """The full parameter set as commented TOML; :func:`loads_toml` reads it back."""
+    """The full parameter set as commented TOML; :func:`loads_toml` reads it back.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The parameters.
+    """
     lines = [
         "# twostage rig parameters. SI units; a value may also be written with a unit,",
         '# e.g. preload = "1.25 kN". Every key is optional: missing keys take these defaults.',

@@ -94,7 +94,13 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
 
 def rig_from_preset(name: str | None) -> RigParams:
     """The rig of preset ``name`` (None: the defaults, the clutch); ParameterError naming
-    the accepted presets for another name."""
+    the accepted presets for another name.
+
+    Parameters
+    ----------
+    name : str
+        A preset of :data:`RIG_PRESETS` (``clutch``, ``brake``).
+    """
     if name is None:
         return RigParams()
     if name not in RIG_PRESETS:

@@ -134,7 +134,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
         q, u = item.split("=", 1)
         units[q.strip()] = u.strip()
     say = progress(args, "twostage identify: ")
-    say(f"reading {args.step}" + "".join(f", {p}" for p in args.sine or []))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ResampleWarning)
         step = io.read_log(args.step, units)
@@ -348,12 +347,14 @@ def cmd_size(args: argparse.Namespace) -> int:
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``twostage analyze``: the MPC as a linear controller -- margins, peaks, poles."""
     from ..analysis import analyze
+    from ..control import ControlLaw
     from ..io import csv_text, json_text
     from ..plotting import loop_bode, loop_nyquist, to_png
 
     rig = load_rig(args)
     say = progress(args, "twostage analyze: ")
-    say("the loop from the MPC's linear law: margins, peaks, poles")
+    law = ControlLaw.from_rig(rig, lam=args.lam, horizon=args.horizon)  # bad values: refused
+    say(f"the loop of the MPC (lambda = {law.lam:g}, N = {law.horizon}): margins, peaks, poles")
     a = analyze(rig, lam=args.lam, horizon=args.horizon)
     say("Bode and Nyquist plots")
     summary = {"twostage_version": __version__, **a.summary(), "rig": to_dict(rig)}

@@ -49,11 +49,16 @@ class Entry:
 
     Attributes
     ----------
-    name : the command-line name
-    label : the name in tables and figures
-    summary : one line for ``--help``
-    lam : its default lambda; None: the configuration's ``controller.lam``
-    uses_lam, uses_horizon : whether ``--lam`` and ``--horizon`` act on it
+    name
+        the command-line name
+    label
+        the name in tables and figures
+    summary
+        one line for ``--help``
+    lam
+        its default lambda; None: the configuration's ``controller.lam``
+    uses_lam, uses_horizon
+        whether ``--lam`` and ``--horizon`` act on it
     """
 
     name: str
@@ -158,7 +163,13 @@ NAMES = tuple(CATALOG)
 def entry(name: str) -> Entry:
     """The catalog's entry ``name`` -- a built-in name, ``module:ClassOrFactory`` or an
     installed plug-in's name (:mod:`twostage.control.plugin`); a clear error naming the
-    accepted names otherwise."""
+    accepted names otherwise.
+
+    Parameters
+    ----------
+    name : str
+        The controller's name.
+    """
     if name in CATALOG:
         return CATALOG[name]
     from .plugin import installed, plugin_entry
@@ -176,14 +187,19 @@ def make_controller(name: str, rig: RigParams, *, lam: float | None = None,
 
     Parameters
     ----------
-    name : one of :data:`NAMES`
-    rig : the rig the controller is designed for (its nominal model)
-    lam : lambda [kN^2/V^2]; None: the entry's default (:attr:`Entry.lam` times
+    name
+        one of :data:`NAMES`
+    rig
+        the rig the controller is designed for (its nominal model)
+    lam
+        lambda [kN^2/V^2]; None: the entry's default (:attr:`Entry.lam` times
         ``experiments.force_scale`` squared -- the same closed loop in volts as on the
         clutch it was tuned on -- or the configuration's ``controller.lam``); refused for
         controllers without one
-    horizon : N; None: the configuration's ``controller.horizon``; refused likewise
-    pi_model : for ``mpc-inverse-pi``, an identified
+    horizon
+        N; None: the configuration's ``controller.horizon``; refused likewise
+    pi_model
+        for ``mpc-inverse-pi``, an identified
         :class:`~twostage.control.compensation.PIModel` to reuse (identified on ``rig``
         otherwise)
     """

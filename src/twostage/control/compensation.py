@@ -139,9 +139,12 @@ class Compensated:
 
     Parameters
     ----------
-    inner : a controller with ``horizon``, ``reset`` and ``step`` (it commands ``v``)
-    inverse : the inverse operator, ``u = inverse(v)``
-    u_min, u_max : rails of the stack voltage [V]
+    inner
+        a controller with ``horizon``, ``reset`` and ``step`` (it commands ``v``)
+    inverse
+        the inverse operator, ``u = inverse(v)``
+    u_min, u_max
+        rails of the stack voltage [V]
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)

@@ -30,9 +30,12 @@ class DelayCompensated:
 
     Parameters
     ----------
-    inner : a controller with ``horizon``, ``reset()`` and ``step(x_meas, r_preview)``
-    model : the nominal :class:`~twostage.linear.ForceModel` (A, B of eq. 9)
-    delay : whole samples to predict over (0: ``inner`` itself)
+    inner
+        a controller with ``horizon``, ``reset()`` and ``step(x_meas, r_preview)``
+    model
+        the nominal :class:`~twostage.linear.ForceModel` (A, B of eq. 9)
+    delay
+        whole samples to predict over (0: ``inner`` itself)
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)

@@ -34,7 +34,8 @@ class DelayedEstimate:
 
     Parameters
     ----------
-    A : (2, 2), B : (2,) the discrete model of eq. (9)
+    A
+        (2, 2), B : (2,) the discrete model of eq. (9)
     """
 
     def __init__(self, A: Array, B: Array) -> None:
@@ -73,10 +74,14 @@ class KalmanDisturbance:
 
     Parameters
     ----------
-    A : (2, 2), B : (2,) the discrete model of eq. (9)
-    sigma_x : measurement noise of x (load-cell noise / K_F) [m]
-    q_w : standard deviation of the disturbance's change per sample [V]
-    q_x : process noise on x and x' per sample [m, m/s] (model error)
+    A
+        (2, 2), B : (2,) the discrete model of eq. (9)
+    sigma_x
+        measurement noise of x (load-cell noise / K_F) [m]
+    q_w
+        standard deviation of the disturbance's change per sample [V]
+    q_x
+        process noise on x and x' per sample [m, m/s] (model error)
     """
 
     def __init__(self, A: Array, B: Array, *, sigma_x: float, q_w: float,

@@ -58,8 +58,10 @@ def move_gains(H: Array, lam: float) -> Array:
 
     Parameters
     ----------
-    H : (N, N) the input-to-output prediction matrix of eq. (18) [kN/V]
-    lam : lambda > 0 of eq. (19) [kN^2/V^2]
+    H
+        (N, N) the input-to-output prediction matrix of eq. (18) [kN/V]
+    lam
+        lambda > 0 of eq. (19) [kN^2/V^2]
 
     Returns
     -------
@@ -76,29 +78,48 @@ class ControlLaw:
     Build it with :func:`design_mpc` or :meth:`from_rig`. Units: see the module
     docstring (state [m, m/s], voltage [V], output and reference [kN]).
 
-    Attributes
+    Parameters
     ----------
-    model : the discrete model of eq. (9)-(10) (A, B, C, y_offset, dt)
-    horizon : N, the prediction and control horizon
-    lam : lambda of eq. (19), weight on dU [kN^2/V^2]
-    u_min, u_max : saturation limits, and the voltage bounds of the QP [V]
-    slew_rate : the constrained variant's bound on |dU| / dt [V/s], or None (no bound)
-    Ahat : (n+1, n+1), Bhat : (n+1,), Chat : (n+1,), Dhat : (n+1, n) -- eq. (12)-(14)
-    P : (N, n+1), H : (N, N), L : (N, N n) -- the prediction matrices of eq. (18)
-    G : (N, N) ``(H^T H + lam I)^-1 H^T``, all N moves of eq. (21) [V/kN]
-    gain : (N,) its first row, the move dU_k per unit of R_{k+1..k+N} [V/kN]
-    k_z : (n+1,) ``gain P``, on ``Z_k = [X_k; U_{k-1}]`` (the step with d = 0)
-    k_d : (n,) ``gain L (1_N kron I_n)``, on the held disturbance of eq. (23)
-    offset : ``sum(gain) y_offset``, the reference offset [V]
-    k_x : (n,) ``k_z[:n] + k_d``, on X_k once eq. (23) is substituted
-    k_u : ``k_z[n] - k_d . B``, on U_{k-1} once eq. (23) is substituted [V/V]
-    k_prev : (n,) ``k_d A``, on X_{k-1} once eq. (23) is substituted
-    hessian : (N, N) ``2 (H^T H + lam I)``, the QP's Hessian of J in dU [kN^2/V^2]
-    moves : (N, N + 2 n + 2) all N unconstrained moves as one linear map of
+    model
+        the discrete model of eq. (9)-(10) (A, B, C, y_offset, dt)
+    horizon
+        N, the prediction and control horizon
+    lam
+        lambda of eq. (19), weight on dU [kN^2/V^2]
+    u_min, u_max
+        saturation limits, and the voltage bounds of the QP [V]
+    slew_rate
+        the constrained variant's bound on ``|dU| / dt`` [V/s], or None (no bound)
+    Ahat, Bhat, Chat, Dhat
+        (n+1, n+1), (n+1,), (n+1,) and (n+1, n): the augmented model of eq. (12)-(14)
+    P, H, L
+        (N, n+1), (N, N) and (N, N n): the prediction matrices of eq. (18)
+    G
+        (N, N) ``(H^T H + lam I)^-1 H^T``, all N moves of eq. (21) [V/kN]
+    gain
+        (N,) its first row, the move dU_k per unit of R_{k+1..k+N} [V/kN]
+    k_z
+        (n+1,) ``gain P``, on ``Z_k = [X_k; U_{k-1}]`` (the step with d = 0)
+    k_d
+        (n,) ``gain L (1_N kron I_n)``, on the held disturbance of eq. (23)
+    offset
+        ``sum(gain) y_offset``, the reference offset [V]
+    k_x
+        (n,) ``k_z[:n] + k_d``, on X_k once eq. (23) is substituted
+    k_u
+        ``k_z[n] - k_d . B``, on U_{k-1} once eq. (23) is substituted [V/V]
+    k_prev
+        (n,) ``k_d A``, on X_{k-1} once eq. (23) is substituted
+    hessian
+        (N, N) ``2 (H^T H + lam I)``, the QP's Hessian of J in dU [kN^2/V^2]
+    moves
+        (N, N + 2 n + 2) all N unconstrained moves as one linear map of
         ``v = [R_{k+1..k+N} [kN], X_k, U_{k-1}, d_{k-1}, 1]``: ``dU = moves @ v`` [V]
-    moves_ramp : (N, n) the moves per unit of ``d_{k-1} - d_{k-2}`` when the
+    moves_ramp
+        (N, n) the moves per unit of ``d_{k-1} - d_{k-2}`` when the
         disturbance is extrapolated linearly, ``d_{k+j} = d_{k-1} + (j + 1)(d_{k-1} - d_{k-2})``
-    cumulative : (N, N) lower-triangular ones: ``U_{k+j} = U_{k-1} + (cumulative dU)_j``,
+    cumulative
+        (N, N) lower-triangular ones: ``U_{k+j} = U_{k-1} + (cumulative dU)_j``,
         the voltage constraints' matrix
     """
 
@@ -132,7 +153,19 @@ class ControlLaw:
     def from_rig(cls, rig: RigParams, *, lam: float | None = None, horizon: int | None = None,
                  slew: bool = False) -> ControlLaw:
         """The law for a rig's nominal model (``rig.controller`` unless overridden);
-        ``slew`` sets :attr:`slew_rate` to the amplifier's (when it is modelled)."""
+        ``slew`` sets :attr:`slew_rate` to the amplifier's (when it is modelled).
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        lam : float, optional
+            Lambda of eq. (19) [kN^2/V^2]; default ``rig.controller.lam``.
+        horizon : int, optional
+            N; default ``rig.controller.horizon``.
+        slew : bool
+            Bound the moves by the amplifier's slew rate (the constrained variant).
+        """
         return design_mpc(ForceModel.from_rig(rig),
                           horizon=rig.controller.horizon if horizon is None else horizon,
                           lam=rig.controller.lam if lam is None else lam,
@@ -150,7 +183,13 @@ class ControlLaw:
         return math.inf if self.slew_rate is None else self.slew_rate * self.model.dt
 
     def with_slew_rate(self, slew_rate: float | None) -> ControlLaw:
-        """The same law with another slew bound [V/s] (no gain depends on it)."""
+        """The same law with another slew bound [V/s] (no gain depends on it).
+
+        Parameters
+        ----------
+        slew_rate : float or None
+            The bound on ``|dU| / dt`` [V/s]; None: no bound.
+        """
         _check_slew_rate(slew_rate)
         return dataclasses.replace(self, slew_rate=slew_rate)
 
@@ -159,9 +198,12 @@ class ControlLaw:
 
         Parameters
         ----------
-        z : (n+1,) augmented state Z_k = [X_k; U_{k-1}]
-        r_kN : (N,) reference Y_{k+1..k+N} [kN], including the offset
-        d_stack : (N n,) disturbances (d_k, ..., d_{k+N-1}) stacked
+        z
+            (n+1,) augmented state Z_k = [X_k; U_{k-1}]
+        r_kN
+            (N,) reference Y_{k+1..k+N} [kN], including the offset
+        d_stack
+            (N n,) disturbances (d_k, ..., d_{k+N-1}) stacked
 
         Returns
         -------
@@ -193,6 +235,11 @@ class ControlLaw:
 
         From the zero state it gives the voltages :class:`~twostage.control.MPC` gives from
         rest (its first step, without X_{k-1}, agrees there) while nothing saturates.
+
+        Parameters
+        ----------
+        measurement : str
+            ``"force"`` or ``"state"``, as above.
         """
         import scipy.signal
 
@@ -241,11 +288,16 @@ def design_mpc(model: ForceModel, *, horizon: int, lam: float, u_min: float, u_m
 
     Parameters
     ----------
-    model : discrete model of eq. (9)-(10)
-    horizon : N >= 1
-    lam : lambda > 0 of eq. (19), cost in kN and V [kN^2/V^2]
-    u_min, u_max : saturation limits [V], u_min < u_max
-    slew_rate : bound on |dU| / dt for the constrained variant [V/s], or None
+    model
+        discrete model of eq. (9)-(10)
+    horizon
+        N >= 1
+    lam
+        lambda > 0 of eq. (19), cost in kN and V [kN^2/V^2]
+    u_min, u_max
+        saturation limits [V], u_min < u_max
+    slew_rate
+        bound on ``|dU| / dt`` for the constrained variant [V/s], or None
     """
     check_range("horizon", horizon, Range(1, MAX_HORIZON, integer=True))
     check_range("lam", lam, Range(0.0, None, lo_open=True))

@@ -37,7 +37,8 @@ class Consecutive:
 
     Parameters
     ----------
-    samples : the number of consecutive samples, >= 1
+    samples
+        the number of consecutive samples, >= 1
     """
 
     def __init__(self, samples: int) -> None:
@@ -59,8 +60,10 @@ class CurrentFilter:
 
     Parameters
     ----------
-    cutoff : cut-off frequency [Hz]
-    dt : sample time [s]; ``alpha = 1 - exp(-2 pi cutoff dt)``
+    cutoff
+        cut-off frequency [Hz]
+    dt
+        sample time [s]; ``alpha = 1 - exp(-2 pi cutoff dt)``
     """
 
     def __init__(self, cutoff: float, dt: float) -> None:
@@ -85,9 +88,12 @@ class TravelEstimator:
 
     Parameters
     ----------
-    motor : the nominal motor model (R, L, K)
-    travel_per_rad : nut travel per motor radian [m/rad]
-    dt : sample time [s]
+    motor
+        the nominal motor model (R, L, K)
+    travel_per_rad
+        nut travel per motor radian [m/rad]
+    dt
+        sample time [s]
     """
 
     def __init__(self, motor: MotorModel, travel_per_rad: float, dt: float) -> None:
@@ -128,13 +134,20 @@ class ContactDetector:
 
     Parameters
     ----------
-    contact_current : backstop threshold [A]
-    contact_rise : rise above the running current that is contact [A]
-    running_current : free-running current of the nominal motor at the approach voltage [A]
-    trip_samples : consecutive samples above the threshold
-    baseline_time : time constant of the learned running current [s]
-    baseline_freeze : the average freezes above ``baseline_freeze * contact_rise`` [-]
-    dt : sample time [s]
+    contact_current
+        backstop threshold [A]
+    contact_rise
+        rise above the running current that is contact [A]
+    running_current
+        free-running current of the nominal motor at the approach voltage [A]
+    trip_samples
+        consecutive samples above the threshold
+    baseline_time
+        time constant of the learned running current [s]
+    baseline_freeze
+        the average freezes above ``baseline_freeze * contact_rise`` [-]
+    dt
+        sample time [s]
     """
 
     def __init__(self, *, contact_current: float, contact_rise: float, running_current: float,
@@ -177,8 +190,10 @@ class PreloadTrip:
 
     Parameters
     ----------
-    trip_current : I_lim, the current the wanted preload implies [A]
-    trip_samples : consecutive samples above it
+    trip_current
+        I_lim, the current the wanted preload implies [A]
+    trip_samples
+        consecutive samples above it
     """
 
     def __init__(self, trip_current: float, trip_samples: int) -> None:
@@ -199,8 +214,10 @@ class StallMonitor:
 
     Parameters
     ----------
-    level : filtered current (in the driving direction) that counts as stalling [A]
-    stall_time : the longest stall the motor may bear [s]
+    level
+        filtered current (in the driving direction) that counts as stalling [A]
+    stall_time
+        the longest stall the motor may bear [s]
     """
 
     def __init__(self, level: float, stall_time: float) -> None:

@@ -109,8 +109,10 @@ class MPC:
 
     Parameters
     ----------
-    law : the precomputed :class:`~twostage.control.law.ControlLaw`
-    u_initial : U_{-1}, the voltage the stack holds when control starts [V]
+    law
+        the precomputed :class:`~twostage.control.law.ControlLaw`
+    u_initial
+        U_{-1}, the voltage the stack holds when control starts [V]
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
@@ -144,13 +146,31 @@ class MPC:
     @classmethod
     def from_rig(cls, rig: RigParams, *, horizon: int | None = None, lam: float | None = None,
                  u_initial: float = 0.0) -> MPC:
-        """The paper's MPC for a rig's nominal model (Table 1 values by default)."""
+        """The paper's MPC for a rig's nominal model (Table 1 values by default).
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        horizon : int, optional
+            N; default ``rig.controller.horizon``.
+        lam : float, optional
+            Lambda of eq. (19) [kN^2/V^2]; default ``rig.controller.lam``.
+        u_initial : float
+            U_{-1}, the stack's voltage when control starts [V].
+        """
         return cls(ControlLaw.from_rig(rig, lam=lam, horizon=horizon), u_initial=u_initial)
 
     def linear_law(self, measurement: str = "force") -> Any:
         """This controller's unconstrained law as a discrete state-space system
         (:meth:`ControlLaw.linear_law`: inputs the measured force and the preview, in N above
-        the preload; output U [V])."""
+        the preload; output U [V]).
+
+        Parameters
+        ----------
+        measurement : str
+            ``"force"`` (the measured force in) or ``"state"`` (X_k in).
+        """
         return self.law.linear_law(measurement)
 
     def reset(self, *, u_prev: float | None = None,
@@ -159,6 +179,13 @@ class MPC:
 
         With ``x_prev`` the controller also knows X_{k-1}, so its first step
         already estimates d (eq. 23); without it the first estimate is zero.
+
+        Parameters
+        ----------
+        u_prev : float, optional
+            U_{k-1} [V]; default ``u_initial``.
+        x_prev : tuple of float, optional
+            X_{k-1} [m, m/s], when known.
         """
         u = self.u_initial if u_prev is None else float(u_prev)
         first = x_prev is None
@@ -172,8 +199,10 @@ class MPC:
 
         Parameters
         ----------
-        x_meas : (2,) measured state X_k = [x, x'] [m, m/s]
-        r_preview : (N,) reference force for samples k+1 .. k+N [N]
+        x_meas
+            (2,) measured state X_k = [x, x'] [m, m/s]
+        r_preview
+            (N,) reference force for samples k+1 .. k+N [N]
 
         Returns
         -------

@@ -37,13 +37,20 @@ class MPSMC:
 
     Parameters
     ----------
-    model : the nominal discrete model (A, B, C in kN, offset, dt)
-    settling_time : wanted settling time on the surface, ``t_s = 4 / c`` [s]
-    lam : weight of dU in the reaching cost [kN^2/V^2]
-    horizon : N
-    u_min, u_max : saturation [V]
-    force_per_displacement : K_F [N/m], to turn the reference into X_ref
-    slew_rate : the move is limited to ``slew_rate dt`` [V/s] (the amplifier's limit), so
+    model
+        the nominal discrete model (A, B, C in kN, offset, dt)
+    settling_time
+        wanted settling time on the surface, ``t_s = 4 / c`` [s]
+    lam
+        weight of dU in the reaching cost [kN^2/V^2]
+    horizon
+        N
+    u_min, u_max
+        saturation [V]
+    force_per_displacement
+        K_F [N/m], to turn the reference into X_ref
+    slew_rate
+        the move is limited to ``slew_rate dt`` [V/s] (the amplifier's limit), so
         the disturbance estimate does not absorb -- and wind up on -- moves the
         amplifier cannot make; None: no limit
     """
@@ -81,7 +88,21 @@ class MPSMC:
                  horizon: int | None = None, slew: bool = True) -> MPSMC:
         """MPSMC for a rig's nominal model (defaults tuned on the training set by
         ``scripts/tune_baselines.py``, ``docs/controllers.md``);
-        ``slew`` limits the move to the amplifier's slew rate."""
+        ``slew`` limits the move to the amplifier's slew rate.
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        settling_time : float
+            The sliding surface's settling time [s].
+        lam : float
+            Lambda of the reaching law [kN^2/V^2].
+        horizon : int, optional
+            N; default ``rig.controller.horizon``.
+        slew : bool
+            Limit the move to the amplifier's slew rate.
+        """
         return cls(ForceModel.from_rig(rig), settling_time=settling_time, lam=lam,
                    horizon=rig.controller.horizon if horizon is None else horizon,
                    u_min=rig.piezo.u_min, u_max=rig.piezo.u_max,
@@ -90,7 +111,15 @@ class MPSMC:
 
     def reset(self, *, u_prev: float | None = None,
               x_prev: tuple[float, float] | None = None) -> None:
-        """U_{k-1} = ``u_prev`` (default 0), no disturbance estimate."""
+        """U_{k-1} = ``u_prev`` (default 0), no disturbance estimate.
+
+        Parameters
+        ----------
+        u_prev : float, optional
+            U_{k-1} [V].
+        x_prev : tuple of float, optional
+            Unused (the interface the supervisor calls).
+        """
         self._u = 0.0 if u_prev is None else float(u_prev)
         self.estimator.reset(self._u)
         self._d = (0.0, 0.0)
@@ -101,7 +130,15 @@ class MPSMC:
         return self._d
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
-        """One step: d (eq. 23), the first move of eq. (21) on the surface's cost, saturated [V]."""
+        """One step: d (eq. 23), the first move of eq. (21) on the surface's cost, saturated [V].
+
+        Parameters
+        ----------
+        x_meas : sequence of float
+            X_k [m, m/s].
+        r_preview : sequence of float
+            The reference for samples k+1 .. k+N [N].
+        """
         xm0, xm1, rs = checked_step_inputs("MPSMC", x_meas, r_preview, self.horizon)
         x0, x1, d0, d1 = self.estimator.update((xm0, xm1))
         self._d = (d0, d1)

@@ -17,9 +17,12 @@ class OpenLoop:
 
     Parameters
     ----------
-    force_per_volt : static force per volt of the nominal model [N/V]
-    preload : force at 0 V [N]
-    u_min, u_max : saturation limits [V]
+    force_per_volt
+        static force per volt of the nominal model [N/V]
+    preload
+        force at 0 V [N]
+    u_min, u_max
+        saturation limits [V]
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
@@ -38,7 +41,13 @@ class OpenLoop:
 
     @classmethod
     def from_rig(cls, rig: RigParams) -> OpenLoop:
-        """The open-loop inverse of a rig's nominal static gain."""
+        """The open-loop inverse of a rig's nominal static gain.
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        """
         return cls(force_per_volt=rig.force_per_volt, preload=rig.load.preload,
                    u_min=rig.piezo.u_min, u_max=rig.piezo.u_max)
 
@@ -46,7 +55,15 @@ class OpenLoop:
         """Nothing to forget."""
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
-        """The voltage for the next reference sample [V]; ``x_meas`` is ignored."""
+        """The voltage for the next reference sample [V]; ``x_meas`` is ignored.
+
+        Parameters
+        ----------
+        x_meas : sequence of float
+            X_k (ignored).
+        r_preview : sequence of float
+            r_{k+1} [N].
+        """
         _, _, r = checked_step_inputs("OpenLoop", x_meas, r_preview, 1)
         u = (float(r[0]) - self.preload) / self.force_per_volt
         return min(max(u, self.u_min), self.u_max)

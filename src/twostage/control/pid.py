@@ -30,17 +30,27 @@ class PID:
 
     Parameters
     ----------
-    kp : proportional gain [V/N]
-    ti : integral time [s] (inf: no integral action)
-    td : derivative time [s]
-    tf : derivative filter time constant [s]
-    dt : sample time [s]
-    force_per_volt, preload : nominal static model for the feedforward and to
+    kp
+        proportional gain [V/N]
+    ti
+        integral time [s] (inf: no integral action)
+    td
+        derivative time [s]
+    tf
+        derivative filter time constant [s]
+    dt
+        sample time [s]
+    force_per_volt, preload
+        nominal static model for the feedforward and to
         turn the measured state back into a force [N/V], [N]
-    force_per_displacement : K_F [N/m]
-    u_min, u_max : saturation [V]
-    feedforward : add the static inverse of the reference
-    anti_windup : back-calculation (off only to show what it prevents)
+    force_per_displacement
+        K_F [N/m]
+    u_min, u_max
+        saturation [V]
+    feedforward
+        add the static inverse of the reference
+    anti_windup
+        back-calculation (off only to show what it prevents)
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
@@ -72,7 +82,19 @@ class PID:
     @classmethod
     def from_rig(cls, rig: RigParams, *, gains: tuple[float, float, float] | None = None,
                  feedforward: bool = True, anti_windup: bool = True) -> PID:
-        """The baseline PID for a rig's nominal model with (kp, ti, td) ``gains``."""
+        """The baseline PID for a rig's nominal model with (kp, ti, td) ``gains``.
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        gains : tuple of float, optional
+            (kp [V/N], ti [s], td [s]); default :data:`DEFAULT_GAINS`.
+        feedforward : bool
+            Add the static inverse of the nominal gain.
+        anti_windup : bool
+            Back-calculation anti-windup.
+        """
         kp, ti, td = gains or DEFAULT_GAINS
         return cls(kp=kp, ti=ti, td=td, tf=max(td / 5.0, rig.controller.dt),
                    dt=rig.controller.dt, force_per_volt=rig.force_per_volt,
@@ -85,14 +107,30 @@ class PID:
         """Derivative filter to zero; the integrator at ``u_prev`` [V] (default 0): a
         bumpless start from a stack already at ``u_prev`` with the reference at the
         measured force (the supervisor's hand-over). ``x_prev`` (X_{k-1}) seeds the
-        derivative's last measurement."""
+        derivative's last measurement.
+
+        Parameters
+        ----------
+        u_prev : float, optional
+            The stack's voltage [V] the integrator takes over.
+        x_prev : tuple of float, optional
+            X_{k-1} [m, m/s]: seeds the derivative's last measurement.
+        """
         self._i = 0.0 if u_prev is None else float(u_prev)
         self._d = 0.0
         self._f_prev: float | None = None if x_prev is None else \
             self.preload + self.kf * float(x_prev[0])
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
-        """The voltage for the next sample [V]."""
+        """The voltage for the next sample [V].
+
+        Parameters
+        ----------
+        x_meas : sequence of float
+            X_k [m, m/s].
+        r_preview : sequence of float
+            r_{k+1} [N] (one sample).
+        """
         x0, _, rs = checked_step_inputs("PID", x_meas, r_preview, 1)
         force = self.preload + self.kf * x0
         r = float(rs[0])

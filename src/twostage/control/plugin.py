@@ -117,7 +117,13 @@ class StateEstimate:
 
     @classmethod
     def from_rig(cls, rig: RigParams) -> StateEstimate:
-        """The estimate for a (nominal) rig: its K_F, preload and sample time."""
+        """The estimate for a (nominal) rig: its K_F, preload and sample time.
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        """
         return cls(force_per_displacement=rig.force_per_displacement,
                    preload=rig.load.preload, dt=rig.controller.dt)
 
@@ -126,7 +132,18 @@ class StateEstimate:
         self._sensor.reset()
 
     def update(self, force: float) -> tuple[float, float]:
-        """X_k = (x [m], x' [m/s]) from the force measured at sample k [N]."""
+        """X_k = (x [m], x' [m/s]) from the force measured at sample k [N].
+
+        Parameters
+        ----------
+        force : float
+            The load cell's reading at sample k [N].
+
+        Returns
+        -------
+        tuple of float
+            (x [m], x' [m/s]).
+        """
         return self._sensor.measure(float(force), (0.0, 0.0))
 
 
@@ -230,6 +247,11 @@ def load(spec: str) -> Callable[..., Any]:
 
     ``module`` is imported with the current directory on ``sys.path`` (as ``python -m``
     does), so a file of yours under it needs no installing.
+
+    Parameters
+    ----------
+    spec : str
+        ``module:attr`` or a plug-in's name.
     """
     if ":" in spec:
         module_name, _, attr = spec.partition(":")

@@ -52,16 +52,24 @@ class PredictiveMPC:
 
     Parameters
     ----------
-    law : the paper's precomputed law (model, horizon, lam, voltage limits, the QP's data)
-    slew_rate : bound on |dU| / dt [V/s]; None: the law's own ``law.slew_rate`` (None
+    law
+        the paper's precomputed law (model, horizon, lam, voltage limits, the QP's data)
+    slew_rate
+        bound on ``|dU| / dt`` [V/s]; None: the law's own ``law.slew_rate`` (None
         there too: no slew constraint)
-    constrained : enforce the voltage (and slew) bounds as QP constraints; if False,
+    constrained
+        enforce the voltage (and slew) bounds as QP constraints; if False,
         the unconstrained move is clipped as in the paper
-    estimator : ``"delayed"`` or ``"kalman"``
-    kalman : keyword arguments of :class:`KalmanDisturbance` (``sigma_x``, ``q_w``)
-    d_order : 0 (hold d) or 1 (extrapolate d linearly)
-    preview : ``"full"``, ``"hold"`` or ``"extrapolate"``
-    u_initial : U_{-1} [V]
+    estimator
+        ``"delayed"`` or ``"kalman"``
+    kalman
+        keyword arguments of :class:`KalmanDisturbance` (``sigma_x``, ``q_w``)
+    d_order
+        0 (hold d) or 1 (extrapolate d linearly)
+    preview
+        ``"full"``, ``"hold"`` or ``"extrapolate"``
+    u_initial
+        U_{-1} [V]
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
@@ -139,6 +147,19 @@ class PredictiveMPC:
         ``estimator``, ``kalman``, ``d_order``, ``preview``). With
         ``estimator="kalman"`` and no ``kalman`` settings, ``sigma_x`` comes from the
         rig's load-cell noise and ``q_w`` is 2 V per sample (``docs/controllers.md``).
+
+        Parameters
+        ----------
+        rig : RigParams
+            The nominal rig.
+        lam : float, optional
+            Lambda of eq. (19) [kN^2/V^2]; default ``rig.controller.lam``.
+        horizon : int, optional
+            N; default ``rig.controller.horizon``.
+        slew : bool
+            Bound the moves by the amplifier's slew rate.
+        **options
+            The constructor's keyword options.
         """
         law = ControlLaw.from_rig(rig, lam=lam, horizon=horizon, slew=slew)
         if options.get("estimator") == "kalman" and "kalman" not in options:
@@ -148,7 +169,15 @@ class PredictiveMPC:
 
     def reset(self, *, u_prev: float | None = None,
               x_prev: tuple[float, float] | None = None) -> None:
-        """Start afresh with U_{k-1} = ``u_prev`` (default ``u_initial``)."""
+        """Start afresh with U_{k-1} = ``u_prev`` (default ``u_initial``).
+
+        Parameters
+        ----------
+        u_prev : float, optional
+            U_{k-1} [V]; default ``u_initial``.
+        x_prev : tuple of float, optional
+            X_{k-1} [m, m/s] (the estimator starts from U_{k-1} alone).
+        """
         self._u = self.u_initial if u_prev is None else float(u_prev)
         self.estimator.reset(self._u)
         self._d = (0.0, 0.0)
@@ -185,8 +214,10 @@ class PredictiveMPC:
 
         Parameters
         ----------
-        x_meas : (2,) measured state X_k [m, m/s]
-        r_preview : (N,) reference for samples k+1 .. k+N [N]
+        x_meas
+            (2,) measured state X_k [m, m/s]
+        r_preview
+            (N,) reference for samples k+1 .. k+N [N]
 
         Returns
         -------
@@ -233,7 +264,15 @@ class PredictiveMPC:
         return min(max(u + du, self.law.u_min), self.law.u_max) - u
 
     def solve_reference(self, du_free: Array, u_prev: float) -> Array:
-        """All N constrained moves for a given unconstrained optimum (for tests) [V]."""
+        """All N constrained moves for a given unconstrained optimum (for tests) [V].
+
+        Parameters
+        ----------
+        du_free : ndarray
+            The unconstrained moves (N,) [V].
+        u_prev : float
+            U_{k-1} [V].
+        """
         self._u = float(u_prev)
         N = self.horizon
         if self._qp is None:
@@ -249,7 +288,19 @@ class PredictiveMPC:
 
     def free_moves(self, x_meas: Sequence[float], r_preview: Sequence[float],
                    d: tuple[float, float] = (0.0, 0.0), u_prev: float = 0.0) -> Array:
-        """The unconstrained optimum of all N moves (eq. 21), without touching the memory."""
+        """The unconstrained optimum of all N moves (eq. 21), without touching the memory.
+
+        Parameters
+        ----------
+        x_meas : sequence of float
+            X_k [m, m/s].
+        r_preview : sequence of float
+            The reference for samples k+1 .. k+N [N].
+        d : tuple of float
+            The disturbance estimate [m, m/s].
+        u_prev : float
+            U_{k-1} [V].
+        """
         v = np.array([float(ri) for ri in r_preview]
                      + [float(x_meas[0]), float(x_meas[1]), u_prev, d[0], d[1], 0.0, 0.0, 1.0])
         moves: Array = (self._M @ v)[:self.horizon] / self._du_scale

@@ -112,24 +112,36 @@ class Supervisor:
 
     Parameters
     ----------
-    rig : the nominal rig the supervisor believes in (its thresholds and models)
-    controller_factory : builds the force-phase controller at the hand-over from the rig
+    rig
+        the nominal rig the supervisor believes in (its thresholds and models)
+    controller_factory
+        builds the force-phase controller at the hand-over from the rig
         with ``load.preload`` set to the measured preload, the new operating point
         (default: the paper's MPC, :meth:`MPC.from_rig`)
 
     Attributes
     ----------
-    phase : the current :class:`~twostage.control.monitors.Phase`
-    step_name : the step within STROKE or RELEASE ("" otherwise)
-    transitions : every change of phase or step, in order
-    fault : the fault that stopped the actuator, or None
-    trip_current : I_lim [A] for the wanted preload ``rig.load.preload``
-    contact_time : when contact was detected [s], or None
-    latch_time : when the preload was latched (voltage cut) [s], or None
-    stroke_end_time : when the stroke phase ended with the preload latched and measured --
+    phase
+        the current :class:`~twostage.control.monitors.Phase`
+    step_name
+        the step within STROKE or RELEASE ("" otherwise)
+    transitions
+        every change of phase or step, in order
+    fault
+        the fault that stopped the actuator, or None
+    trip_current
+        I_lim [A] for the wanted preload ``rig.load.preload``
+    contact_time
+        when contact was detected [s], or None
+    latch_time
+        when the preload was latched (voltage cut) [s], or None
+    stroke_end_time
+        when the stroke phase ended with the preload latched and measured --
         the settle step left for FORCE (the hand-over) or for a fault [s], or None
-    preload : the measured preload handed to the force phase [N], or None
-    travel : the estimated nut travel from home [m]
+    preload
+        the measured preload handed to the force phase [N], or None
+    travel
+        the estimated nut travel from home [m]
     """
 
     def __init__(self, rig: RigParams,
@@ -156,7 +168,7 @@ class Supervisor:
             controller_factory or MPC.from_rig
         spring = self.screw.motor_torques(load.spring(rig.load.gap))[0]
         speed = self.motor.steady_speed(sp.approach_voltage, spring)
-        #: free-running current at the approach voltage, nominal model [A]
+        #: Free-running current at the approach voltage, nominal model [A].
         self.running_current = (sp.approach_voltage - self.motor.K * speed) / self.motor.R
         # the parts (twostage.control.monitors)
         self.filter = CurrentFilter(sp.current_filter_hz, dt)
@@ -226,7 +238,13 @@ class Supervisor:
             self._plan(self.rig.load.preload)
 
     def engage(self, target: float) -> None:
-        """Command a clamp of ``target`` newtons (acted on at the next :meth:`step`)."""
+        """Command a clamp of ``target`` newtons (acted on at the next :meth:`step`).
+
+        Parameters
+        ----------
+        target : float
+            The clamp force [N].
+        """
         if not (isinstance(target, (int, float)) and math.isfinite(target) and target > 0):
             raise ScenarioError(f"target force = {target!r} is out of range: accepted (0, inf) N")
         self.target = float(target)
@@ -241,7 +259,15 @@ class Supervisor:
         FORCE or HOLD): the stack to rest, the nut back ``relatch_back_off``, a slow
         approach at ``relatch_voltage``, contact, squeeze to the new trip current, settle,
         and the force phase again towards ``target`` [N]. An application's way to move the
-        stack's force range (an ABS on a low-friction road)."""
+        stack's force range (an ABS on a low-friction road).
+
+        Parameters
+        ----------
+        preload : float
+            The new preload [N].
+        target : float
+            The clamp force after it [N].
+        """
         for name, value in (("preload", preload), ("target force", target)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ScenarioError(f"{name} = {value!r} is out of range: accepted (0, inf) N")
@@ -259,7 +285,13 @@ class Supervisor:
         application's continuous reference: the ABS's, the launch's): clipped to the force
         range the latched preload allows (the planned preload before the hand-over) and
         returned; the force reference still moves to it at ``force_rate``. Ignored (and the
-        target returned) in RELEASED, RELEASE and FAULT."""
+        target returned) in RELEASED, RELEASE and FAULT.
+
+        Parameters
+        ----------
+        target : float
+            The new clamp-force target [N].
+        """
         if not math.isfinite(target):
             raise ScenarioError(f"target force = {target!r} is out of range: accepted a "
                                 "finite force [N]")
@@ -281,7 +313,13 @@ class Supervisor:
         return self.force_range(self.rig.load.preload)
 
     def force_range(self, preload: float) -> tuple[float, float]:
-        """(lowest, highest) total force with ``preload`` over the voltage range [N]."""
+        """(lowest, highest) total force with ``preload`` over the voltage range [N].
+
+        Parameters
+        ----------
+        preload : float
+            The latched preload [N].
+        """
         kv = self.rig.force_per_volt
         rest = self.sp.piezo_rest_voltage
         return (preload + kv * (self.rig.piezo.u_min - rest),
@@ -367,10 +405,14 @@ class Supervisor:
 
         Parameters
         ----------
-        t : time [s]
-        current_meas : motor-current reading [A]
-        force_meas : load-cell reading [N]
-        stack_state : the stack's state (x [m], x' [m/s]) from an ideal state sensor; read
+        t
+            time [s]
+        current_meas
+            motor-current reading [A]
+        force_meas
+            load-cell reading [N]
+        stack_state
+            the stack's state (x [m], x' [m/s]) from an ideal state sensor; read
             only with ``sensor.state_estimate = "full"`` (its x', the rest comes from the
             load cell)
 

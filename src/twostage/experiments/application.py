@@ -41,10 +41,14 @@ class ApplicationRuns:
 
     Attributes
     ----------
-    abs_rows, launch_rows : one row per controller (and road)
-    abs_kept : controller label -> its dry-road stop
-    launch_kept : controller label -> its launch
-    notes : the actuator checks' notes, by road
+    abs_rows, launch_rows
+        one row per controller (and road)
+    abs_kept
+        controller label -> its dry-road stop
+    launch_kept
+        controller label -> its launch
+    notes
+        the actuator checks' notes, by road
     """
 
     abs_rows: list[dict[str, Any]]

@@ -39,8 +39,10 @@ class ClassRuns:
 
     Attributes
     ----------
-    rows : one row per preset: its name, design summary, tracking and engagement figures
-    kept : preset name -> its 10 Hz run
+    rows
+        one row per preset: its name, design summary, tracking and engagement figures
+    kept
+        preset name -> its 10 Hz run
     """
 
     rows: list[dict[str, Any]]

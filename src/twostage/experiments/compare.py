@@ -220,18 +220,29 @@ class ComparisonRuns:
 
     Attributes
     ----------
-    rig : the nominal rig every controller was designed for
-    true_rig : the rig simulated (the nominal one unless a true rig was given)
-    rows : one dict per controller x scenario x noise condition
-    kept : each controller's run in the :data:`HEADLINE` cell, by label
-    labels : the controllers' labels, in the table's order
-    shown : the labels of :data:`SHOWN` that were run, for the time-series figure
-    scenarios : the scenarios run
-    reference_lam : lambda of the paper's MPC's rows
-    verdict : the headline comparison, or None when the reference or the headline
+    rig
+        the nominal rig every controller was designed for
+    true_rig
+        the rig simulated (the nominal one unless a true rig was given)
+    rows
+        one dict per controller x scenario x noise condition
+    kept
+        each controller's run in the :data:`HEADLINE` cell, by label
+    labels
+        the controllers' labels, in the table's order
+    shown
+        the labels of :data:`SHOWN` that were run, for the time-series figure
+    scenarios
+        the scenarios run
+    reference_lam
+        lambda of the paper's MPC's rows
+    verdict
+        the headline comparison, or None when the reference or the headline
         scenario was not run
-    tune : the tuner example, or None when not run
-    training : per controller label, its scores on the training set (what the tuned
+    tune
+        the tuner example, or None when not run
+    training
+        per controller label, its scores on the training set (what the tuned
         defaults were chosen on, :mod:`twostage.experiments.training`) and on the held-out
         scenarios of this comparison, side by side (:func:`training_vs_held_out`)
     """

@@ -146,16 +146,26 @@ class EngagementRuns:
 
     Attributes
     ----------
-    rig : the nominal rig (the supervisor's)
-    target : the clamp force of the experiments [N]
-    gaps, stiffness : the grid's true gaps [m] and contact-stiffness scales
-    preload_tol : the preload tolerance, a fraction of its target
-    delay_max : the bound on the contact-detection delay [s]
-    timeline : the full engagement on the default rig
-    grid : one row of metrics per grid point
-    grid_check : the grid against the bounds
-    faults : every fault case, by name
-    report_fault : the case drawn in the report
+    rig
+        the nominal rig (the supervisor's)
+    target
+        the clamp force of the experiments [N]
+    gaps, stiffness
+        the grid's true gaps [m] and contact-stiffness scales
+    preload_tol
+        the preload tolerance, a fraction of its target
+    delay_max
+        the bound on the contact-detection delay [s]
+    timeline
+        the full engagement on the default rig
+    grid
+        one row of metrics per grid point
+    grid_check
+        the grid against the bounds
+    faults
+        every fault case, by name
+    report_fault
+        the case drawn in the report
     """
 
     rig: RigParams

@@ -429,15 +429,23 @@ class PaperRuns:
 
     Attributes
     ----------
-    rig : the nominal rig the controllers were designed for
-    true_rig : the rig the runs simulated
-    runs : the run definitions, in order
-    results : every run's result, by key
-    metrics : every run's metrics (the standard ones and the figure's own), by key
-    claims : one per figure of :data:`FIGURES`, in order, then the slew-rate scan's claim
+    rig
+        the nominal rig the controllers were designed for
+    true_rig
+        the rig the runs simulated
+    runs
+        the run definitions, in order
+    results
+        every run's result, by key
+    metrics
+        every run's metrics (the standard ones and the figure's own), by key
+    claims
+        one per figure of :data:`FIGURES`, in order, then the slew-rate scan's claim
         (when it was run); each with its verdict on the realistic rig when that was run
-    scan : the Fig. 8 / Fig. 10 slew-rate scan (:func:`slew_scan`), or empty
-    realistic_metrics : every run's metrics on the realistic rig, or empty
+    scan
+        the Fig. 8 / Fig. 10 slew-rate scan (:func:`slew_scan`), or empty
+    realistic_metrics
+        every run's metrics on the realistic rig, or empty
     """
 
     rig: RigParams

@@ -27,13 +27,20 @@ class Reproduction:
 
     Attributes
     ----------
-    rig : the rig of every run (and the nominal model of every controller)
-    model : the nominal discrete model, as plain numbers (:meth:`ForceModel.summary`)
-    paper : the paper's figures (Fig. 8-16)
-    engagement : the two-stage experiments, or None when not run
-    comparison : the controller comparison, or None when not run
-    classes : the shipped presets side by side (:mod:`.classes`), or None when not run
-    application : ABS stops and clutch launches per controller (:mod:`.application`)
+    rig
+        the rig of every run (and the nominal model of every controller)
+    model
+        the nominal discrete model, as plain numbers (:meth:`ForceModel.summary`)
+    paper
+        the paper's figures (Fig. 8-16)
+    engagement
+        the two-stage experiments, or None when not run
+    comparison
+        the controller comparison, or None when not run
+    classes
+        the shipped presets side by side (:mod:`.classes`), or None when not run
+    application
+        ABS stops and clutch launches per controller (:mod:`.application`)
     """
 
     rig: RigParams

@@ -40,11 +40,16 @@ class TuneResult:
 
     Attributes
     ----------
-    feasible : whether some (lambda, horizon) meets the specification
-    lam, horizon : the answer (the closest candidate when not feasible)
-    settling_time_s, overshoot_pct : what the answer gives on the rig
-    spec : the requested settling time [s] and overshoot [%]
-    table : every simulated candidate (lam, horizon, settling_time_s, overshoot_pct, meets)
+    feasible
+        whether some (lambda, horizon) meets the specification
+    lam, horizon
+        the answer (the closest candidate when not feasible)
+    settling_time_s, overshoot_pct
+        what the answer gives on the rig
+    spec
+        the requested settling time [s] and overshoot [%]
+    table
+        every simulated candidate (lam, horizon, settling_time_s, overshoot_pct, meets)
     """
 
     feasible: bool
@@ -113,14 +118,22 @@ def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
 
     Parameters
     ----------
-    rig : the rig (its seed, noise and amplifier included)
-    settling_time : the longest acceptable 2 % settling time [s]
-    overshoot_pct : the largest acceptable overshoot [%]
-    horizons : horizons to try
-    kind : ``"paper"`` (eq. 21-22, clipped) or ``"constrained"`` (the QP MPC)
-    grid : lambda values per horizon on [1e-7, 1e-1], log-spaced
-    refine : bisection steps on the boundary
-    progress : told each horizon as its search starts
+    rig
+        the rig (its seed, noise and amplifier included)
+    settling_time
+        the longest acceptable 2 % settling time [s]
+    overshoot_pct
+        the largest acceptable overshoot [%]
+    horizons
+        horizons to try
+    kind
+        ``"paper"`` (eq. 21-22, clipped) or ``"constrained"`` (the QP MPC)
+    grid
+        lambda values per horizon on [1e-7, 1e-1], log-spaced
+    refine
+        bisection steps on the boundary
+    progress
+        told each horizon as its search starts
     """
     check_range("settling_time", settling_time, Range(0.0, None, lo_open=True, unit="s"))
     check_range("overshoot_pct", overshoot_pct, Range(0.0, None, unit="%"))

@@ -179,6 +179,19 @@ def export_c(rig: RigParams, *, lam: float | None = None, horizon: int | None = 
     ``constrained`` exports the constrained MPC (voltage and slew bounds, the QP; horizons
     up to :data:`MAX_CONSTRAINED_HORIZON`); otherwise the paper's MPC (eq. 21-23,
     clipped). ``float32`` computes in ``float``.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The nominal rig.
+    lam : float, optional
+        Lambda of eq. (19) [kN^2/V^2]; default ``rig.controller.lam``.
+    horizon : int, optional
+        N; default ``rig.controller.horizon``.
+    float32 : bool
+        Compute in ``float`` (the paper's MPC only).
+    constrained : bool
+        The constrained MPC instead of the paper's.
     """
     if float32 and constrained:
         raise ParameterError("--float32 with --constrained: the embedded QP needs double "

@@ -54,8 +54,10 @@ class CController:
 
     Parameters
     ----------
-    library : the shared library from :func:`build_shared`
-    horizon : N of the export
+    library
+        the shared library from :func:`build_shared`
+    horizon
+        N of the export
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)

@@ -36,7 +36,8 @@ class Hysteresis:
 
         Parameters
         ----------
-        v : (M,) inputs [V], non-decreasing from the current input or non-increasing;
+        v
+            (M,) inputs [V], non-decreasing from the current input or non-increasing;
             not checked (:meth:`path` checks)
 
         Returns

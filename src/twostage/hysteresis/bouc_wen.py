@@ -60,10 +60,14 @@ class BoucWen(Hysteresis):
 
     Parameters
     ----------
-    alpha : hysteretic share of the input slope [-]
-    b, g : loop-shape coefficients [1/V], |g| <= b
-    u_min, u_max : the voltage range used for the normalisation [V]
-    normalise : rescale by ``k`` (else ``k = 1``)
+    alpha
+        hysteretic share of the input slope [-]
+    b, g
+        loop-shape coefficients [1/V], |g| <= b
+    u_min, u_max
+        the voltage range used for the normalisation [V]
+    normalise
+        rescale by ``k`` (else ``k = 1``)
     """
 
     def __init__(self, *, alpha: float, b: float, g: float, u_min: float, u_max: float,

@@ -32,10 +32,14 @@ class Creep:
 
     Parameters
     ----------
-    gamma : creep per decade [-]
-    tau_min : fastest time constant [s]
-    decades : number of elements
-    spacing : time between consecutive points of :meth:`path` [s]
+    gamma
+        creep per decade [-]
+    tau_min
+        fastest time constant [s]
+    decades
+        number of elements
+    spacing
+        time between consecutive points of :meth:`path` [s]
     """
 
     def __init__(self, *, gamma: float, tau_min: float, decades: int, spacing: float) -> None:

@@ -28,13 +28,20 @@ class PrandtlIshlinskii(Hysteresis):
 
     Parameters
     ----------
-    n_plays : number of play operators
-    r_max : largest threshold [V]
-    decay : weight decay rate [-]
-    u_min, u_max : the voltage range used for the normalisation [V]
-    normalise : rescale by ``k`` (else ``k = 1``)
-    rate_coefficient : c of the rate dependence [s/V] (0: rate-independent)
-    spacing : time between consecutive input points [s] (the rate's denominator)
+    n_plays
+        number of play operators
+    r_max
+        largest threshold [V]
+    decay
+        weight decay rate [-]
+    u_min, u_max
+        the voltage range used for the normalisation [V]
+    normalise
+        rescale by ``k`` (else ``k = 1``)
+    rate_coefficient
+        c of the rate dependence [s/V] (0: rate-independent)
+    spacing
+        time between consecutive input points [s] (the rate's denominator)
     """
 
     def __init__(self, *, n_plays: int, r_max: float, decay: float, u_min: float,

@@ -29,10 +29,14 @@ class Preisach(Hysteresis):
 
     Parameters
     ----------
-    n_levels : switching levels over [u_min, u_max]
-    share : hysteretic share [-]
-    width : weight spread across ``alpha - beta``, as a fraction of the span [-]
-    u_min, u_max : the input range [V]
+    n_levels
+        switching levels over [u_min, u_max]
+    share
+        hysteretic share [-]
+    width
+        weight spread across ``alpha - beta``, as a fraction of the span [-]
+    u_min, u_max
+        the input range [V]
     """
 
     def __init__(self, *, n_levels: int, share: float, width: float, u_min: float,

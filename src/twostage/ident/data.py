@@ -29,15 +29,22 @@ class ResampleWarning(UserWarning):
 class TestLog:
     """One bench test, uniformly sampled, SI units.
 
-    Attributes
+    Parameters
     ----------
-    t : (n,) time [s], uniform
-    voltage : (n,) voltage on the stack [V]
-    force : (n,) load-cell force [N]
-    displacement : (n,) stack displacement [m], or None
-    current : (n,) motor current [A], or None
-    source : where it came from (file name)
-    resampled : whether it was resampled
+    t : ndarray
+        (n,) time [s], uniform
+    voltage : ndarray
+        (n,) voltage on the stack [V]
+    force
+        (n,) load-cell force [N]
+    displacement : ndarray
+        (n,) stack displacement [m], or None
+    current : ndarray
+        (n,) motor current [A], or None
+    source
+        where it came from (file name)
+    resampled
+        whether it was resampled
     """
 
     __test__ = False  # not a pytest class
@@ -58,7 +65,16 @@ class TestLog:
 
 def prepare_log(columns: dict[str, Array], *, source: str = "<data>") -> TestLog:
     """Validate SI columns ``t``, ``voltage``, ``force`` (and optional ``displacement``,
-    ``current``) and resample them if the sampling is irregular."""
+    ``current``) and resample them if the sampling is irregular.
+
+    Parameters
+    ----------
+    columns : dict of ndarray
+        ``t`` [s], ``voltage`` [V], ``force`` [N], optional ``displacement`` [m] and
+        ``current`` [A].
+    source : str
+        Where they came from (in error messages).
+    """
     for name in ("t", "voltage", "force"):
         if name not in columns:
             raise DataError(f"{source}: no {name!r} column")

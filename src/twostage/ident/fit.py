@@ -170,11 +170,16 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
 
     Parameters
     ----------
-    log : the step or square-wave test (voltage on the stack, load cell)
-    hysteresis : the operator the voltage goes through first (None: none)
-    static_gain : ``beta / wn^2`` [m/V] to use when the log has no displacement
-    slew : the amplifier's voltage change per sample [V] (:func:`input_path`); None: linear
-    guess : starting ``(wn, zeta)``
+    log
+        the step or square-wave test (voltage on the stack, load cell)
+    hysteresis
+        the operator the voltage goes through first (None: none)
+    static_gain
+        ``beta / wn^2`` [m/V] to use when the log has no displacement
+    slew
+        the amplifier's voltage change per sample [V] (:func:`input_path`); None: linear
+    guess
+        starting ``(wn, zeta)``
     """
     op = hysteresis if hysteresis is not None else NoHysteresis()
     op.reset()

@@ -101,7 +101,27 @@ def assess(lin: LinearFit, fits: dict[str, HysteresisFit], model: str,
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Identification:
-    """The identified rig and the fits behind it."""
+    """The identified rig and the fits behind it.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The identified rig (the base rig with the fitted values).
+    linear : LinearFit
+        The fit of eq. (8) to the step.
+    hysteresis : dict of HysteresisFit
+        Each hysteresis model's fit to the sines.
+    model : str
+        The hysteresis model chosen (``"none"`` without sines).
+    rounds : int
+        Rounds of linear and hysteresis fits.
+    slew_per_sample : float
+        The amplifier's slew seen in the step [V per sample].
+    notes : list of str
+        What the fits did.
+    warnings : list of str
+        What the fits may miss (:func:`assess`).
+    """
 
     rig: RigParams
     linear: LinearFit
@@ -110,7 +130,7 @@ class Identification:
     rounds: int = 1
     slew_per_sample: float = 0.0
     notes: list[str] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)  #: what the fits may miss (assess)
+    warnings: list[str] = field(default_factory=list)  #: What the fits may miss.
 
     def summary(self) -> dict[str, Any]:
         """The identified values with their standard errors and the fit qualities."""
@@ -152,7 +172,25 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
              tol: float = 5e-4,
              progress: Callable[[str], None] | None = None) -> Identification:
     """Fit the rig's model to a step log and sine logs; see the module docstring.
-    ``progress`` is told each fit as it starts (one line each)."""
+    ``progress`` is told each fit as it starts (one line each).
+
+    Parameters
+    ----------
+    step : TestLog
+        The step (or square-wave) test.
+    sines : sequence of TestLog
+        Sine tests for the hysteresis fit (none: no hysteresis fitted).
+    base : RigParams, optional
+        What the logs do not determine (default: the built-in rig).
+    models : sequence of str
+        The hysteresis models tried.
+    max_rounds : int
+        The most rounds of linear and hysteresis fits.
+    tol : float
+        The relative change of wn that ends the rounds.
+    progress : callable, optional
+        Told each fit as it starts.
+    """
     say = progress or (lambda text: None)
     base = base or RigParams()
     u_min, u_max = base.piezo.u_min, base.piezo.u_max

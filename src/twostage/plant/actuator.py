@@ -36,16 +36,23 @@ class TwoStagePlant:
 
     Parameters
     ----------
-    rig : the true rig (its values, including ``load.gap``, are the truth)
+    rig
+        the true rig (its values, including ``load.gap``, are the truth)
 
     Attributes
     ----------
-    current : motor current i [A]
-    speed : motor speed omega [rad/s]
-    angle : motor angle theta from home [rad]
-    stuck : True while the screw's static friction holds the rotor
-    touch_time : time of first pad-rotor contact [s], or None
-    energy : accumulated energy flows [J]: ``supply`` (int U i), ``copper``
+    current
+        motor current i [A]
+    speed
+        motor speed omega [rad/s]
+    angle
+        motor angle theta from home [rad]
+    stuck
+        True while the screw's static friction holds the rotor
+    touch_time
+        time of first pad-rotor contact [s], or None
+    energy
+        accumulated energy flows [J]: ``supply`` (int U i), ``copper``
         (int R i^2), ``viscous`` (int f_r omega^2), ``screw`` (int T_L omega,
         the work into gear and screw)
     """

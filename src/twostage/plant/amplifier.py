@@ -22,8 +22,10 @@ class Amplifier:
 
     Parameters
     ----------
-    slew_rate : output slew-rate limit [V/s]; ``inf`` for an ideal amplifier
-    u_min, u_max : output rails [V]
+    slew_rate
+        output slew-rate limit [V/s]; ``inf`` for an ideal amplifier
+    u_min, u_max
+        output rails [V]
     """
 
     def __init__(self, *, slew_rate: float, u_min: float, u_max: float) -> None:

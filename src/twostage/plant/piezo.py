@@ -89,8 +89,10 @@ class HystereticPlant:
 
     Parameters
     ----------
-    rig : the rig's parameters (its true values)
-    hysteresis : an operator to use instead of the one the rig names
+    rig
+        the rig's parameters (its true values)
+    hysteresis
+        an operator to use instead of the one the rig names
     """
 
     def __init__(self, rig: RigParams, hysteresis: Hysteresis | None = None) -> None:
@@ -178,8 +180,10 @@ class LinearPlant:
 
     Parameters
     ----------
-    rig : the rig's parameters
-    input_disturbance : a constant voltage added to the input [V] (a test of eq. 23)
+    rig
+        the rig's parameters
+    input_disturbance
+        a constant voltage added to the input [V] (a test of eq. 23)
     """
 
     def __init__(self, rig: RigParams, input_disturbance: float = 0.0) -> None:

@@ -21,10 +21,14 @@ class StateSensor:
 
     Parameters
     ----------
-    mode : ``"difference"`` or ``"full"``
-    force_per_displacement : K_F [N/m]
-    preload : force at x = 0 [N]
-    dt : sample time [s]
+    mode
+        ``"difference"`` or ``"full"``
+    force_per_displacement
+        K_F [N/m]
+    preload
+        force at x = 0 [N]
+    dt
+        sample time [s]
     """
 
     def __init__(self, *, mode: str, force_per_displacement: float, preload: float,
@@ -60,10 +64,14 @@ class LoadCell:
 
     Parameters
     ----------
-    bandwidth : f_c [Hz] (0: no filter)
-    dt : sample time T [s]
-    adc_bits, adc_range : resolution (0: none) and range [N]
-    offset_drift : zero drift [N/s]
+    bandwidth
+        f_c [Hz] (0: no filter)
+    dt
+        sample time T [s]
+    adc_bits, adc_range
+        resolution (0: none) and range [N]
+    offset_drift
+        zero drift [N/s]
     """
 
     def __init__(self, *, bandwidth: float, dt: float, adc_bits: int = 0,

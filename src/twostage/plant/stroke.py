@@ -32,11 +32,16 @@ class MotorModel:
 
     Attributes
     ----------
-    R : armature resistance [Ohm]
-    L : armature inductance L_m [H]
-    K : motor constant (torque per ampere = back-EMF per rad/s) [N m/A]
-    J : total inertia at the motor shaft J_total [kg m^2]
-    f_r : viscous friction [N m s]
+    R
+        armature resistance [Ohm]
+    L
+        armature inductance L_m [H]
+    K
+        motor constant (torque per ampere = back-EMF per rad/s) [N m/A]
+    J
+        total inertia at the motor shaft J_total [kg m^2]
+    f_r
+        viscous friction [N m s]
     """
 
     R: float
@@ -185,11 +190,15 @@ class ContactLoad:
 
     Attributes
     ----------
-    gap : pad-rotor gap at home [m]
+    gap
+        pad-rotor gap at home [m]
     k1 [N/m], k3 [N/m^3] : contact law
-    stack_stiffness : K_p [N/m]
-    spring_force : return-spring force at home [N]
-    spring_rate : return-spring rate [N/m]
+    stack_stiffness
+        K_p [N/m]
+    spring_force
+        return-spring force at home [N]
+    spring_rate
+        return-spring rate [N/m]
     """
 
     gap: float

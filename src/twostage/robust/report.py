@@ -161,7 +161,33 @@ def run_study(uset: UncertaintySet, out: str | Path, *, backend: str = "local",
               stop_after: int | None = None,
               say: Callable[[str], None] | None = None) -> dict[str, Any] | None:
     """Run (or resume) the study of ``uset`` into ``out`` and write its summary and report;
-    the summary, or None when stopped early (``stop_after`` chunks, for tests)."""
+    the summary, or None when stopped early (``stop_after`` chunks, for tests).
+
+    Parameters
+    ----------
+    uset : UncertaintySet
+        The set (:func:`twostage.robust.uncertainty.load_set`).
+    out : str or Path
+        The folder of the results.
+    backend : str
+        ``"local"`` or ``"dask"``.
+    workers : int
+        Processes (local) or Dask workers.
+    scheduler : str, optional
+        A Dask scheduler's address.
+    worst : bool
+        Run the worst-case search.
+    popsize : int
+        Population per searched parameter of the search.
+    maxiter : int
+        Generations of the search.
+    progress : bool
+        A progress line on stderr.
+    stop_after : int, optional
+        Stop after that many chunks.
+    say : callable, optional
+        Told each stage.
+    """
     import json
 
     import pyarrow.parquet as pq

@@ -108,12 +108,18 @@ class Distribution:
 
     Attributes
     ----------
-    key : the dotted rig key
-    dist : one of :data:`DISTRIBUTIONS`
-    low, high : the support (uniform, log-uniform; the truncation of a normal)
-    mean, std : a normal's (before truncation)
-    values, weights : a choice's
-    integer : the parameter takes integers (values are rounded)
+    key
+        the dotted rig key
+    dist
+        one of :data:`DISTRIBUTIONS`
+    low, high
+        the support (uniform, log-uniform; the truncation of a normal)
+    mean, std
+        a normal's (before truncation)
+    values, weights
+        a choice's
+    integer
+        the parameter takes integers (values are rounded)
     """
 
     key: str
@@ -411,7 +417,13 @@ def parse_set(data: Mapping[str, Any], source: str = "<set>") -> UncertaintySet:
 
 
 def load_set(path: str | Path | None = None) -> UncertaintySet:
-    """Read and validate a set file; None: the shipped default set."""
+    """Read and validate a set file; None: the shipped default set.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The TOML file (None: the shipped default set).
+    """
     if path is None:
         return parse_set(parse_toml(default_set_text(), "the default set", ParameterError),
                          source="the default set")

@@ -62,21 +62,36 @@ class SensorFault:
 class EngagementResult:
     """Time series of one engagement, logged at the control samples (time-first arrays).
 
-    Attributes
+    Parameters
     ----------
-    t : (n,) time [s]
-    phase : (n,) the supervisor's phase at each sample (``"STROKE"`` ...)
-    step : (n,) the step within the phase (``"approach"`` ...; ``""`` when none)
-    motor_voltage, motor_current, motor_current_measured : (n,) [V], [A], [A]
-    position : (n,) nut position from home [m];  gap : (n,) pad-rotor clearance [m]
-    force, force_measured, reference : (n,) clamp force, load-cell reading, target [N]
-    voltage, voltage_applied : (n,) stack voltage command and on the stack [V]
-    transitions : every change of phase or step, with its time and cause
-    fault : the fault, or None
-    target : the commanded clamp force [N]
-    command_time, release_command_time : when engage / release were commanded [s]
-    truth : facts only the simulation knows (first touch, latch force ...)
-    supervisor : facts the supervisor logged (trip current, measured preload ...)
+    t : ndarray
+        (n,) time [s]
+    phase
+        (n,) the supervisor's phase at each sample (``"STROKE"`` ...)
+    step
+        (n,) the step within the phase (``"approach"`` ...; ``""`` when none)
+    motor_voltage, motor_current, motor_current_measured : ndarray
+        (n,) [V], [A], [A]
+    position
+        (n,) nut position from home [m]
+    gap
+        (n,) pad-rotor clearance [m]
+    force, force_measured, reference
+        (n,) clamp force, load-cell reading, target [N]
+    voltage, voltage_applied
+        (n,) stack voltage command and on the stack [V]
+    transitions
+        every change of phase or step, with its time and cause
+    fault
+        the fault, or None
+    target
+        the commanded clamp force [N]
+    command_time, release_command_time
+        when engage / release were commanded [s]
+    truth
+        facts only the simulation knows (first touch, latch force ...)
+    supervisor
+        facts the supervisor logged (trip current, measured preload ...)
     """
 
     t: Array
@@ -227,6 +242,13 @@ class EngagementResult:
 
         Motor voltage 0, motor current within ``current_tol`` [A] of 0 and the
         stack voltage within ``voltage_tol`` [V] of its rest voltage, at the last sample.
+
+        Parameters
+        ----------
+        current_tol : float
+            Motor-current tolerance [A].
+        voltage_tol : float
+            Stack-voltage tolerance [V].
         """
         rest = self.supervisor.get("piezo_rest_voltage", 0.0)
         return bool(str(self.phase[-1]) == "FAULT" and self.motor_voltage[-1] == 0.0
@@ -301,20 +323,32 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
 
     Parameters
     ----------
-    rig : the nominal rig, which the supervisor and its MPC are designed for
-    target_force : the clamp force to reach [N]
-    plant_rig : the true rig (default ``rig``): e.g. another ``load.gap``
-    hold_time : time to stay in HOLD before the release [s]
-    release : release after the hold; otherwise the run ends clamped
-    command_time : when engage is commanded [s]
-    tail : time simulated after the last event (RELEASED, end of hold, FAULT) [s]
-    max_duration : the run stops here whatever happens [s]
-    seed : seed of the sensor noise (default ``rig.simulation.seed``)
-    faults : injected sensor faults
-    controller_factory : the force-phase controller from the nominal rig at the hand-over
+    rig
+        the nominal rig, which the supervisor and its MPC are designed for
+    target_force
+        the clamp force to reach [N]
+    plant_rig
+        the true rig (default ``rig``): e.g. another ``load.gap``
+    hold_time
+        time to stay in HOLD before the release [s]
+    release
+        release after the hold; otherwise the run ends clamped
+    command_time
+        when engage is commanded [s]
+    tail
+        time simulated after the last event (RELEASED, end of hold, FAULT) [s]
+    max_duration
+        the run stops here whatever happens [s]
+    seed
+        seed of the sensor noise (default ``rig.simulation.seed``)
+    faults
+        injected sensor faults
+    controller_factory
+        the force-phase controller from the nominal rig at the hand-over
         (its preload the measured one; default the paper's MPC); it must take
         ``reset(u_prev=...)`` (:class:`~twostage.control.supervisor.ForceController`)
-    application : what the actuator drives (:class:`Application`: a vehicle): called after
+    application
+        what the actuator drives (:class:`Application`: a vehicle): called after
         every sample, it moves the supervisor's target (:meth:`Supervisor.track`), may
         command the release, and ends the run; give ``release=False`` and a long
         ``hold_time`` so that only it releases

@@ -100,21 +100,30 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
 
     Parameters
     ----------
-    rig : the nominal rig: what the controller and the state estimate believe (the
+    rig
+        the nominal rig: what the controller and the state estimate believe (the
         measurement's force-to-state conversion), and the simulated truth unless
         ``true_rig`` is given
-    controller : a :class:`twostage.Controller` (``horizon``, ``reset()``, ``step(force,
+    controller
+        a :class:`twostage.Controller` (``horizon``, ``reset()``, ``step(force,
         preview)``: the measured force [N] in), or a built-in controller
         (``measurement = "state"``: ``step(x_meas, r_preview)``, the state estimate in)
-    reference : the reference force [N]: one of :mod:`twostage.references`, or a function
+    reference
+        the reference force [N]: one of :mod:`twostage.references`, or a function
         of time [s] (:class:`~twostage.sim.references.Function`)
-    duration : simulated time [s]
-    plant : a plant to use instead of the true rig's ``simulation.plant``. The
+    duration
+        simulated time [s]
+    plant
+        a plant to use instead of the true rig's ``simulation.plant``. The
         ``linear`` plant has no noise and hands the controller its exact state.
-    seed : seed of the load-cell noise (default ``rig.simulation.seed``)
-    name : the controller's name in the result (default: its class name)
-    time_steps : time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
-    true_rig : the simulated truth (plant, sensor chain, noise, ``timing.io_delay``);
+    seed
+        seed of the load-cell noise (default ``rig.simulation.seed``)
+    name
+        the controller's name in the result (default: its class name)
+    time_steps
+        time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
+    true_rig
+        the simulated truth (plant, sensor chain, noise, ``timing.io_delay``);
         default ``rig``. Nothing of it reaches the controller but the measurements.
     """
     dt = rig.controller.dt

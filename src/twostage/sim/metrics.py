@@ -107,12 +107,18 @@ def tracking_metrics(t: Array, r: Array, y: Array, *, kind: str, amplitude: floa
 
     Parameters
     ----------
-    t, r, y : (n,) time [s], reference [N], force [N]
-    kind : the reference kind (``step``, ``sine``, ``square``, ``ramp``, ``csv``)
-    amplitude : the reference's amplitude [N]
-    eval_start : start of the evaluation window [s]
-    period : the period of a periodic reference [s], else None
-    step : (t_step, initial, final, t_until) of the step the settling metrics use
+    t, r, y : ndarray
+        (n,) time [s], reference [N], force [N]
+    kind
+        the reference kind (``step``, ``sine``, ``square``, ``ramp``, ``csv``)
+    amplitude
+        the reference's amplitude [N]
+    eval_start
+        start of the evaluation window [s]
+    period
+        the period of a periodic reference [s], else None
+    step
+        (t_step, initial, final, t_until) of the step the settling metrics use
         (samples from t_step up to, not including, t_until), or None
     """
     e = r - y

@@ -8,7 +8,7 @@ the facts the metrics need: ``amplitude`` (the size metrics are relative to),
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -51,12 +51,20 @@ class _Aperiodic:
 
 @dataclass(frozen=True, kw_only=True)
 class Step(_Aperiodic):
-    """``initial`` until ``t_step``, then ``final`` [N]."""
+    """``initial`` until ``t_step``, then ``final`` [N].
+
+    Parameters
+    ----------
+    initial, final : float
+        The force before and after the step [N].
+    t_step : float
+        When it steps [s].
+    """
 
     initial: float
     final: float
     t_step: float = 0.0
-    kind: str = "step"
+    kind: str = field(default="step", init=False)  #: The kind, for metrics and files.
 
     def __post_init__(self) -> None:
         _finite("initial", self.initial)
@@ -68,22 +76,31 @@ class Step(_Aperiodic):
 
     @property
     def amplitude(self) -> float:
-        """The step size |final - initial| [N]."""
+        """The step size ``|final - initial|`` [N]."""
         return abs(self.final - self.initial)
 
     @property
     def eval_start(self) -> float:
+        """When the metrics start [s]."""
         return self.t_step
 
 
 @dataclass(frozen=True, kw_only=True)
 class Sine(_Periodic):
-    """``mean - amplitude cos(2 pi freq t)``: starts at its minimum, no jump [N]."""
+    """``mean - amplitude cos(2 pi freq t)``: starts at its minimum, no jump [N].
+
+    Parameters
+    ----------
+    mean, amplitude : float
+        The mean and the amplitude [N].
+    freq : float
+        The frequency [Hz].
+    """
 
     mean: float
     amplitude: float
     freq: float
-    kind: str = "sine"
+    kind: str = field(default="sine", init=False)  #: The kind, for metrics and files.
 
     def __post_init__(self) -> None:
         _finite("mean", self.mean)
@@ -97,12 +114,20 @@ class Sine(_Periodic):
 
 @dataclass(frozen=True, kw_only=True)
 class Square(_Periodic):
-    """Square wave between ``low`` and ``high`` [N], starting low, first rise at half a period."""
+    """Square wave between ``low`` and ``high`` [N], starting low, first rise at half a period.
+
+    Parameters
+    ----------
+    low, high : float
+        The two levels [N].
+    freq : float
+        The frequency [Hz].
+    """
 
     low: float
     high: float
     freq: float
-    kind: str = "square"
+    kind: str = field(default="square", init=False)  #: The kind, for metrics and files.
 
     def __post_init__(self) -> None:
         _finite("low", self.low)
@@ -118,18 +143,27 @@ class Square(_Periodic):
 
     @property
     def amplitude(self) -> float:
+        """The size the metrics are relative to [N]."""
         return abs(self.high - self.low) / 2.0
 
 
 @dataclass(frozen=True, kw_only=True)
 class Ramp(_Aperiodic):
-    """``start`` until ``t0``, linear to ``end`` at ``t1``, then ``end`` [N]."""
+    """``start`` until ``t0``, linear to ``end`` at ``t1``, then ``end`` [N].
+
+    Parameters
+    ----------
+    start, end : float
+        The forces before and after the ramp [N].
+    t0, t1 : float
+        When the ramp starts and ends [s].
+    """
 
     start: float
     end: float
     t0: float
     t1: float
-    kind: str = "ramp"
+    kind: str = field(default="ramp", init=False)  #: The kind, for metrics and files.
 
     def __post_init__(self) -> None:
         _finite("start", self.start)
@@ -145,21 +179,33 @@ class Ramp(_Aperiodic):
 
     @property
     def amplitude(self) -> float:
+        """The size the metrics are relative to [N]."""
         return abs(self.end - self.start) / 2.0
 
     @property
     def eval_start(self) -> float:
+        """When the metrics start [s]."""
         return self.t0
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Tabulated(_Aperiodic):
-    """A reference given as samples, interpolated linearly, held after the last one [N]."""
+    """A reference given as samples, interpolated linearly, held after the last one [N].
+
+    Parameters
+    ----------
+    times : ndarray
+        Sample times [s], strictly increasing.
+    values : ndarray
+        The forces at them [N].
+    source : str
+        Where they came from (in error messages).
+    """
 
     times: Array
     values: Array
     source: str = "<array>"
-    kind: str = "csv"
+    kind: str = field(default="csv", init=False)  #: The kind, for metrics and files.
 
     def __post_init__(self) -> None:
         t, v = np.asarray(self.times, float), np.asarray(self.values, float)
@@ -177,23 +223,35 @@ class Tabulated(_Aperiodic):
 
     @property
     def amplitude(self) -> float:
+        """The size the metrics are relative to [N]."""
         return float(np.ptp(self.values)) / 2.0
 
     @property
     def eval_start(self) -> float:
+        """When the metrics start [s]."""
         return float(self.times[0])
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Function(_Aperiodic):
     """A plain function of time as a reference: ``func(t)`` [N] for an array of times [s]
-    (a function of one scalar time is called sample by sample). ``amplitude`` is the half
-    range over the run, which :func:`as_reference` measures; the metrics start at 0."""
+    (a function of one scalar time is called sample by sample).
+
+    Parameters
+    ----------
+    func : callable
+        Time [s] to force [N].
+    amplitude : float
+        Half its range over the run [N], which :func:`as_reference` measures (the
+        metrics are relative to it; they start at t = 0).
+    name : str
+        Its name in error messages.
+    """
 
     func: Callable[[Any], Any]
     amplitude: float = 0.0
     name: str = "<function>"
-    kind: str = "function"
+    kind: str = field(default="function", init=False)  #: The kind, for metrics and files.
 
     def __call__(self, t: Array) -> Array:
         times = np.asarray(t, dtype=float)
@@ -216,6 +274,7 @@ class Function(_Aperiodic):
 
     @property
     def eval_start(self) -> float:
+        """When the metrics start [s]."""
         return 0.0
 
 
@@ -223,8 +282,15 @@ Reference = Step | Sine | Square | Ramp | Tabulated | Function
 
 
 def as_reference(reference: Any, grid: Array) -> Any:
-    """``reference`` as it is if it is one of this module's, else (a plain callable) a
-    :class:`Function` whose amplitude is half its range over ``grid`` [s]."""
+    """``reference`` as it is if it is one of this module's, else a :class:`Function`.
+
+    Parameters
+    ----------
+    reference : reference or callable
+        One of this module's references, or a function of time [s] to force [N].
+    grid : ndarray
+        The run's sample times [s]: the function's amplitude is half its range there.
+    """
     if hasattr(reference, "kind") and hasattr(reference, "amplitude"):
         return reference
     if not callable(reference):

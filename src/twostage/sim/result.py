@@ -19,20 +19,31 @@ from .references import Reference, Square, Step
 class SimResult:
     """Time series of one run, logged at the control samples.
 
-    Attributes
+    Parameters
     ----------
-    t : (n,) sample times [s]
-    reference : (n,) reference force [N]
-    force : (n,) true clamping force [N]
-    force_measured : (n,) load-cell reading [N]
-    voltage : (n,) commanded voltage U_k [V]
-    voltage_applied : (n,) voltage on the stack at the sample (amplifier output) [V]
-    disturbance : (n, 2) the controller's estimate d_{k-1} of eq. (23) [m, m/s]
+    t : ndarray
+        (n,) sample times [s]
+    reference : ndarray
+        (n,) reference force [N]
+    force : ndarray
+        (n,) true clamping force [N]
+    force_measured
+        (n,) load-cell reading [N]
+    voltage : ndarray
+        (n,) commanded voltage U_k [V]
+    voltage_applied
+        (n,) voltage on the stack at the sample (amplifier output) [V]
+    disturbance
+        (n, 2) the controller's estimate d_{k-1} of eq. (23) [m, m/s]
         (zeros for controllers without one)
-    ref : the reference that was tracked
-    controller : name of the controller
-    info : free-form facts about the run (controller settings, plant kind)
-    displacement : (n,) the state x of eq. (8) [m] (what a displacement sensor on the
+    ref
+        the reference that was tracked
+    controller
+        name of the controller
+    info
+        free-form facts about the run (controller settings, plant kind)
+    displacement
+        (n,) the state x of eq. (8) [m] (what a displacement sensor on the
         stack would read), when logged
     """
 

@@ -35,8 +35,10 @@ class IODelay:
 
     Parameters
     ----------
-    delay : io_delay [samples], in [0, 2]
-    rest : the command in force before the run [V]
+    delay
+        io_delay [samples], in [0, 2]
+    rest
+        the command in force before the run [V]
     """
 
     def __init__(self, delay: float, rest: float = 0.0) -> None:

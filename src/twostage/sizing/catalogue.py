@@ -28,20 +28,34 @@ class Motor:
 
     Attributes
     ----------
-    name : catalogue key
-    voltage : nominal winding voltage [V]
-    resistance : terminal resistance R [Ohm]
-    inductance : terminal inductance L_m [H]
-    torque_constant : K [N m/A]
-    inertia : rotor inertia [kg m^2]
-    no_load_current : current at no load and nominal voltage [A] (sets the friction)
-    rated_current : largest continuous current [A]
-    peak_current : largest short-time current (stall at nominal voltage) [A]
-    r_th_winding : thermal resistance winding-housing [K/W]
-    r_th_housing : thermal resistance housing-ambient [K/W]
-    tau_winding : the winding's thermal time constant [s]
-    max_speed : largest permissible speed [rad/s]
-    mass : [kg]
+    name
+        catalogue key
+    voltage
+        nominal winding voltage [V]
+    resistance
+        terminal resistance R [Ohm]
+    inductance
+        terminal inductance L_m [H]
+    torque_constant
+        K [N m/A]
+    inertia
+        rotor inertia [kg m^2]
+    no_load_current
+        current at no load and nominal voltage [A] (sets the friction)
+    rated_current
+        largest continuous current [A]
+    peak_current
+        largest short-time current (stall at nominal voltage) [A]
+    r_th_winding
+        thermal resistance winding-housing [K/W]
+    r_th_housing
+        thermal resistance housing-ambient [K/W]
+    tau_winding
+        the winding's thermal time constant [s]
+    max_speed
+        largest permissible speed [rad/s]
+    mass
+        [kg]
     """
 
     name: str

@@ -116,12 +116,16 @@ CONSTRAINTS: tuple[tuple[str, str], ...] = (
 class SizingSpec:
     """What the user asks for.
 
-    Attributes
+    Parameters
     ----------
-    clamp : clamp force to reach [N]
-    apply_time : longest time from the engage command to the clamp +-2 % [s]
-    gaps : (smallest, largest) pad-rotor gap the design must close [m]
-    supply : motor supply voltage [V]
+    clamp
+        clamp force to reach [N]
+    apply_time
+        longest time from the engage command to the clamp +-2 % [s]
+    gaps
+        (smallest, largest) pad-rotor gap the design must close [m]
+    supply
+        motor supply voltage [V]
     """
 
     clamp: float
@@ -415,13 +419,20 @@ class SizingResult:
 
     Attributes
     ----------
-    spec : the request
-    searched : combinations of the catalogue
-    passes : constraint -> how many combinations meet it (alone)
-    verified : the designs simulated, each (design, verification)
-    designs : the Pareto set, each (design, verification), by apply time
-    binding : the constraints that make the target impossible (empty when feasible)
-    reasons : one line per binding constraint: its figure at the best design
+    spec
+        the request
+    searched
+        combinations of the catalogue
+    passes
+        constraint -> how many combinations meet it (alone)
+    verified
+        the designs simulated, each (design, verification)
+    designs
+        the Pareto set, each (design, verification), by apply time
+    binding
+        the constraints that make the target impossible (empty when feasible)
+    reasons
+        one line per binding constraint: its figure at the best design
     """
 
     spec: SizingSpec
@@ -471,7 +482,19 @@ def _binding(spec: SizingSpec, designs: list[Design], passes: dict[str, int]
 
 def size(spec: SizingSpec, base: RigParams, *, max_verify: int = 24,
          progress: Callable[[str], None] | None = None) -> SizingResult:
-    """Search, verify and keep the Pareto set (the module docstring's four steps)."""
+    """Search, verify and keep the Pareto set (the module docstring's four steps).
+
+    Parameters
+    ----------
+    spec : SizingSpec
+        The target.
+    base : RigParams
+        The application's rig (what is not sized).
+    max_verify : int
+        The most candidates verified by simulation.
+    progress : callable, optional
+        Told each stage.
+    """
     say = progress or (lambda text: None)
     check_range("--max-verify", max_verify, Range(1, 10000), ParameterError)
     designs = candidates(base, spec)

@@ -202,13 +202,19 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
 
     Parameters
     ----------
-    rigs : the true rig of each scenario (its plant and sensor)
-    controllers : the nominal rig each scenario's MPC is designed for (its model, lambda,
+    rigs
+        the true rig of each scenario (its plant and sensor)
+    controllers
+        the nominal rig each scenario's MPC is designed for (its model, lambda,
         horizon; the measurement's force-to-state conversion); one horizon for all
-    references : the reference of each scenario [N]
-    duration : simulated time [s], the same for all
-    seeds : the load-cell noise seed of each scenario
-    compiled : run the loop compiled (:mod:`twostage.sweep.kernel`, needs numba) or with
+    references
+        the reference of each scenario [N]
+    duration
+        simulated time [s], the same for all
+    seeds
+        the load-cell noise seed of each scenario
+    compiled
+        run the loop compiled (:mod:`twostage.sweep.kernel`, needs numba) or with
         numpy; None: compiled when numba is installed and no row has Prandtl-Ishlinskii
         hysteresis
     """

@@ -98,8 +98,10 @@ class SweepFolder:
 
     Parameters
     ----------
-    out : the folder
-    record : what the run is (:func:`spec_record` for a sweep; any JSON-able dict whose
+    out
+        the folder
+    record
+        what the run is (:func:`spec_record` for a sweep; any JSON-able dict whose
         fingerprint identifies the job)
     """
 

@@ -513,6 +513,27 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, backend: str = "local", worke
     :func:`twostage.simulate` each) or ``"auto"`` (batch when :func:`batchable`); default
     the specification's.
     ``stop_after`` (for tests) stops after that many chunks, like an interruption.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The specification (:func:`twostage.sweep.load_spec`).
+    out : str or Path
+        The folder of the results (resumed if it holds finished parts).
+    backend : str
+        ``"local"`` or ``"dask"``.
+    workers : int
+        Processes (local) or Dask workers.
+    scheduler : str, optional
+        A Dask scheduler's address.
+    chunk : int, optional
+        Scenarios per part (default: 1000 batched, 50 single).
+    progress : bool
+        A progress line on stderr.
+    stop_after : int, optional
+        Stop after that many chunks.
+    engine : str, optional
+        ``"batch"``, ``"single"`` or ``"auto"``.
     """
     engine = engine or spec.engine
     if engine not in ("auto", "batch", "single"):

@@ -104,7 +104,31 @@ class Axis:
 
 @dataclass(frozen=True, kw_only=True)
 class SweepSpec:
-    """A validated sweep."""
+    """A validated sweep (:func:`load_spec` makes one; the module docstring has the file).
+
+    Parameters
+    ----------
+    name : str
+        The ``[sweep]`` name.
+    sampling : str
+        ``"grid"``, ``"random"`` or ``"lhs"``.
+    samples : int
+        Points of a random or Latin-hypercube sweep.
+    repetitions : int
+        Noise seeds per point.
+    seed : int
+        The sweep's seed.
+    axes : tuple of Axis
+        The swept parameters.
+    scenario : dict
+        The ``[scenario]`` table (its ``controller`` too).
+    criteria : dict of float
+        The ``[criteria]``: metric -> the most it may be.
+    base : dict
+        Fixed rig overrides (``[rig]``).
+    engine : str
+        ``"batch"``, ``"single"`` or ``"auto"`` (batch when possible).
+    """
 
     name: str
     sampling: str
@@ -114,8 +138,8 @@ class SweepSpec:
     axes: tuple[Axis, ...]
     scenario: dict[str, Any]
     criteria: dict[str, float] = field(default_factory=dict)
-    base: dict[str, Any] = field(default_factory=dict)  #: fixed rig overrides
-    engine: str = "auto"  #: "batch", "single" or "auto" (batch when possible)
+    base: dict[str, Any] = field(default_factory=dict)  #: Fixed rig overrides.
+    engine: str = "auto"  #: "batch", "single" or "auto" (batch when possible).
 
     @property
     def controller(self) -> str:
@@ -370,7 +394,13 @@ def _check_corners(spec: SweepSpec, rig: RigParams) -> None:
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a specification file."""
+    """Read and validate a specification file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+    """
     path = Path(path)
     data = parse_toml(read_text(path, ParameterError), repr(str(path)), ParameterError)
     return parse_spec(data, source=str(path))

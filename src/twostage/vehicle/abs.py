@@ -130,7 +130,8 @@ class QuarterCar:
 
     Attributes
     ----------
-    v : vehicle speed [m/s]; w : wheel speed [rad/s]; x : distance travelled [m]
+    v
+        vehicle speed [m/s]; w : wheel speed [rad/s]; x : distance travelled [m]
     """
 
     def __init__(self, rig: RigParams, road: Road, v0: float) -> None:
@@ -349,10 +350,32 @@ def actuator_check(rig: RigParams, road: Road) -> dict[str, Any]:
 
 @dataclass(frozen=True, kw_only=True)
 class ABSResult:
-    """A stop: the engagement's record, the vehicle's columns and the figures."""
+    """A stop: the engagement's record, the vehicle's columns and the figures.
+
+    Parameters
+    ----------
+    engagement : EngagementResult
+        The actuator's record.
+    series : dict of ndarray
+        The vehicle's columns (speeds, slip, distance), one value per sample.
+    road : Road
+        The road braked on.
+    v0 : float
+        The initial speed [m/s].
+    target_slip : float
+        The slip controller's target.
+    check : dict
+        The actuator check of the road (the force it needs against the force it has).
+    stop_time : float or None
+        When the car stopped [s] (None: it did not).
+    floor_hits, ceiling_hits : int
+        Samples the slip controller's target was clipped at the force range's ends.
+    wheel_radius : float
+        [m].
+    """
 
     engagement: EngagementResult
-    series: dict[str, Array]  #: the vehicle's columns, one value per sample
+    series: dict[str, Array]  #: The vehicle's columns, one value per sample.
     road: Road
     v0: float
     target_slip: float
@@ -441,6 +464,26 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
     The brake is commanded 10 ms into the run; the supervisor engages to the top of its
     force range, the slip controller then moves the target each sample, and the actuator
     releases at standstill.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The nominal rig: the supervisor, the force-phase controller and the slip
+        controller are designed from it.
+    road : str
+        The road (:data:`twostage.vehicle.tyre.ROADS`: dry, wet, snow, mu-split-free,
+        mu-jump).
+    speed : float
+        Initial speed [m/s].
+    plant_rig : RigParams, optional
+        The simulated truth (default ``rig``).
+    controller_factory : callable, optional
+        Builds the force-phase controller from the nominal rig at the hand-over (default:
+        the paper's MPC); a :class:`twostage.Controller` of yours too.
+    max_duration : float, optional
+        The longest run [s] (default: 1.5 times the locked-wheel stop plus 2 s, at most 600 s).
+    seed : int, optional
+        Seed of the sensors' noise (default ``rig.simulation.seed``).
     """
     check_range("speed", speed * 3.6, Range(0.0, 400.0, lo_open=True, unit="km/h"),
                 ScenarioError)

@@ -59,8 +59,10 @@ class Driveline:
 
     Attributes
     ----------
-    w_e, w_c : engine and clutch speeds [rad/s]; locked : the clutch sticks;
-    stalled : the engine has stalled; energy : ``engine``, ``friction``, ``road`` [J]
+    w_e, w_c
+        engine and clutch speeds [rad/s]; locked : the clutch sticks;
+    stalled
+        the engine has stalled; energy : ``engine``, ``friction``, ``road`` [J]
     """
 
     rig: RigParams
@@ -250,15 +252,33 @@ class Launch:
 
 @dataclass(frozen=True, kw_only=True)
 class LaunchResult:
-    """A launch: the engagement's record, the driveline's columns and the figures."""
+    """A launch: the engagement's record, the driveline's columns and the figures.
+
+    Parameters
+    ----------
+    engagement : EngagementResult
+        The actuator's record.
+    series : dict of ndarray
+        The driveline's columns (speeds, torques, jerk), one value per sample.
+    energy : dict of float
+        The energy balance's terms [J].
+    kinetic : float
+        The car's kinetic energy at the end [J].
+    lock_time : float or None
+        When the clutch locked up [s].
+    stalled : bool
+        Whether the engine stalled.
+    final_engine_speed : float
+        At the end of the last sample [rad/s].
+    """
 
     engagement: EngagementResult
-    series: dict[str, Array]  #: the driveline's columns, one value per sample
+    series: dict[str, Array]  #: The driveline's columns, one value per sample.
     energy: dict[str, float]
     kinetic: float
     lock_time: float | None
     stalled: bool
-    final_engine_speed: float  #: at the end of the last sample [rad/s]
+    final_engine_speed: float  #: At the end of the last sample [rad/s].
 
     def metrics(self) -> dict[str, Any]:
         """The issue's figures and the energy balance."""
@@ -321,7 +341,22 @@ def simulate_launch(rig: RigParams, *, plant_rig: RigParams | None = None,
     goes to the launch speed, the actuator engages), the controller closes the slip, and
     the run ends ``AFTER_LOCK`` after the lock-up (or at a stall or a fault). The
     supervisor and the launch controller from the nominal ``rig``; the actuator's plant,
-    the engine, clutch and car from ``plant_rig`` (default ``rig``)."""
+    the engine, clutch and car from ``plant_rig`` (default ``rig``).
+
+    Parameters
+    ----------
+    rig : RigParams
+        The nominal rig (the clutch preset's ``[launch]`` car and engine).
+    plant_rig : RigParams, optional
+        The simulated truth (default ``rig``).
+    controller_factory : callable, optional
+        Builds the force-phase controller from the nominal rig at the hand-over (default:
+        the paper's MPC); a :class:`twostage.Controller` of yours too.
+    max_duration : float
+        The longest run [s].
+    seed : int, optional
+        Seed of the sensors' noise (default ``rig.simulation.seed``).
+    """
     lp = (plant_rig or rig).launch
     dt = rig.controller.dt
     line = Driveline(plant_rig or rig)  # the engine, clutch and car are the truth
