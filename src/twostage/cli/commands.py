@@ -198,6 +198,31 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_fmu(args: argparse.Namespace) -> int:
+    """``twostage export-fmu``: the controller or the plant as an FMI 2.0 FMU in --out."""
+    from ..export.fmu import build_fmu
+
+    if args.fmi != 2:
+        raise OptionError(f"--fmi {args.fmi}: FMI 3.0 is not built yet; accepted: 2")
+    if args.what != "controller":
+        for dest in ("lam", "horizon"):
+            if getattr(args, dest) is not None:
+                raise OptionError(f"--{dest} configures the controller: it does not apply to "
+                                  f"--what {args.what}")
+        if args.constrained:
+            raise OptionError(f"--constrained does not apply to --what {args.what}")
+    rig = load_rig(args)
+    if args.what == "plant" and rig.timing.io_delay:
+        print(f"twostage: note: timing.io_delay = {rig.timing.io_delay:g} does not act on the "
+              "plant FMU: the delay is the master's (when it applies the command)",
+              file=sys.stderr)
+    name = f"twostage_{args.what}.fmu"
+    data = build_fmu(args.what, rig, constrained=args.constrained)
+    write_files(args.out, {name: data}, protect=input_paths(args))
+    print(f"wrote {Path(args.out) / name}")
+    return 0
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``twostage sweep``: run (or resume) a sweep into --out, then summarise it."""
     from ..sweep.spec import load_spec, with_controller

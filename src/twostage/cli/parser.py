@@ -16,6 +16,7 @@ from .commands import (
     cmd_analyze,
     cmd_compare,
     cmd_export_c,
+    cmd_export_fmu,
     cmd_identify,
     cmd_params,
     cmd_reproduce,
@@ -240,6 +241,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the same as --controller constrained-mpc (earlier name)")
     p.add_argument("--float32", action="store_true", help="compute in float instead of double")
     p.set_defaults(func=cmd_export_c)
+
+    p = sub.add_parser("export-fmu", help="the controller or the plant as an FMI 2.0 "
+                                          "co-simulation FMU (docs/fmi.md)")
+    _config_option(p)
+    p.add_argument("--what", required=True, choices=("controller", "plant", "actuator"),
+                   help="controller: the exported MPC (force and preview in, U out); plant: "
+                        "the force-phase plant (U in, force out); actuator: not built yet")
+    _out_option(p, None, "twostage_<what>.fmu")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="the FMI version (2; 3 is not built yet)")
+    p.add_argument("--lam", type=float, help="lambda of eq. (19) [kN^2/V^2] (controller; "
+                                             "default: config)")
+    p.add_argument("--horizon", type=int, help="horizon N (controller; default: config)")
+    p.add_argument("--constrained", action="store_true",
+                   help="the constrained MPC (voltage and slew bounds; controller)")
+    p.set_defaults(func=cmd_export_fmu)
 
     p = sub.add_parser("identify", help="fit the model to bench logs and write a rig config")
     _config_option(p, "base parameters for what the logs do not determine")

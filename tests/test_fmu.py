@@ -1,0 +1,259 @@
+"""FMUs of ``twostage export-fmu``: validated by FMPy (a real FMI client, not ours), the
+controller FMU in closed loop with the Python plant against ``twostage.simulate``, the
+plant FMU under the Python controller against the Python plant, refusals, determinism."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import twostage as ts
+from twostage.cli import main
+from twostage.control.predictive import PredictiveMPC
+from twostage.errors import ParameterError
+from twostage.export.fmu import build_fmu, fmu_files
+from twostage.plant import LoadCell, StateSensor
+from twostage.sim.loop import make_plant
+from twostage.sim.references import Sine, Step
+
+fmpy = pytest.importorskip("fmpy")  # the test extra brings it; the FMUs need only a C compiler
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
+                                reason="no C compiler on this machine")
+#: The issue's tolerances: the controller FMU against simulate [V], the plant FMU against
+#: the Python plant [N]. Measured: 2.3e-13 V and 7e-12 N (the order of the sums differs).
+U_TOL, F_TOL = 1e-9, 1e-6
+RUNS = ((Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3),
+        (Sine(mean=3000.0, amplitude=1000.0, freq=1.0), 1.0),
+        (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 0.5))
+
+
+class Slave:
+    """An FMU instantiated and initialised by FMPy, its variables by name."""
+
+    def __init__(self, path: Path, name: str = "t") -> None:
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(str(path))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+
+    def set(self, values: dict[str, float]) -> None:
+        self.fmu.setReal([self.vr[k] for k in values], list(values.values()))
+
+    def get(self, name: str) -> float:
+        return float(self.fmu.getReal([self.vr[name]])[0])
+
+    def close(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("fmus")
+    rig = ts.RigParams()
+    out = {}
+    for key, what, r, options in (
+            ("controller", "controller", rig, {}),
+            ("constrained", "controller", rig.replace_dotted({"controller.lam": 1e-5}),
+             {"constrained": True}),
+            ("plant", "plant", rig, {}),
+            ("plant-pi", "plant", rig.replace_dotted({"hysteresis.model": "prandtl-ishlinskii"}),
+             {}),
+            ("plant-ideal", "plant", rig.replace_dotted({"hysteresis.model": "none",
+                                                         "amplifier.enabled": False}), {})):
+        path = folder / f"{key}.fmu"
+        path.write_bytes(build_fmu(what, r, **options))  # type: ignore[arg-type]
+        out[key] = path
+    return out
+
+
+def test_fmpy_validates_every_fmu_and_every_real_has_a_unit(fmus: dict[str, Path]) -> None:
+    from fmpy.validation import validate_fmu
+
+    for key, path in fmus.items():
+        assert validate_fmu(str(path)) == [], key
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+            names = set(z.namelist())
+        units = {u.get("name") for u in root.iter("Unit")}
+        for var in root.iter("ScalarVariable"):
+            real = var.find("Real")
+            assert (var.get("description") or "").strip(), var.get("name")
+            if real is not None:
+                assert real.get("unit") in units, (key, var.get("name"))
+        sources = {f.get("name") for f in root.iter("File")}
+        assert sources and all(f"sources/{s}" in names for s in sources)
+        assert any(n.startswith("binaries/") for n in names)
+
+
+def _closed_loop(slave: Slave, rig: ts.RigParams, ref: Any, duration: float) -> np.ndarray:
+    """``twostage.simulate``'s loop with the controller FMU in the controller's place:
+    the same plant, load cell and noise; the inputs at t_k, a step, U_k over the step."""
+    dt, n, horizon = rig.controller.dt, int(round(duration / rig.controller.dt)), \
+        rig.controller.horizon
+    plant, cell = make_plant(rig), LoadCell.from_rig(rig)
+    noise = np.random.default_rng(rig.simulation.seed).standard_normal(n) * rig.sensor.noise_std
+    r_all = ref(np.arange(n + horizon) * dt)
+    plant.reset()
+    cell.reset()
+    out = []
+    for k in range(n):
+        reading = cell.read(plant.force, noise[k])
+        slave.set({"force_measured_kN": reading / 1e3,
+                   **{f"r_{i}_kN": r_all[k + 1 + i] / 1e3 for i in range(horizon)}})
+        slave.fmu.doStep(k * dt, dt)
+        u = slave.get("u_V")
+        out.append(u)
+        plant.advance(u)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("key", ["controller", "constrained"])
+def test_the_controller_fmu_reproduces_simulate(fmus: dict[str, Path], key: str) -> None:
+    rig = ts.RigParams().replace_dotted({"controller.lam": 1e-5}) if key == "constrained" \
+        else ts.RigParams()
+    for ref, duration in RUNS:
+        slave = Slave(fmus[key])
+        ctl = PredictiveMPC.from_rig(rig) if key == "constrained" else ts.MPC.from_rig(rig)
+        expected = ts.simulate(rig, ctl, ref, duration=duration).voltage
+        got = _closed_loop(slave, rig, ref, duration)
+        slave.close()
+        assert np.max(np.abs(got - expected)) <= U_TOL, (key, ref.kind)
+
+
+def test_the_controller_fmu_refuses_another_step_size(fmus: dict[str, Path],
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    slave = Slave(fmus["controller"])
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(0.0, 0.0005)
+    slave.close()
+    assert "this controller samples at T = 0.001" in capsys.readouterr().out  # FMPy's logger
+
+
+@pytest.mark.parametrize("key", ["plant", "plant-pi", "plant-ideal"])
+def test_the_plant_fmu_reproduces_the_python_plant(fmus: dict[str, Path], key: str) -> None:
+    rig = ts.RigParams()
+    if key == "plant-pi":
+        rig = rig.replace_dotted({"hysteresis.model": "prandtl-ishlinskii"})
+    if key == "plant-ideal":
+        rig = rig.replace_dotted({"hysteresis.model": "none", "amplifier.enabled": False})
+    dt, horizon = rig.controller.dt, rig.controller.horizon
+    for ref, duration in RUNS:
+        for split in (1, 5):  # a sample in one communication step, or in five
+            slave = Slave(fmus[key])
+            py = make_plant(rig)
+            py.reset()
+            mpc = ts.MPC.from_rig(rig)
+            sensor = StateSensor(mode="difference", preload=rig.load.preload, dt=dt,
+                                 force_per_displacement=rig.force_per_displacement)
+            n = int(round(duration / dt))
+            r_all = ref(np.arange(n + horizon) * dt)
+            worst = worst_v = 0.0
+            for k in range(n):
+                worst = max(worst, abs(py.force - 1e3 * slave.get("force_kN")),
+                            abs(py.state[0] - slave.get("x_m")) * rig.force_per_displacement)
+                worst_v = max(worst_v, abs(py.voltage - slave.get("voltage_applied_V")))
+                u = mpc.step(sensor.measure(py.force, py.state), list(r_all[k + 1:k + 1 + horizon]))
+                py.advance(u)
+                slave.set({"u_V": u})
+                for j in range(split):
+                    slave.fmu.doStep(k * dt + j * dt / split, dt / split)
+            slave.close()
+            assert worst <= F_TOL, (key, ref.kind, split, worst)
+            assert worst_v <= 1e-9, (key, ref.kind, split, worst_v)
+
+
+def test_the_plant_fmu_refuses_a_step_that_is_not_whole_substeps(
+        fmus: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    slave = Slave(fmus["plant"])
+    slave.fmu.doStep(0.0, 0.0003)  # three substeps of 1e-4 s: accepted
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(0.0003, 0.00015)
+    slave.close()
+    assert "whole number of integration substeps" in capsys.readouterr().out
+
+
+def test_the_same_options_give_the_same_sources() -> None:
+    rig = ts.RigParams()
+    for what in ("controller", "plant"):
+        assert fmu_files(what, rig) == fmu_files(what, rig)
+    a, b = fmu_files("controller", rig), fmu_files("controller",
+                                                    rig.replace_dotted({"controller.lam": 1e-3}))
+    assert a["modelDescription.xml"] != b["modelDescription.xml"]  # another design, another GUID
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"hysteresis.model": "preisach"}, "hysteresis.model = 'preisach': the plant FMU models"),
+    ({"hysteresis.creep.gamma": 0.01}, "hysteresis.creep.gamma = 0.01: the plant FMU has no creep"),
+    ({"load.force_law": "contact"}, "load.force_law = 'contact'"),
+])
+def test_what_the_plant_fmu_does_not_model_is_refused(change: dict, message: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(ParameterError, match=message.replace("(", r"\(")):
+        fmu_files("plant", ts.RigParams().replace_dotted(change))
+
+
+def test_cli_export_fmu(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["export-fmu", "--what", "controller", "--lam", "1e-3", "--out",
+                 str(tmp_path)]) == 0
+    path = tmp_path / "twostage_controller.fmu"
+    with zipfile.ZipFile(path) as z:
+        text = z.read("modelDescription.xml").decode()
+    assert "lambda = 0.001" in text
+    capsys.readouterr()
+    for args, message in (
+            (["--what", "actuator"], "the actuator FMU"),
+            (["--what", "controller", "--fmi", "3"], "--fmi 3: FMI 3.0 is not built yet"),
+            (["--what", "plant", "--lam", "1e-3"], "--lam configures the controller"),
+            (["--what", "plant", "--constrained"], "--constrained does not apply")):
+        assert main(["export-fmu", *args, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err
+
+
+def test_cli_export_fmu_smoke(tmp_path: Path) -> None:
+    """The one real subprocess run of ``export-fmu``."""
+    proc = subprocess.run([sys.executable, "-m", "twostage.cli", "export-fmu", "--what", "plant",
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(tmp_path / "twostage_plant.fmu")) == []
+
+
+def test_the_docs_closed_loop_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/fmi.md's FMPy script, as a user copies it: both FMUs in closed loop. Its force
+    is twostage.simulate's on the noise-free rig (an ideal load cell in both), to 1e-6 N."""
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "fmi.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S)
+    assert code is not None
+    monkeypatch.chdir(tmp_path)
+    scope: dict[str, Any] = {}
+    exec(compile(code.group(1), "docs/fmi.md", "exec"), scope)  # noqa: S102
+    assert "RMS error after the first 0.1 s" in capsys.readouterr().out
+    quiet = ts.RigParams().replace_dotted({"sensor.noise_std": 0.0})
+    res = ts.simulate(quiet, ts.MPC.from_rig(quiet),
+                      Sine(mean=3000.0, amplitude=1000.0, freq=10.0), duration=0.5)
+    assert np.max(np.abs(np.array(scope["force"]) * 1e3 - res.force)) <= F_TOL
