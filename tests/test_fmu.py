@@ -4,6 +4,7 @@ plant FMU under the Python controller against the Python plant, refusals, determ
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -30,6 +31,8 @@ pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc
 #: The issue's tolerances: the controller FMU against simulate [V], the plant FMU against
 #: the Python plant [N]. Measured: 2.3e-13 V and 7e-12 N (the order of the sums differs).
 U_TOL, F_TOL = 1e-9, 1e-6
+#: The actuator FMU's sensors are ideal: the Python engagement it is checked against too.
+QUIET = ts.RigParams().replace_dotted({"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0})
 RUNS = ((Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3),
         (Sine(mean=3000.0, amplitude=1000.0, freq=1.0), 1.0),
         (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 0.5))
@@ -58,6 +61,9 @@ class Slave:
     def get(self, name: str) -> float:
         return float(self.fmu.getReal([self.vr[name]])[0])
 
+    def get_int(self, name: str) -> int:
+        return int(self.fmu.getInteger([self.vr[name]])[0])
+
     def close(self) -> None:
         self.fmu.terminate()
         self.fmu.freeInstance()
@@ -76,7 +82,8 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
             ("plant-pi", "plant", rig.replace_dotted({"hysteresis.model": "prandtl-ishlinskii"}),
              {}),
             ("plant-ideal", "plant", rig.replace_dotted({"hysteresis.model": "none",
-                                                         "amplifier.enabled": False}), {})):
+                                                         "amplifier.enabled": False}), {}),
+            ("actuator", "actuator", QUIET, {})):
         path = folder / f"{key}.fmu"
         path.write_bytes(build_fmu(what, r, **options))  # type: ignore[arg-type]
         out[key] = path
@@ -221,7 +228,7 @@ def test_cli_export_fmu(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert "lambda = 0.001" in text
     capsys.readouterr()
     for args, message in (
-            (["--what", "actuator"], "the actuator FMU"),
+            (["--what", "actuator", "--constrained"], "its force phase is the paper's MPC"),
             (["--what", "controller", "--fmi", "3"], "--fmi 3: FMI 3.0 is not built yet"),
             (["--what", "plant", "--lam", "1e-3"], "--lam configures the controller"),
             (["--what", "plant", "--constrained"], "--constrained does not apply")):
@@ -257,3 +264,68 @@ def test_the_docs_closed_loop_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     res = ts.simulate(quiet, ts.MPC.from_rig(quiet),
                       Sine(mean=3000.0, amplitude=1000.0, freq=10.0), duration=0.5)
     assert np.max(np.abs(np.array(scope["force"]) * 1e3 - res.force)) <= F_TOL
+
+
+PHASES = ("RELEASED", "STROKE", "FORCE", "HOLD", "RELEASE", "FAULT")
+STEPS = ("", "fast", "approach", "brake", "squeeze", "settle", "unload", "back_off")
+FAULTS = ("", "no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference")
+
+
+def _engagement(path: Path, rig: ts.RigParams, target: float, **options: Any) -> None:
+    """The actuator FMU against ``twostage.simulate_engagement`` on the same rig, sample by
+    sample: the same phase and step after every supervisor sample, the same force (to 1e-6
+    N), the same fault."""
+    res = ts.simulate_engagement(rig, target, **options)
+    slave = Slave(path)
+    dt = rig.controller.dt
+    k_cmd = int(round(res.command_time / dt))
+    k_rel = None if res.release_command_time is None else int(round(res.release_command_time / dt))
+    worst, phases = 0.0, []
+    for k in range(len(res.t)):
+        slave.set({"force_reference_kN": target / 1e3, "engage": float(k >= k_cmd),
+                   "release": float(k_rel is not None and k >= k_rel)})
+        worst = max(worst, abs(1e3 * slave.get("force_kN") - res.force[k]))  # at t_k
+        slave.fmu.doStep(k * dt, dt)
+        step = STEPS[slave.get_int("step")]
+        phases.append(PHASES[slave.get_int("phase")] + (f"/{step}" if step else ""))
+    expected = [f"{p}/{s}" if s else str(p) for p, s in zip(res.phase, res.step)]
+    fault = FAULTS[slave.get_int("fault")]
+    if res.supervisor.get("preload") is not None:
+        assert slave.get("preload_kN") == pytest.approx(res.supervisor["preload"] / 1e3,
+                                                        abs=1e-9)
+    slave.close()
+    assert phases == expected  # phase by phase, sample by sample
+    assert worst <= F_TOL, worst
+    assert fault == (res.metrics()["fault"] or "")
+
+
+def test_the_actuator_fmu_reproduces_an_engagement_phase_by_phase(fmus: dict[str, Path]) -> None:
+    _engagement(fmus["actuator"], QUIET, 3000.0, hold_time=0.1, release=True)
+    _engagement(fmus["actuator"], QUIET, 3000.0, hold_time=0.2, release=False)
+
+
+@pytest.mark.parametrize("case", ["brake", "no-contact", "unreachable", "prandtl-ishlinskii"])
+def test_the_actuator_fmu_on_other_rigs_and_its_faults(tmp_path: Path, case: str) -> None:
+    from twostage.presets import rig_from_preset
+
+    quiet = {"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0}
+    rig, target = QUIET, 3000.0
+    if case == "brake":
+        rig, target = rig_from_preset("brake").replace_dotted(quiet), 9000.0
+    if case == "no-contact":  # the pad 6 mm away: beyond the stroke's travel limit
+        rig = QUIET.replace_dotted({"load.gap": 6e-3})
+    if case == "unreachable":
+        target = 9000.0
+    if case == "prandtl-ishlinskii":
+        rig = QUIET.replace_dotted({"hysteresis.model": "prandtl-ishlinskii"})
+    path = tmp_path / "a.fmu"
+    path.write_bytes(build_fmu("actuator", rig))
+    _engagement(path, rig, target, hold_time=0.1, release=True)
+
+
+def test_what_the_actuator_fmu_does_not_model_is_refused() -> None:
+    for change, message in (({"thermal.model": True}, "thermal.model = true"),
+                            ({"timing.io_delay": 0.5}, "timing.io_delay = 0.5"),
+                            ({"hysteresis.model": "preisach"}, "hysteresis.model = 'preisach'")):
+        with pytest.raises(ParameterError, match=re.escape(message)):
+            fmu_files("actuator", ts.RigParams().replace_dotted(change))

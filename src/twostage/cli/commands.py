@@ -204,13 +204,15 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
 
     if args.fmi != 2:
         raise OptionError(f"--fmi {args.fmi}: FMI 3.0 is not built yet; accepted: 2")
-    if args.what != "controller":
+    if args.what == "plant":
         for dest in ("lam", "horizon"):
             if getattr(args, dest) is not None:
                 raise OptionError(f"--{dest} configures the controller: it does not apply to "
                                   f"--what {args.what}")
-        if args.constrained:
-            raise OptionError(f"--constrained does not apply to --what {args.what}")
+    if args.what != "controller" and args.constrained:
+        raise OptionError(f"--constrained does not apply to --what {args.what} (its force "
+                          "phase is the paper's MPC)" if args.what == "actuator" else
+                          f"--constrained does not apply to --what {args.what}")
     rig = load_rig(args)
     if args.what == "plant" and rig.timing.io_delay:
         print(f"twostage: note: timing.io_delay = {rig.timing.io_delay:g} does not act on the "

@@ -242,18 +242,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--float32", action="store_true", help="compute in float instead of double")
     p.set_defaults(func=cmd_export_c)
 
-    p = sub.add_parser("export-fmu", help="the controller or the plant as an FMI 2.0 "
-                                          "co-simulation FMU (docs/fmi.md)")
+    p = sub.add_parser("export-fmu", help="the controller, the plant or the whole actuator as "
+                                          "an FMI 2.0 co-simulation FMU (docs/fmi.md)")
     _config_option(p)
     p.add_argument("--what", required=True, choices=("controller", "plant", "actuator"),
                    help="controller: the exported MPC (force and preview in, U out); plant: "
-                        "the force-phase plant (U in, force out); actuator: not built yet")
+                        "the force-phase plant (U in, force out); actuator: the whole "
+                        "actuator with its supervisor (reference, engage, release in; "
+                        "force, phase, current, fault out)")
     _out_option(p, None, "twostage_<what>.fmu")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="the FMI version (2; 3 is not built yet)")
-    p.add_argument("--lam", type=float, help="lambda of eq. (19) [kN^2/V^2] (controller; "
-                                             "default: config)")
-    p.add_argument("--horizon", type=int, help="horizon N (controller; default: config)")
+    p.add_argument("--lam", type=float, help="lambda of eq. (19) [kN^2/V^2] (controller, "
+                                             "actuator; default: config)")
+    p.add_argument("--horizon", type=int, help="horizon N (controller, actuator; default: "
+                                               "config)")
     p.add_argument("--constrained", action="store_true",
                    help="the constrained MPC (voltage and slew bounds; controller)")
     p.set_defaults(func=cmd_export_fmu)

@@ -16,6 +16,10 @@ entries, fixed dates). The GUID is a hash of the sources and the variables.
   first-order-hold integration, the linear output map: :func:`plant_variables`. Its
   one-substep map (``Phi_h``, ``g0``, ``g1``) comes from the same matrix exponential as
   the Python plant's.
+- ``actuator``: :class:`twostage.control.Supervisor` (with the paper's MPC, handed the
+  measured preload) driving :class:`twostage.plant.actuator.TwoStagePlant` in C (DC motor,
+  stick-slip screw, return spring, stack and pad), ideal sensors:
+  :data:`ACTUATOR_VARIABLES`.
 
 ``docs/fmi.md`` shows how to import them and a complete FMPy closed loop.
 """
@@ -32,6 +36,7 @@ import uuid
 import zipfile
 from importlib import resources
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import escape
 
 import numpy as np
@@ -52,6 +57,8 @@ UNITS: dict[str, dict[str, float]] = {
     "kN": {"kg": 1, "m": 1, "s": -2, "factor": 1000.0},
     "m": {"m": 1},
     "m/s": {"m": 1, "s": -1},
+    "A": {"A": 1},
+    "1": {},
 }
 
 
@@ -112,6 +119,41 @@ def plant_variables(rig: RigParams) -> list[dict[str, object]]:
     ]
 
 
+def _integer(name: str, vr: int, description: str) -> dict[str, object]:
+    return {"name": name, "vr": vr, "causality": "output", "type": "Integer", "unit": None,
+            "variability": "discrete", "initial": "exact", "start": 0,
+            "description": description}
+
+
+#: The actuator FMU's variables (value references as ``fmu_actuator.c`` has them).
+ACTUATOR_VARIABLES = [
+    _real("force_reference_kN", 0, "input", "kN", "the clamp force to engage to; while "
+          "engaged, a new value moves the target (clipped to the stack's force range)",
+          start=0.0),
+    _real("engage", 1, "input", "1", "a rise through 0.5 commands the engagement (to "
+          "force_reference_kN)", start=0.0),
+    _real("release", 2, "input", "1", "a rise through 0.5 commands the release", start=0.0),
+    _real("force_kN", 100, "output", "kN", "the clamp force at the step's end",
+          initial="exact", start=0.0),
+    _real("motor_current_A", 101, "output", "A", "the motor current at the step's end",
+          initial="exact", start=0.0),
+    _real("motor_voltage_V", 102, "output", "V", "the motor voltage applied over the step",
+          variability="discrete", initial="exact", start=0.0),
+    _real("voltage_V", 103, "output", "V", "the stack voltage command applied over the step",
+          variability="discrete", initial="exact", start=0.0),
+    _real("position_m", 104, "output", "m", "the nut's position from home at the step's end",
+          initial="exact", start=0.0),
+    _real("preload_kN", 105, "output", "kN", "the preload the supervisor measured (0 before "
+          "the hand-over to the force phase)", variability="discrete", initial="exact",
+          start=0.0),
+    _integer("phase", 200, "0 RELEASED, 1 STROKE, 2 FORCE, 3 HOLD, 4 RELEASE, 5 FAULT"),
+    _integer("step", 201, "the step in STROKE or RELEASE: 0 none, 1 fast, 2 approach, "
+             "3 brake, 4 squeeze, 5 settle, 6 unload, 7 back_off"),
+    _integer("fault", 202, "0 none, 1 no_contact, 2 stall, 3 current_sensor, "
+             "4 force_sensor, 5 unreachable_reference"),
+]
+
+
 def _num(v: float) -> str:
     return repr(float(v))
 
@@ -120,8 +162,9 @@ def _source(name: str) -> str:
     return resources.files("twostage.export").joinpath("csrc", name).read_text(encoding="utf-8")
 
 
-def plant_support(rig: RigParams) -> None:
-    """Refuse what the plant FMU does not model, naming the key and what it accepts."""
+def plant_support(rig: RigParams, *, output_map: bool = True) -> None:
+    """Refuse what the plant FMU does not model, naming the key and what it accepts
+    (``output_map``: the plant FMU's linear output map; the actuator has the contact law)."""
     h = rig.hysteresis
     if h.model not in ("bouc-wen", "prandtl-ishlinskii", "none"):
         raise ParameterError(f"hysteresis.model = {h.model!r}: the plant FMU models "
@@ -133,19 +176,20 @@ def plant_support(rig: RigParams) -> None:
     if h.creep.gamma != 0.0:
         raise ParameterError(f"hysteresis.creep.gamma = {h.creep.gamma!r}: the plant FMU has "
                              "no creep (accepted: 0)")
-    if rig.load.force_law != "linear":
+    if output_map and rig.load.force_law != "linear":
         raise ParameterError(f"load.force_law = {rig.load.force_law!r}: the plant FMU has the "
                              "linear output map only (accepted: 'linear')")
 
 
-def plant_data(rig: RigParams, guid: str) -> str:
-    """``fmu_plant_data.h``: the plant's numbers."""
+def stack_lines(rig: RigParams, *, output_map: bool = True) -> list[str]:
+    """The ``STACK_*`` constants of ``piezo_stack.h``: the rig's force-phase stack (its
+    amplifier, hysteresis and the one-substep first-order-hold map of eq. (8))."""
     import scipy.linalg
 
     from ..hysteresis import make_hysteresis
     from ..linear import continuous_matrices
 
-    plant_support(rig)
+    plant_support(rig, output_map=output_map)
     p = rig.piezo
     dt, n = rig.controller.dt, rig.simulation.substeps
     h = dt / n
@@ -159,38 +203,139 @@ def plant_data(rig: RigParams, guid: str) -> str:
     op = make_hysteresis(rig)
     kind = {"none": 0, "bouc-wen": 1, "prandtl-ishlinskii": 2}[rig.hysteresis.model]
     lines = [
+        f"#define STACK_SAMPLE_TIME_S {_num(dt)}  /* T [s] */",
+        f"#define STACK_SUBSTEPS {n}  /* integration substeps per sample */",
+        f"#define STACK_SUBSTEP_S {_num(h)}  /* T / substeps [s] */",
+        f"#define STACK_IDEAL_AMPLIFIER {int(ideal)}",
+        f"#define STACK_SLEW_V_PER_S {_num(0.0 if ideal else rig.slew_rate)}",
+        f"#define STACK_U_MIN_V {_num(p.u_min)}", f"#define STACK_U_MAX_V {_num(p.u_max)}",
+        f"#define STACK_HYSTERESIS {kind}  /* 0 none, 1 Bouc-Wen, 2 Prandtl-Ishlinskii */",
+        "/* one substep of eq. (8) with a first-order-hold input: "
+        "x+ = PHI x + G0 u_j + G1 u_(j+1) */",
+        "static const double STACK_PHI[2][2] = {{" + f"{_num(phi[0, 0])}, {_num(phi[0, 1])}"
+        + "}, {" + f"{_num(phi[1, 0])}, {_num(phi[1, 1])}" + "}};",
+        f"static const double STACK_G0[2] = {{{_num(g0[0])}, {_num(g0[1])}}};",
+        f"static const double STACK_G1[2] = {{{_num(g1[0])}, {_num(g1[1])}}};",
+    ]
+    if kind == 1:
+        bw = rig.hysteresis.bouc_wen
+        gain = op.gain  # type: ignore[attr-defined]
+        lines += [f"#define BW_ALPHA {_num(bw.alpha)}", f"#define BW_B {_num(bw.b)}",
+                  f"#define BW_G {_num(bw.g)}", f"#define BW_GAIN {_num(gain)}"]
+    if kind == 2:
+        r, w, gain = op.thresholds, op.weights, op.gain  # type: ignore[attr-defined]
+        lines += [f"#define STACK_PI_PLAYS {len(r)}", f"#define PI_GAIN {_num(gain)}",
+                  "static const double PI_R[] = {" + ", ".join(_num(v) for v in r) + "};",
+                  "static const double PI_W[] = {" + ", ".join(_num(v) for v in w) + "};"]
+    else:
+        lines.append("#define STACK_PI_PLAYS 0")
+    return lines
+
+
+def plant_data(rig: RigParams, guid: str) -> str:
+    """``fmu_plant_data.h``: the plant's numbers."""
+    lines = [
         "/* fmu_plant_data.h -- generated by twostage " + __version__ + " (export-fmu --what "
         "plant): the rig's force-phase plant. Do not edit; export again. */",
         "#ifndef FMU_PLANT_DATA_H", "#define FMU_PLANT_DATA_H", "",
         f'#define MODEL_GUID "{guid}"',
-        f"#define PLANT_SAMPLE_TIME_S {_num(dt)}  /* T [s] */",
-        f"#define PLANT_SUBSTEPS {n}  /* integration substeps per sample */",
-        f"#define PLANT_SUBSTEP_S {_num(h)}  /* T / substeps [s] */",
-        f"#define PLANT_IDEAL_AMPLIFIER {int(ideal)}",
-        f"#define PLANT_SLEW_V_PER_S {_num(0.0 if ideal else rig.slew_rate)}",
-        f"#define PLANT_U_MIN_V {_num(p.u_min)}", f"#define PLANT_U_MAX_V {_num(p.u_max)}",
         f"#define PLANT_PRELOAD_N {_num(rig.load.preload)}",
         f"#define PLANT_KF {_num(rig.force_per_displacement)}  /* K_F [N/m] */",
-        f"#define PLANT_HYSTERESIS {kind}  /* 0 none, 1 Bouc-Wen, 2 Prandtl-Ishlinskii */",
-        "/* one substep of eq. (8) with a first-order-hold input: "
-        "x+ = PHI x + G0 u_j + G1 u_(j+1) */",
-        "static const double PLANT_PHI[2][2] = {{" + f"{_num(phi[0, 0])}, {_num(phi[0, 1])}"
-        + "}, {" + f"{_num(phi[1, 0])}, {_num(phi[1, 1])}" + "}};",
-        f"static const double PLANT_G0[2] = {{{_num(g0[0])}, {_num(g0[1])}}};",
-        f"static const double PLANT_G1[2] = {{{_num(g1[0])}, {_num(g1[1])}}};",
-    ]
-    if kind == 1:
-        bw = rig.hysteresis.bouc_wen
-        lines += [f"#define BW_ALPHA {_num(bw.alpha)}", f"#define BW_B {_num(bw.b)}",
-                  f"#define BW_G {_num(bw.g)}", f"#define BW_GAIN {_num(op.gain)}"]  # type: ignore[attr-defined]
-    if kind == 2:
-        r, w = op.thresholds, op.weights  # type: ignore[attr-defined]
-        lines += [f"#define PLANT_PI_PLAYS {len(r)}", f"#define PI_GAIN {_num(op.gain)}",  # type: ignore[attr-defined]
-                  "static const double PI_R[] = {" + ", ".join(_num(v) for v in r) + "};",
-                  "static const double PI_W[] = {" + ", ".join(_num(v) for v in w) + "};"]
-    else:
-        lines.append("#define PLANT_PI_PLAYS 0")
-    lines += ["", "#endif", ""]
+        *stack_lines(rig), "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def actuator_support(rig: RigParams) -> None:
+    """Refuse what the actuator FMU does not model, naming the key."""
+    plant_support(rig, output_map=False)
+    if rig.thermal.model:
+        raise ParameterError("thermal.model = true: the actuator FMU has no thermal model "
+                             "(accepted: false)")
+    if rig.timing.io_delay:
+        raise ParameterError(f"timing.io_delay = {rig.timing.io_delay!r}: the actuator FMU "
+                             "applies its voltages over the sample they are computed for "
+                             "(accepted: 0)")
+    if rig.sensor.state_estimate != "difference":
+        raise ParameterError(f"sensor.state_estimate = {rig.sensor.state_estimate!r}: the "
+                             "actuator FMU estimates the state from the force (accepted: "
+                             "'difference')")
+
+
+def actuator_data(rig: RigParams, guid: str) -> str:
+    """``fmu_actuator_data.h``: the plant's (ACT_*, STACK_*) and the supervisor's (SUP_*)
+    numbers, from one rig (the actuator is both)."""
+    import math
+
+    import scipy.linalg
+
+    from ..control.supervisor import Supervisor
+    from ..plant.stroke import ContactLoad, MotorModel, ScrewModel
+
+    actuator_support(rig)
+    sup = Supervisor(rig)  # its checks (supply, squeeze voltage) and its derived values
+    motor = MotorModel.from_rig(rig)
+    screw, load = ScrewModel.from_rig(rig), ContactLoad.from_rig(rig)
+    dt, n = rig.controller.dt, rig.simulation.motor_substeps
+    h = dt / n
+    Ac, Bc = motor.matrices()
+    M = np.zeros((5, 5))
+    M[:3, :3], M[:3, 3:] = Ac, Bc
+    E = scipy.linalg.expm(M * h)
+    phi, gam = E[:3, :3], E[:3, 3:]
+    sp = rig.supervisor
+
+    def row(a: Any) -> str:
+        return "{" + ", ".join(_num(v) for v in a) + "}"
+
+    act = {
+        "R": motor.R, "K": motor.K, "STUCK_A": math.exp(-h * motor.R / motor.L),
+        "CURRENT_LIMIT": rig.motor.driver_current_limit, "SUPPLY": rig.motor.supply_voltage,
+        "TRAVEL_PER_RAD": screw.travel_per_rad, "X_TO_FREE": rig.free_extension_per_state,
+        "GAP": load.gap, "K1": load.k1, "K3": load.k3, "KP": load.stack_stiffness,
+        "SPRING_FORCE": load.spring_force, "SPRING_RATE": load.spring_rate,
+        "MEAN_DIAMETER": screw.mean_diameter,
+        "TAN_FWD": math.tan(screw.lead_angle + screw.friction_angle),
+        "TAN_BWD": math.tan(screw.lead_angle - screw.friction_angle),
+        "GEAR_RATIO": screw.gear_ratio, "GEAR_EFFICIENCY": screw.gear_efficiency,
+    }
+    nominal = sup.motor
+    values = {
+        "DT": dt, "R": nominal.R, "L": nominal.L, "K": nominal.K,
+        "TRAVEL_PER_RAD": sup.screw.travel_per_rad, "TAU_M": nominal.mechanical_time_constant,
+        "FILTER_ALPHA": sup.filter.alpha, "RUNNING_CURRENT": sup.running_current,
+        "CONTACT_CURRENT": sp.contact_current, "CONTACT_RISE": sp.contact_rise,
+        "BASELINE_FREEZE": sp.baseline_freeze,
+        "BASELINE_RATE": 1.0 - math.exp(-dt / sp.baseline_time),
+        "TRIP_CURRENT": sup.trip_current, "SQUEEZE_VOLTAGE": sup.squeeze_voltage,
+        "STALL_LEVEL": sup.stall.level, "STALL_TIME": sp.stall_time, "BLANKING": sp.blanking,
+        "MAX_TRAVEL": sp.max_travel, "STROKE_TIMEOUT": sp.stroke_timeout,
+        "FAST_TRAVEL": sp.fast_travel, "FAST_VOLTAGE": sp.fast_voltage,
+        "APPROACH_VOLTAGE": sp.approach_voltage, "RELEASE_VOLTAGE": sp.release_voltage,
+        "BRAKE_TIME": sp.brake_time, "SQUEEZE_TIME": sp.squeeze_time,
+        "FALSE_CONTACT_RAMPS": sp.false_contact_ramps, "SETTLE_TIME": sp.settle_time,
+        "FORCE_MIN": sp.force_min, "FORCE_MAX": sp.force_max,
+        "CURRENT_RANGE": sp.current_range, "FORCE_RATE": sp.force_rate,
+        "ENGAGED_BAND": sp.engaged_band, "PIEZO_REST_V": sp.piezo_rest_voltage,
+        "UNLOAD_MARGIN": sp.unload_margin, "SLEW_RATE": rig.slew_rate,
+        "HOME_GAP": sp.home_gap, "FORCE_PER_VOLT": rig.force_per_volt,
+        "U_MIN": rig.piezo.u_min, "U_MAX": rig.piezo.u_max,
+        "PLANNED_PRELOAD": rig.load.preload,
+    }
+    lines = [
+        "/* fmu_actuator_data.h -- generated by twostage " + __version__ + " (export-fmu "
+        "--what actuator): the actuator's plant and supervisor. Do not edit; export again. */",
+        "#ifndef FMU_ACTUATOR_DATA_H", "#define FMU_ACTUATOR_DATA_H", "",
+        f'#define MODEL_GUID "{guid}"',
+        f"#define ACT_MOTOR_SUBSTEPS {n}",
+        *[f"#define ACT_{k} {_num(v)}" for k, v in act.items()],
+        f"static const double ACT_PHI[3][3] = {{{', '.join(row(r) for r in phi)}}};",
+        f"static const double ACT_GAM[3][2] = {{{', '.join(row(r) for r in gam)}}};",
+        *stack_lines(rig, output_map=False),
+        f"#define SUP_TRIP_SAMPLES {sp.trip_samples}",
+        f"#define SUP_PRELOAD_SAMPLES {sp.preload_samples}",
+        f"#define SUP_ENGAGED_SAMPLES {sp.engaged_samples}",
+        *[f"#define SUP_{k} {_num(v)}" for k, v in values.items()],
+        "", "#endif", ""]
     return "\n".join(lines)
 
 
@@ -277,21 +422,20 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
     Parameters
     ----------
     what : str
-        ``"controller"`` or ``"plant"`` (``"actuator"`` is refused: not built yet).
+        ``"controller"``, ``"plant"`` or ``"actuator"``.
     rig : RigParams
-        The nominal rig (controller) or the simulated one (plant).
+        The nominal rig (controller), the simulated one (plant), or both (actuator: its
+        supervisor and MPC are designed from the rig it simulates).
     lam : float, optional
-        Lambda of eq. (19) [kN^2/V^2] (controller); default ``rig.controller.lam``.
+        Lambda of eq. (19) [kN^2/V^2] (controller, actuator); default
+        ``rig.controller.lam``.
     horizon : int, optional
-        N (controller); default ``rig.controller.horizon``.
+        N (controller, actuator); default ``rig.controller.horizon``.
     constrained : bool
         The constrained MPC (controller).
     """
     if what not in KINDS:
         raise ParameterError(f"what = {what!r}: accepted " + ", ".join(KINDS))
-    if what == "actuator":
-        raise ParameterError("what = 'actuator': the actuator FMU (the supervisor and the "
-                             "stroke phase in C) is not built yet; accepted: controller, plant")
     sources: dict[str, str] = {f"sources/{h}": _source(f"fmi2/{h}") for h in FMI2_HEADERS}
     sources["sources/fmi2_glue.h"] = _source("fmu/fmi2_glue.h")
     if what == "controller":
@@ -311,12 +455,30 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
         description = (f"{kind} of a two-stage actuator (lambda = {law.lam:g} kN^2/V^2, N = "
                        f"{law.horizon}, T = {dt:g} s), exported by twostage")
         data_name = "sources/fmu_controller_data.h"
+    elif what == "actuator":
+        if constrained:
+            raise ParameterError("constrained: the actuator FMU's force phase is the paper's "
+                                 "MPC (accepted: false)")
+        actuator_support(rig)
+        for name, text in export_c(rig, lam=lam, horizon=horizon).items():
+            if name != "main.c":
+                sources[f"sources/{name}"] = text
+        for name in ("fmu_actuator.c", "actuator_plant.h", "actuator_supervisor.h",
+                     "piezo_stack.h"):
+            sources[f"sources/{name}"] = _source(f"fmu/{name}")
+        variables = ACTUATOR_VARIABLES
+        dt = rig.controller.dt
+        description = (f"the two-stage actuator (DC motor, self-locking screw, stack, pad) "
+                       f"with its supervisor and the paper's MPC, {rig.load.preload / 1e3:g} "
+                       f"kN planned preload, exported by twostage")
+        data_name = "sources/fmu_actuator_data.h"
     else:
         if lam is not None or horizon is not None or constrained:
             raise ParameterError("--lam, --horizon and --constrained configure the controller: "
                                  "they do not apply to --what plant")
         plant_support(rig)
         sources["sources/fmu_plant.c"] = _source("fmu/fmu_plant.c")
+        sources["sources/piezo_stack.h"] = _source("fmu/piezo_stack.h")
         variables = plant_variables(rig)
         dt = rig.controller.dt
         description = (f"the force-phase plant of a two-stage actuator (hysteresis "
@@ -326,12 +488,15 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
                        "twostage")
         data_name = "sources/fmu_plant_data.h"
     # The GUID: a hash of everything but itself (the data header is hashed without it).
-    body = plant_data(rig, "GUID") if what == "plant" else '#define MODEL_GUID "GUID"\n'
+    body = plant_data(rig, "GUID") if what == "plant" else \
+        actuator_data(rig, "GUID") if what == "actuator" else '#define MODEL_GUID "GUID"\n'
     names = sorted([*sources, data_name])
     guid = _guid([what, body, *[sources[k] for k in sorted(sources)],
                   repr(variables), repr(dt)])
     if what == "plant":
         data = plant_data(rig, guid)
+    elif what == "actuator":
+        data = actuator_data(rig, guid)
     else:
         data = ("/* fmu_controller_data.h -- generated by twostage export-fmu: the GUID. */\n"
                 "#ifndef FMU_CONTROLLER_DATA_H\n#define FMU_CONTROLLER_DATA_H\n"
@@ -407,7 +572,7 @@ def build_fmu(what: str, rig: RigParams, *, lam: float | None = None,
     Parameters
     ----------
     what : str
-        ``"controller"`` or ``"plant"``.
+        ``"controller"``, ``"plant"`` or ``"actuator"``.
     rig : RigParams
         The rig (see :func:`fmu_files`).
     lam : float, optional
