@@ -202,7 +202,7 @@ def test_the_plant_fmu_refuses_a_step_that_is_not_whole_substeps(
 
 def test_the_same_options_give_the_same_sources() -> None:
     rig = ts.RigParams()
-    for what in ("controller", "plant"):
+    for what in ("controller", "plant", "actuator"):
         assert fmu_files(what, rig) == fmu_files(what, rig)
     a, b = fmu_files("controller", rig), fmu_files("controller",
                                                     rig.replace_dotted({"controller.lam": 1e-3}))
