@@ -18,6 +18,7 @@ import argparse
 import time
 
 import numpy as np
+from timer import call_times, overhead
 
 import twostage as ts
 
@@ -34,31 +35,26 @@ def _states(rig: ts.RigParams, n: int) -> tuple[list[tuple[float, float]], list[
     return list(zip(x.tolist(), xdot.tolist())), [r[k + 1:k + 1 + N].tolist() for k in range(n)]
 
 
-def _percentiles(ns: list[int]) -> tuple[float, float]:
+def _percentiles(ns: list[float] | list[int]) -> tuple[float, float]:
     a = np.array(ns) / 1e3
     return float(np.median(a)), float(np.percentile(a, 99))
 
 
-def bench_closed_form(ctl: ts.MPC, xs, rs, repeat: int) -> list[int]:  # type: ignore[no-untyped-def]
-    clock = time.perf_counter_ns
-    out = []
+def bench_closed_form(ctl: ts.MPC, xs, rs, repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
+    out: list[float] = []
+    cost = overhead()  # the clock's own cost, subtracted from every timing (benchmarks/timer.py)
     for _ in range(repeat):
         ctl.reset()
-        for x, r in zip(xs, rs):
-            t0 = clock()
-            ctl.step(x, r)
-            out.append(clock() - t0)
-    # Timer overhead, measured the same way, is subtracted.
-    overhead = min(clock() - clock() for _ in range(1000))
-    return [max(t - overhead, 0) for t in out]
+        out += call_times(ctl.step, zip(xs, rs), cost=cost)
+    return out
 
 
-def bench_numpy(ctl: ts.MPC, xs, rs, repeat: int) -> list[int]:  # type: ignore[no-untyped-def]
+def bench_numpy(ctl: ts.MPC, xs, rs, repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
     d = ctl.law
     gain, kz, kd, A, B = d.gain * 1e-3, d.k_z, d.k_d, d.model.A, d.model.B
     c0 = d.offset
-    clock = time.perf_counter_ns
-    out = []
+    clock, cost = time.perf_counter_ns, overhead()
+    out: list[float] = []
     for _ in range(repeat):
         u, xp = 0.0, None
         for x, r in zip(xs, rs):
@@ -68,11 +64,11 @@ def bench_numpy(ctl: ts.MPC, xs, rs, repeat: int) -> list[int]:  # type: ignore[
             du = gain @ np.asarray(r) - c0 - kz @ np.array([xv[0], xv[1], u]) - kd @ dist
             u = float(np.clip(u + du, d.u_min, d.u_max))
             xp = xv
-            out.append(clock() - t0)
+            out.append(clock() - t0 - cost)
     return out
 
 
-def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[int], float]:  # type: ignore[no-untyped-def]
+def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[float], float]:  # type: ignore[no-untyped-def]
     import osqp
     import scipy.sparse as sp
 
@@ -86,8 +82,8 @@ def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[int], float]:  # 
                  eps_abs=1e-9, eps_rel=1e-9, max_iter=20000, polishing=False, verbose=False,
                  warm_starting=True)
     A, B = d.model.A, d.model.B
-    clock = time.perf_counter_ns
-    out: list[int] = []
+    clock, cost = time.perf_counter_ns, overhead()
+    out: list[float] = []
     worst = 0.0
     for _ in range(repeat):
         ctl.reset()
@@ -102,7 +98,7 @@ def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[int], float]:  # 
             solver.update(q=-rhs, l=np.full(N, d.u_min - u), u=np.full(N, d.u_max - u))
             sol = solver.solve()
             u_new = float(np.clip(u + sol.x[0], d.u_min, d.u_max))
-            out.append(clock() - t0)
+            out.append(clock() - t0 - cost)
             u_ref = ctl.step(x, r)  # the closed form on the same input, outside the timing
             worst = max(worst, abs(u_new - u_ref))
             u, xp = u_ref, xv

@@ -21,6 +21,7 @@ import time
 from typing import Any
 
 import numpy as np
+from timer import call_times, overhead
 
 import twostage as ts
 from twostage.control.catalog import FAST_LAM
@@ -50,17 +51,13 @@ def _inputs(rig: ts.RigParams) -> list[tuple[tuple[float, float], list[float]]]:
 
 def _time(make: Any, inputs: list[Any], repeat: int) -> tuple[float, float, Any]:
     """(median, p99) of the step time [us], and the last controller."""
-    clock = time.perf_counter_ns
-    overhead = min(clock() - clock() for _ in range(1000))
-    times = []
+    cost = overhead()  # the clock's own cost, subtracted from every timing (benchmarks/timer.py)
+    times: list[float] = []
     for _ in range(repeat):
         ctl = make()
         inputs = [(x, r[:ctl.horizon]) for x, r in inputs]  # the preview its horizon takes
-        for x, r in inputs:
-            t0 = clock()
-            ctl.step(x, r)
-            times.append(clock() - t0 - overhead)
-    a = np.maximum(np.array(times), 0) / 1e3
+        times += call_times(ctl.step, inputs, cost=cost)
+    a = np.array(times) / 1e3
     return float(np.median(a)), float(np.percentile(a, 99)), ctl
 
 
@@ -75,12 +72,13 @@ def qp_comparison(rig: ts.RigParams, inputs: list[Any]) -> None:
         states.append((free, u))
         u += float(ctl.solve_reference(free, u)[0])
         ctl.estimator.commit(u)
-    clock = time.perf_counter_ns
-    daqp_t, daqp_x = [], []
+    clock, cost = time.perf_counter_ns, overhead()
+    daqp_t: list[float] = []
+    daqp_x: list[float] = []
     for free, u0 in states:
         t0 = clock()
         x = ctl.solve_reference(free, u0)
-        daqp_t.append(clock() - t0)
+        daqp_t.append(clock() - t0 - cost)
         daqp_x.append(float(x[0]))
     try:
         import osqp
@@ -104,7 +102,7 @@ def qp_comparison(rig: ts.RigParams, inputs: list[Any]) -> None:
         solver.update(q=q, l=np.concatenate([np.full(N, -s), np.full(N, -200.0 - u0)]),
                       u=np.concatenate([np.full(N, s), np.full(N, 1000.0 - u0)]))
         sol = solver.solve()
-        os_t.append(clock() - t0)
+        os_t.append(clock() - t0 - cost)
         worst = max(worst, abs(float(sol.x[0]) - ref))
         active += abs(free[0] - ref) > 1e-9
     d_med, d_p99 = np.median(daqp_t) / 1e3, np.percentile(daqp_t, 99) / 1e3
