@@ -18,7 +18,7 @@ import argparse
 import time
 
 import numpy as np
-from timer import call_times, overhead
+from _timer import call_times, overhead
 
 import twostage as ts
 
@@ -42,7 +42,7 @@ def _percentiles(ns: list[float] | list[int]) -> tuple[float, float]:
 
 def bench_closed_form(ctl: ts.MPC, xs, rs, repeat: int) -> list[float]:  # type: ignore[no-untyped-def]
     out: list[float] = []
-    cost = overhead()  # the clock's own cost, subtracted from every timing (benchmarks/timer.py)
+    cost = overhead()  # the clock's own cost, subtracted from every timing (benchmarks/_timer.py)
     for _ in range(repeat):
         ctl.reset()
         out += call_times(ctl.step, zip(xs, rs), cost=cost)

@@ -21,7 +21,7 @@ import time
 from typing import Any
 
 import numpy as np
-from timer import call_times, overhead
+from _timer import call_times, overhead
 
 import twostage as ts
 from twostage.control.catalog import FAST_LAM
@@ -51,7 +51,7 @@ def _inputs(rig: ts.RigParams) -> list[tuple[tuple[float, float], list[float]]]:
 
 def _time(make: Any, inputs: list[Any], repeat: int) -> tuple[float, float, Any]:
     """(median, p99) of the step time [us], and the last controller."""
-    cost = overhead()  # the clock's own cost, subtracted from every timing (benchmarks/timer.py)
+    cost = overhead()  # the clock's own cost, subtracted from every timing (benchmarks/_timer.py)
     times: list[float] = []
     for _ in range(repeat):
         ctl = make()

@@ -1,4 +1,4 @@
-"""The benchmarks' timer (benchmarks/timer.py): its overhead is positive and a no-op timed
+"""The benchmarks' timer (benchmarks/_timer.py): its overhead is positive and a no-op timed
 with it reports about 0 -- the check the issue asked for after ``min(clock() - clock())``,
 which is negative, had added the largest gap instead of subtracting the clock's cost.
 
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 _SPEC = importlib.util.spec_from_file_location(
-    "timer", Path(__file__).resolve().parents[1] / "benchmarks" / "timer.py")
+    "timer", Path(__file__).resolve().parents[1] / "benchmarks" / "_timer.py")
 assert _SPEC is not None and _SPEC.loader is not None
 timer = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(timer)

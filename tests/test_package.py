@@ -6,6 +6,8 @@ import subprocess
 import sys
 from importlib import metadata
 
+import pytest
+
 import twostage as ts
 
 
@@ -27,15 +29,18 @@ def test_import_twostage_loads_neither_scipy_signal_nor_linalg_nor_matplotlib() 
     assert proc.returncode == 0 and proc.stdout.strip() == "", proc.stdout + proc.stderr
 
 
-def test_every_benchmark_and_script_imports() -> None:
+def test_every_benchmark_and_script_imports(monkeypatch: pytest.MonkeyPatch) -> None:
     """Benchmarks and calibration scripts are not run by the tests (they time things or
     take minutes), but each must at least import against the current package: a renamed
-    function would otherwise go unnoticed until someone runs them."""
+    function would otherwise go unnoticed until someone runs them. Each is imported as
+    ``python benchmarks/x.py`` runs it, its folder first on ``sys.path`` (so the shared
+    ``benchmarks/_timer.py`` imports); modules named ``_*`` are helpers, not scripts."""
     import importlib.util
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    for path in sorted([*root.glob("benchmarks/*.py"), *root.glob("scripts/*.py")]):
+    monkeypatch.syspath_prepend(str(root / "benchmarks"))
+    for path in sorted([*root.glob("benchmarks/[!_]*.py"), *root.glob("scripts/[!_]*.py")]):
         spec = importlib.util.spec_from_file_location(f"_check_{path.stem}", path)
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)
