@@ -8,8 +8,10 @@ and the ratio OSQP / closed form. Needs the ``bench`` extra (osqp):
 The OSQP problem is the same cost (eq. 19) as a QP in dU, with the voltage
 bounds u_min <= U_{k-1} + cumsum(dU) <= u_max as constraints (inactive in these
 states, so both solve the same problem), warm-started, with tight tolerances;
-its answer is checked against the closed form. A plain numpy evaluation of the
-same gain is printed as a second baseline.
+its answer is checked against the closed form. The strongest numpy baseline --
+the same folded law, every array precomputed, behind the same ``step(x, r)``
+interface (:class:`NumpyGain`) -- is printed with its agreement; the naive one that
+rebuilds the law's arrays each step is printed beside it, labelled as such.
 """
 
 from __future__ import annotations
@@ -68,6 +70,48 @@ def bench_numpy(ctl: ts.MPC, xs, rs, repeat: int) -> list[float]:  # type: ignor
     return out
 
 
+class NumpyGain:
+    """The strongest numpy baseline (issue 19): the paper's folded law of
+    :mod:`twostage.control.law` -- ``dU = gain . R - offset - k_x . X - k_u U_{k-1} +
+    k_prev . X_{k-1}`` (``k_z . [X, U_{k-1}]`` at the first step) -- as one precomputed
+    coefficient row and one dot product per step on ``[R, X, U_{k-1}, X_{k-1}]``, behind
+    the controller's own interface (``reset``, ``step(x, r)``)."""
+
+    def __init__(self, ctl: ts.MPC) -> None:
+        d = ctl.law
+        gain = np.asarray(d.gain, dtype=float) * 1e-3  # V/kN -> V/N: r in newtons
+        kx, kp, kz = (np.asarray(v, dtype=float) for v in (d.k_x, d.k_prev, d.k_z))
+        self.coef = np.concatenate([gain, -kx, [-float(d.k_u)], kp])
+        self.coef_first = np.concatenate([gain, -kz[:2], [-float(kz[2])], [0.0, 0.0]])
+        self.offset = float(d.offset)
+        self.u_min, self.u_max = d.u_min, d.u_max
+        self.reset()
+
+    def reset(self) -> None:
+        self.u, self.x_prev, self.first = 0.0, (0.0, 0.0), True
+
+    def step(self, x, r):  # type: ignore[no-untyped-def]
+        coef = self.coef_first if self.first else self.coef
+        du = float(coef.dot(np.array([*r, *x, self.u, *self.x_prev]))) - self.offset
+        self.u = min(max(self.u + du, self.u_min), self.u_max)
+        self.x_prev, self.first = (x[0], x[1]), False
+        return self.u
+
+
+def bench_numpy_gain(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[float], float]:  # type: ignore[no-untyped-def]
+    """:class:`NumpyGain`'s step times [ns], and its largest |U - U_closed_form| [V]."""
+    base = NumpyGain(ctl)
+    cost = overhead()
+    out: list[float] = []
+    for _ in range(repeat):
+        base.reset()
+        out += call_times(base.step, zip(xs, rs), cost=cost)
+    base.reset()
+    ctl.reset()
+    worst = max(abs(base.step(x, r) - ctl.step(x, r)) for x, r in zip(xs, rs))
+    return out, worst
+
+
 def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[float], float]:  # type: ignore[no-untyped-def]
     import osqp
     import scipy.sparse as sp
@@ -115,13 +159,18 @@ def main() -> None:
     ctl = ts.MPC.from_rig(rig)
     bench_closed_form(ctl, xs, rs, 1)  # warm-up
     cf_med, cf_p99 = _percentiles(bench_closed_form(ctl, xs, rs, args.repeat))
+    ng_times, ng_worst = bench_numpy_gain(ctl, xs, rs, args.repeat)
+    ng_med, ng_p99 = _percentiles(ng_times)
     np_med, np_p99 = _percentiles(bench_numpy(ctl, xs, rs, max(1, args.repeat // 2)))
     print(f"controller step, {args.steps * args.repeat} steps, horizon {ctl.horizon}, "
           "default rig (Table 1), microseconds per step")
     print(f"  paper's MPC, closed form (twostage.MPC.step): median {cf_med:6.2f}  "
           f"p99 {cf_p99:6.2f}")
-    print(f"  same gain evaluated with numpy arrays:        median {np_med:6.2f}  "
-          f"p99 {np_p99:6.2f}  ({np_med / cf_med:.1f}x)")
+    print(f"  numpy, the folded law precomputed (baseline): median {ng_med:6.2f}  "
+          f"p99 {ng_p99:6.2f}  ({ng_med / cf_med:.1f}x the closed form; same U to "
+          f"{ng_worst:.1e} V)")
+    print(f"  numpy, the law rebuilt from arrays each step: median {np_med:6.2f}  "
+          f"p99 {np_p99:6.2f}  ({np_med / cf_med:.1f}x; a naive baseline, not the strongest)")
     try:
         times, worst = bench_osqp(ctl, xs, rs, max(1, args.repeat // 5))
     except ImportError:
