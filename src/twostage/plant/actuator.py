@@ -73,19 +73,10 @@ class TwoStagePlant:
 
     def _build_motor(self, temperature: float) -> None:
         """The motor at winding ``temperature`` [degC] and its exact one-substep maps."""
-        import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
-
         self.motor = MotorModel.from_rig(self.rig, temperature)
         self._motor_temperature = temperature
-        Ac, Bc = self.motor.matrices()
-        # Exact ZOH of [i, omega, theta] for inputs [U, T_L] over one substep.
-        M = np.zeros((5, 5))
-        M[:3, :3], M[:3, 3:] = Ac, Bc
-        E = scipy.linalg.expm(M * self.h)
-        self._phi = E[:3, :3].tolist()
-        self._gam = E[:3, 3:].tolist()
-        # Rotor held: L i' = U - R i.
-        self._stuck_a = math.exp(-self.h * self.motor.R / self.motor.L)
+        phi, gam, self._stuck_a = motor_maps(self.motor, self.h)
+        self._phi, self._gam = phi.tolist(), gam.tolist()
 
     def reset(self) -> None:
         """At home, at rest, no current, stack at 0 V, the winding at its initial temperature."""
@@ -231,6 +222,19 @@ class TwoStagePlant:
                 heat - (self.temperature - th.ambient_temperature))
             if abs(self.temperature - self._motor_temperature) > TEMPERATURE_STEP:
                 self._build_motor(self.temperature)
+
+
+def motor_maps(motor: MotorModel, h: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The motor's exact maps over one substep ``h`` [s] (zero-order hold of ``[U, T_L]``):
+    ``phi`` (3, 3) and ``gam`` (3, 2) on ``[i, omega, theta]``, and ``a = exp(-h R / L)``,
+    the current's decay with the rotor held (``L i' = U - R i``)."""
+    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
+
+    Ac, Bc = motor.matrices()
+    M = np.zeros((5, 5))
+    M[:3, :3], M[:3, 3:] = Ac, Bc
+    E = scipy.linalg.expm(M * h)
+    return E[:3, :3], E[:3, 3:], math.exp(-h * motor.R / motor.L)
 
 
 #: The thermal model rebuilds the motor's maps when the winding moved this far [K].

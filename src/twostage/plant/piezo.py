@@ -16,6 +16,28 @@ from .amplifier import Amplifier
 from .stroke import ContactLoad
 
 
+def foh_substep(Ac: Array, Bc: Array, h: float) -> tuple[Array, Array, Array]:
+    """Exact map of one substep ``h`` for an input linear between its two ends:
+    ``x(h) = phi_h x(0) + g0 u_0 + g1 u_1`` (first-order hold).
+
+    Returns
+    -------
+    phi_h : (n, n) ``exp(Ac h)``
+    g0, g1 : (n,) the weights of the substep's first and last input
+    """
+    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
+
+    n = Ac.shape[0]
+    # Augmented system [x; u; u'] with u' constant over a substep.
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n] = Ac
+    M[:n, n] = Bc
+    M[n, n + 1] = 1.0
+    E = scipy.linalg.expm(M * h)
+    g_u, g_du = E[:n, n], E[:n, n + 1] / h  # x(h) = phi x + g_u u0 + g_du (u1 - u0)
+    return E[:n, :n], g_u - g_du, g_du
+
+
 def foh_kernel(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, Array]:
     """Exact one-sample map for an input linear between ``substeps + 1`` points.
 
@@ -27,19 +49,8 @@ def foh_kernel(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, A
     Phi : (n, n) ``exp(Ac dt)``
     K : (n, substeps + 1)
     """
-    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
-
     n = Ac.shape[0]
-    h = dt / substeps
-    # Augmented system [x; u; u'] with u' constant over a substep.
-    M = np.zeros((n + 2, n + 2))
-    M[:n, :n] = Ac
-    M[:n, n] = Bc
-    M[n, n + 1] = 1.0
-    E = scipy.linalg.expm(M * h)
-    phi_h = E[:n, :n]
-    g_u, g_du = E[:n, n], E[:n, n + 1] / h  # x(h) = phi x + g_u u0 + g_du (u1 - u0)
-    g0, g1 = g_u - g_du, g_du
+    phi_h, g0, g1 = foh_substep(Ac, Bc, dt / substeps)
     K = np.zeros((n, substeps + 1))
     power = np.eye(n)
     # Substep j contributes phi^(M-1-j) (g0 u_j + g1 u_(j+1)).
