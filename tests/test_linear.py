@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import twostage as ts
-from twostage.linear import augment, continuous_matrices, discretize, prediction_matrices
+from twostage.linear import augment, continuous_matrices, discretize, expm, prediction_matrices
 
 # Rounding tolerance for O(1)-conditioned matrix arithmetic on values of order one.
 RTOL_ROUNDING = 1e-12
@@ -42,14 +42,17 @@ def test_zoh_of_table_1_model_matches_closed_form(rig: ts.RigParams) -> None:
                                                 (3000.0, 1.3, 0.5, 2.5e-3)])
 def test_zoh_equals_scipy_signal_cont2discrete(wn: float, zeta: float, beta: float,
                                                dt: float) -> None:
-    """The block-matrix exponential equals scipy.signal's ZOH (an independent code path) to
-    1e-15: both are one expm of the same matrix, so they agree to the last bit or so."""
+    """The block-matrix exponential equals scipy.signal's ZOH (an independent code path):
+    twostage's own expm (numpy, balanced Pade) and scipy's are different algorithms, each
+    within about 1.6e-15 of the exact exponential here (test_expm_against_exact_series),
+    so they agree to 1e-14 of each matrix's largest entry."""
     import scipy.signal as scipy_signal  # not imported by twostage itself
     Ac, Bc = continuous_matrices(wn, zeta, beta)
     A, B = discretize(Ac, Bc, dt)
     A2, B2, _, _, _ = scipy_signal.cont2discrete(
         (Ac, Bc.reshape(2, 1), np.eye(2), np.zeros((2, 1))), dt, method="zoh")
-    assert np.max(np.abs(A - A2)) <= 1e-15 and np.max(np.abs(B - B2.ravel())) <= 1e-15
+    assert np.max(np.abs(A - A2)) <= 1e-14 * np.max(np.abs(A2))
+    assert np.max(np.abs(B - B2.ravel())) <= 1e-14 * np.max(np.abs(B2))
 
 
 def test_discrete_static_gain_equals_continuous(rig: ts.RigParams) -> None:
@@ -108,3 +111,76 @@ def test_augmented_model_layout(rig: ts.RigParams) -> None:
     np.testing.assert_array_equal(Dhat, [[1, 0], [0, 1], [0, 0]])
     # H's first entry is C B ~ 1e-3 kN/V (RIG.md): the paper's lambda scale.
     assert 5e-4 < Chat @ Bhat < 2e-3
+
+
+def _exact_expm(M: np.ndarray, terms: int) -> np.ndarray:
+    """exp(M) by its Taylor series in exact rational arithmetic, rounded once at the end
+    (M's norm <= 2 here, so ``terms`` = 60 leaves a remainder below 1e-40)."""
+    from fractions import Fraction
+
+    n = M.shape[0]
+    F = [[Fraction(float(x)) for x in row] for row in M]
+    E = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+    T = [row[:] for row in E]
+    for k in range(1, terms):
+        T = [[sum(T[i][m] * F[m][j] for m in range(n)) / k for j in range(n)] for i in range(n)]
+        E = [[E[i][j] + T[i][j] for j in range(n)] for i in range(n)]
+    return np.array([[float(x) for x in row] for row in E])
+
+
+@pytest.mark.parametrize("h, size", [(1e-3, 3), (1e-4, 4)])
+def test_expm_against_exact_series(rig: ts.RigParams, h: float, size: int) -> None:
+    """twostage.linear.expm of the simulator's own badly scaled block matrices (eq. 8's
+    ``wn^2`` ~ 1e6 beside 1: the ZOH block at T, the FOH block at T / 10) equals the exact
+    exponential to 2e-15 of each entry: balancing makes the scaled problem well
+    conditioned (without it the error was 1e-10)."""
+    Ac, Bc = continuous_matrices(rig.piezo.wn, rig.piezo.zeta, rig.piezo.beta)
+    M = np.zeros((size, size))
+    M[:2, :2], M[:2, 2] = Ac, Bc
+    if size == 4:
+        M[2, 3] = 1.0
+    exact = _exact_expm(M * h, 60)
+    got = expm(M * h)
+    nonzero = exact != 0.0
+    assert np.all(got[~nonzero] == 0.0)
+    assert np.max(np.abs(got[nonzero] - exact[nonzero]) / np.abs(exact[nonzero])) <= 2e-15
+
+
+def test_expm_closed_forms() -> None:
+    """exp of a rotation generator is the rotation; of a stack, each matrix's own; of a
+    nilpotent Jordan block, I + N + N^2/2; a non-finite entry is refused."""
+    w = 2 * np.pi * 1500.0
+    for t in (1e-5, 1e-3, 0.1):  # 1-norms 0.09 to 940: every Pade degree and squarings
+        R = expm(np.array([[0.0, w], [-w, 0.0]]) * t)
+        c, s = np.cos(w * t), np.sin(w * t)
+        np.testing.assert_allclose(R, [[c, s], [-s, c]], rtol=0, atol=1e-12 * max(1, w * t))
+    N = np.diag([1.0, 1.0], k=1)
+    np.testing.assert_array_equal(expm(N), np.eye(3) + N + N @ N / 2)
+    rng = np.random.default_rng(3)
+    S = rng.standard_normal((5, 3, 3))
+    stacked = expm(S)
+    for k in range(5):
+        np.testing.assert_allclose(stacked[k], expm(S[k]), rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="non-finite"):
+        expm(np.array([[np.nan, 0.0], [0.0, 1.0]]))
+
+
+def test_expm_starts_no_blas_threads() -> None:
+    """A design does not wake a BLAS thread pool: the CPU time of a short pure-Python busy
+    loop right after ForceModel.from_rig equals its wall time (scipy.linalg.expm, used
+    before, left OpenBLAS's workers spinning for about half a second, CPU/wall ~1.5-1.9
+    on this 2-core machine). Bound 1.25: a busy second thread would give 2."""
+    import time
+
+    from twostage.plant import HystereticPlant
+
+    time.sleep(1.0)  # any pool an earlier test woke goes back to sleep
+    rig = ts.RigParams()
+    ts.MPC.from_rig(rig)
+    HystereticPlant(rig)
+    w0, c0 = time.perf_counter(), time.process_time()
+    x = 0
+    while time.perf_counter() - w0 < 0.2:
+        x += 1
+    ratio = (time.process_time() - c0) / (time.perf_counter() - w0)
+    assert ratio <= 1.25, f"CPU/wall {ratio:.2f} after a design: a BLAS thread is spinning"

@@ -93,3 +93,60 @@ def test_sensor_difference_velocity(rig: ts.RigParams) -> None:
     assert s.measure(1000.0, (0.0, 0.0)) == (0.0, 0.0)
     x, v = s.measure(1010.0, (9.0, 9.0))
     assert x == pytest.approx(1e-6) and v == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize("overrides", [
+    {},                                       # b = g: the branch below zero is a ramp (c = 0)
+    {"hysteresis.bouc_wen.g": -0.002},        # the branch above zero is a ramp
+    {"hysteresis.bouc_wen.g": 0.001},         # both branches exponential
+    {"hysteresis.bouc_wen.alpha": 0.0},       # no hysteretic part
+    {"amplifier.current_limit": 0.02},        # a slow amplifier: ramps over many samples
+])
+def test_sample_map_equals_the_array_path(overrides: dict[str, float]) -> None:
+    """The default rig's closed-form sample (plant.sample_map) against the array path it
+    replaces (amplifier path, Bouc-Wen along it, K @ u_eff), driven by the same random
+    commands: big jumps across z = 0, small moves, holds, rail hits. Both compute one
+    sum of the same terms in another order, so they agree to rounding: 1e-9 N on forces of
+    kilonewtons (1e-12 relative), and the amplifier's output exactly."""
+    rig = ts.RigParams().replace_dotted(overrides)
+    fast, slow = HystereticPlant(rig), HystereticPlant(rig)
+    assert fast._map is not None
+    slow._map = None
+    rng = np.random.default_rng(11)
+    for _ in range(3000):
+        kind = rng.integers(4)
+        if kind == 0:
+            u = rng.uniform(-400.0, 1400.0)          # anywhere, rails included
+        elif kind == 1:
+            u = fast.voltage + rng.normal(0.0, 2.0)  # tracking-size moves
+        elif kind == 2:
+            u = fast.voltage                         # hold
+        else:
+            u = float(rng.choice([0.0, 150.0, -200.0, 1000.0]))
+        fast.advance(float(u))
+        slow.advance(float(u))
+        assert fast.voltage == slow.voltage
+        assert abs(fast.force - slow.force) <= 1e-9
+        assert abs(fast.hysteresis.z - slow.hysteresis.z) <= 1e-12
+
+
+def test_sample_map_is_used_where_it_applies_and_only_there() -> None:
+    """The closed form runs on the default rig (every sample) and steps aside for a delayed
+    command, an ideal amplifier, creep and the other operators."""
+    rig = ts.RigParams()
+    plant = HystereticPlant(rig)
+    assert plant._map is not None
+    assert plant._map.advance(100.0) is not None
+    assert HystereticPlant(rig.replace_dotted({"amplifier.enabled": False}))._map is None
+    assert HystereticPlant(rig.replace_dotted({"hysteresis.creep.gamma": 0.02}))._map is None
+    assert HystereticPlant(
+        rig.replace_dotted({"hysteresis.model": "prandtl-ishlinskii"}))._map is None
+    # a delayed command takes the array path and leaves both memories consistent
+    fast, slow = HystereticPlant(rig), HystereticPlant(rig)
+    slow._map = None
+    for u, before in ((80.0, 0.0), (120.0, 80.0), (60.0, 120.0)):
+        fast.advance(u, before, 0.4)
+        slow.advance(u, before, 0.4)
+        fast.advance(u)
+        slow.advance(u)
+        assert abs(fast.force - slow.force) <= 1e-9

@@ -9,6 +9,7 @@ preload in kN, so the cost of eq. (19) is in kN and V as in the paper.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -211,25 +212,127 @@ def continuous_matrices(wn: float, zeta: float, beta: float) -> tuple[Array, Arr
     return Ac, Bc
 
 
+# Pade coefficients b_0..b_m of the [m/m] approximant and the 1-norm bound theta_m below
+# which it is accurate to double precision (Higham 2005, Table 2.3 and eq. 2.3).
+_PADE = {
+    3: (1.495585217958292e-2, (120.0, 60.0, 12.0, 1.0)),
+    5: (2.539398330063230e-1, (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0)),
+    7: (9.504178996162932e-1, (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0,
+                               1512.0, 56.0, 1.0)),
+    9: (2.097847961257068e0, (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0,
+                              30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0)),
+}
+_PADE13 = (5.371920351148152e0,
+           (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+            1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
+            33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0))
+
+
+def expm(M: Array) -> Array:
+    """The matrix exponential of a small matrix, or a stack of them (..., n, n).
+
+    Scaling and squaring with a Pade approximant of degree 3-13 (Higham, "The scaling and
+    squaring method for the matrix exponential revisited", SIAM J. Matrix Anal. Appl. 26,
+    2005), in numpy alone: :func:`scipy.linalg.expm` computes the same to rounding
+    (tested) but calls scipy's OpenBLAS, whose worker threads then spin for about half a
+    second and double the CPU time of a short run after a design (``docs/speed.md``).
+    A stack shares the scaling of its largest 1-norm.
+    """
+    M = np.asarray(M, dtype=float)
+    if not np.all(np.isfinite(M)):
+        raise ValueError("expm: the matrix has a non-finite entry")
+    d = _balance(M)
+    return np.asarray(_expm_balanced(M * d[..., None, :] / d[..., :, None])
+                      * d[..., :, None] / d[..., None, :])
+
+
+def _balance(M: Array) -> Array:
+    """Diagonal scales ``d`` (powers of 2, exact) with the rows and columns of
+    ``D^-1 M D`` about equal in 1-norm (Parlett and Reinsch's balancing, LAPACK's
+    ``gebal``): ``exp(M) = D exp(D^-1 M D) D^-1``, and the balanced matrix has a far
+    smaller norm when the states' scales differ (eq. 8's ``x`` [m] beside ``x'`` [m/s])."""
+    n = M.shape[-1]
+    if M.ndim == 2:  # one small matrix: plain floats, cheaper than array calls
+        a = np.abs(M).tolist()
+        scale = [1.0] * n
+        for _ in range(20):  # one index at a time (Gauss-Seidel), as gebal does
+            moved = False
+            for i in range(n):
+                col = sum(a[k][i] * scale[i] / scale[k] for k in range(n) if k != i)
+                row = sum(a[i][k] * scale[k] / scale[i] for k in range(n) if k != i)
+                if col > 0.0 and row > 0.0:
+                    f = 2.0 ** round(0.5 * math.log2(row / col))
+                    if f != 1.0:
+                        scale[i] *= f
+                        moved = True
+            if not moved:
+                break
+        return np.array(scale)
+    d = np.ones(M.shape[:-1])
+    A = np.abs(M) * (1.0 - np.eye(n))
+    for _ in range(20):
+        moved = False
+        for i in range(n):
+            col = np.sum(A[..., :, i] * d[..., i:i + 1] / d, axis=-1)
+            row = np.sum(A[..., i, :] * d / d[..., i:i + 1], axis=-1)
+            ok = (col > 0.0) & (row > 0.0)
+            ratio = np.where(ok, row, 1.0) / np.where(ok, col, 1.0)
+            f = 2.0 ** np.round(0.5 * np.log2(ratio))
+            if np.any(f != 1.0):
+                d[..., i] *= f
+                moved = True
+        if not moved:
+            break
+    return d
+
+
+def _expm_balanced(M: Array) -> Array:
+    """:func:`expm` of a balanced matrix (Higham 2005)."""
+    n = M.shape[-1]
+    eye = np.eye(n)
+    norm = float(np.max(np.sum(np.abs(M), axis=-2))) if M.size else 0.0
+    for m, (theta, b) in _PADE.items():
+        if norm <= theta:
+            M2 = M @ M
+            powers = [eye, M2]
+            for _ in range(2, m // 2 + 1):
+                powers.append(powers[-1] @ M2)
+            U = M @ sum(b[2 * i + 1] * P for i, P in enumerate(powers))
+            V = sum(b[2 * i] * P for i, P in enumerate(powers))
+            return np.asarray(np.linalg.solve(V - U, V + U))
+    theta, b = _PADE13
+    s = max(0, int(np.ceil(np.log2(norm / theta))))
+    A = M / 2.0**s
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2)
+             + b[7] * A6 + b[5] * A4 + b[3] * A2 + b[1] * eye)
+    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 \
+        + b[0] * eye
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(s):
+        E = E @ E
+    return np.asarray(E)
+
+
 def discretize(Ac: Array, Bc: Array, dt: float) -> tuple[Array, Array]:
     """Zero-order-hold discretisation of eq. (8), giving A and B of eq. (9).
 
     ``A = exp(Ac T)``, ``B = int_0^T exp(Ac tau) Bc dtau``, both read off one
     matrix exponential, ``expm([[Ac, Bc], [0, 0]] T) = [[A, B], [0, 1]]`` -- the
     computation :func:`scipy.signal.cont2discrete` makes for ``method="zoh"``,
-    without importing :mod:`scipy.signal` (0.6 s at import).
+    without importing :mod:`scipy.signal` (0.6 s at import), with :func:`expm`.
 
     Returns
     -------
     A : (n, n), B : (n,)
     """
-    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
-
     n = Ac.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = Ac
     M[:n, n] = Bc
-    E = scipy.linalg.expm(M * dt)
+    E = expm(M * dt)
     return E[:n, :n].copy(), E[:n, n].copy()
 
 

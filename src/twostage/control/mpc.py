@@ -42,6 +42,8 @@ def _step_source(law: ControlLaw) -> str:
     cx0, cx1 = (float(v) for v in law.k_x)
     cp0, cp1 = (float(v) for v in law.k_prev)
     cu = law.k_u
+    a = [float(v) for v in law.model.A.ravel()]
+    b = [float(v) for v in law.model.B]
     rs = ", ".join(f"r{i}" for i in range(N)) + ("," if N == 1 else "")
     preview = " + ".join(f"{g[i]!r} * r{i}" for i in range(N))
     size = " + ".join(["abs(x0)", "abs(x1)"] + [f"abs(r{i})" for i in range(N)])
@@ -87,7 +89,13 @@ def make(u, p0, p1, first, pp0=0.0, pp1=0.0, up=None):
     def memory():
         return u, p0, p1, pp0, pp1, up, first
 
-    return step, memory
+    def disturbance():  # eq. (23): d_(k-1) = X_k - A X_(k-1) - B U_(k-1)
+        if up is None:
+            return (0.0, 0.0)
+        return (p0 - ({a[0]!r} * pp0 + {a[1]!r} * pp1 + {b[0]!r} * up),
+                p1 - ({a[2]!r} * pp0 + {a[3]!r} * pp1 + {b[1]!r} * up))
+
+    return step, memory, disturbance
 """
 
 
@@ -124,15 +132,13 @@ class MPC:
         self.u_initial = float(u_initial)
         self.source = _step_source(law)
         self._make = _compiled(self.source)
-        A, B = law.model.A, law.model.B
-        self._ab = tuple(float(v) for v in (*A.ravel(), *B))  # for `disturbance`
         self.reset()
 
     def __getstate__(self) -> dict[str, Any]:
         """What pickles: everything but the compiled step, which is rebuilt from
         ``source`` with the controller's memory (so a copy continues where it stood)."""
         state = {k: v for k, v in self.__dict__.items() if k not in ("step", "_make",
-                                                                      "_memory")}
+                                                                      "_memory", "_disturbance")}
         state["_memory_values"] = self._memory()
         return state
 
@@ -140,7 +146,7 @@ class MPC:
         u, p0, p1, pp0, pp1, up, first = state.pop("_memory_values")
         self.__dict__.update(state)
         self._make = _compiled(self.source)
-        self.step, self._memory = self._make(  # type: ignore[method-assign]
+        self.step, self._memory, self._disturbance = self._make(  # type: ignore[method-assign]
             u, p0, p1, first, pp0, pp1, up)
 
     @classmethod
@@ -190,7 +196,7 @@ class MPC:
         u = self.u_initial if u_prev is None else float(u_prev)
         first = x_prev is None
         p0, p1 = (0.0, 0.0) if x_prev is None else (float(x_prev[0]), float(x_prev[1]))
-        self.step, self._memory = self._make(u, p0, p1, first)  # type: ignore[method-assign]
+        self.step, self._memory, self._disturbance = self._make(u, p0, p1, first)  # type: ignore[method-assign]
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """One control step: estimate d (eq. 23), move (eq. 21-22), saturate.
@@ -221,8 +227,4 @@ class MPC:
 
         Zero before the first step and when the last step had no X_{k-1}.
         """
-        _, x0, x1, p0, p1, u, _ = self._memory()
-        if u is None:
-            return (0.0, 0.0)
-        a00, a01, a10, a11, b0, b1 = self._ab
-        return (x0 - (a00 * p0 + a01 * p1 + b0 * u), x1 - (a10 * p0 + a11 * p1 + b1 * u))
+        return self._disturbance()  # type: ignore[no-any-return]

@@ -25,13 +25,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 import scipy.signal
 
 from ..errors import DataError
 from ..hysteresis import BoucWen, Hysteresis, NoHysteresis, PrandtlIshlinskii
-from ..linear import Array
+from ..linear import Array, expm
 from .data import TestLog
 
 #: Points per sample interval at which the input path is rebuilt and the hysteresis
@@ -85,7 +84,7 @@ def unit_response(t: Array, u: Array, wn: float, zeta: float, *, fine: int = 1) 
 
     ``u`` is given at ``len(t) - 1`` intervals times ``fine`` points (plus the last), and
     taken linear between its points (first-order hold), integrated exactly: the FOH map
-    (``scipy.linalg.expm``) written as a digital filter (``scipy.signal.lfilter``).
+    (:func:`twostage.linear.expm`) written as a digital filter (``scipy.signal.lfilter``).
     """
     u = np.asarray(u, dtype=float)
     h = float(t[1] - t[0]) / fine
@@ -94,7 +93,7 @@ def unit_response(t: Array, u: Array, wn: float, zeta: float, *, fine: int = 1) 
     M[:2, :2] = Ac
     M[1, 2] = 1.0  # the input enters y''
     M[2, 3] = 1.0  # the input's slope over a step
-    E = scipy.linalg.expm(M * h)
+    E = expm(M * h)
     Phi = E[:2, :2]
     g1 = E[:2, 3] / h
     g0 = E[:2, 2] - g1

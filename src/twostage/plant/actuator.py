@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from ..linear import expm
 from ..params import RigParams
 from .piezo import HystereticPlant
 from .stroke import ContactLoad, MotorModel, ScrewModel
@@ -228,12 +229,10 @@ def motor_maps(motor: MotorModel, h: float) -> tuple[np.ndarray, np.ndarray, flo
     """The motor's exact maps over one substep ``h`` [s] (zero-order hold of ``[U, T_L]``):
     ``phi`` (3, 3) and ``gam`` (3, 2) on ``[i, omega, theta]``, and ``a = exp(-h R / L)``,
     the current's decay with the rotor held (``L i' = U - R i``)."""
-    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
-
     Ac, Bc = motor.matrices()
     M = np.zeros((5, 5))
     M[:3, :3], M[:3, 3:] = Ac, Bc
-    E = scipy.linalg.expm(M * h)
+    E = expm(M * h)
     return E[:3, :3], E[:3, 3:], math.exp(-h * motor.R / motor.L)
 
 

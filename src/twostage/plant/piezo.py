@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..hysteresis import Hysteresis, make_creep, make_hysteresis
-from ..linear import Array, ForceModel, continuous_matrices
+from ..hysteresis import BoucWen, Hysteresis, make_creep, make_hysteresis
+from ..linear import Array, ForceModel, continuous_matrices, expm
 from ..params import RigParams
 from .amplifier import Amplifier
+from .sample_map import SampleMap
 from .stroke import ContactLoad
 
 
@@ -25,15 +26,13 @@ def foh_substep(Ac: Array, Bc: Array, h: float) -> tuple[Array, Array, Array]:
     phi_h : (n, n) ``exp(Ac h)``
     g0, g1 : (n,) the weights of the substep's first and last input
     """
-    import scipy.linalg  # imported here: it costs 0.1-0.2 s at `import twostage`
-
     n = Ac.shape[0]
     # Augmented system [x; u; u'] with u' constant over a substep.
     M = np.zeros((n + 2, n + 2))
     M[:n, :n] = Ac
     M[:n, n] = Bc
     M[n, n + 1] = 1.0
-    E = scipy.linalg.expm(M * h)
+    E = expm(M * h)
     g_u, g_du = E[:n, n], E[:n, n + 1] / h  # x(h) = phi x + g_u u0 + g_du (u1 - u0)
     return E[:n, :n], g_u - g_du, g_du
 
@@ -64,15 +63,13 @@ def foh_kernel(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, A
 def foh_kernels(Ac: Array, Bc: Array, dt: float, substeps: int) -> tuple[Array, Array]:
     """:func:`foh_kernel` of many systems at once: ``Ac`` (S, n, n), ``Bc`` (S, n);
     returns Phi (S, n, n) and K (S, n, substeps + 1) (one batched matrix exponential)."""
-    import scipy.linalg
-
     S, n = Ac.shape[0], Ac.shape[1]
     h = dt / substeps
     M = np.zeros((S, n + 2, n + 2))
     M[:, :n, :n] = Ac
     M[:, :n, n] = Bc
     M[:, n, n + 1] = 1.0
-    E = scipy.linalg.expm(M * h)
+    E = expm(M * h)
     phi_h = E[:, :n, :n]
     g_u, g_du = E[:, :n, n], E[:, :n, n + 1] / h
     g0, g1 = g_u - g_du, g_du
@@ -127,6 +124,11 @@ class HystereticPlant:
             self._e0 = self._contact.approach_for_force(self._preload)
             self._x_to_free = rig.free_extension_per_state
         self._split: dict[int, tuple[Array, Array]] = {}
+        # The default rig's sample in closed form (:mod:`.sample_map`), the same numbers
+        self._map: SampleMap | None = None
+        if type(self.hysteresis) is BoucWen and self.creep is None:
+            sample_map = SampleMap(self.amplifier, self.hysteresis, self._K, self._times)
+            self._map = sample_map if sample_map.usable else None
         self.reset()
 
     def reset(self) -> None:
@@ -157,20 +159,28 @@ class HystereticPlant:
     def advance(self, u: float, before: float | None = None, fraction: float = 0.0) -> None:
         """Hold the command ``u`` [V] for one sample; with ``before``, hold ``before`` for
         the first ``fraction`` of the sample (a delayed command, :mod:`twostage.sim.timing`)."""
-        j = 0 if before is None else int(round(fraction * self.substeps))
-        if j == 0:
-            v = self.amplifier.path(u, self._times)
-            u_eff = self.hysteresis.path_monotone(v)
+        kernel = None
+        if before is None:
+            if self._map is not None:
+                kernel = self._map.advance(u)
+            j = 0
         else:
-            first, second = self._split_times(j)
-            va = self.amplifier.path(before, first)  # type: ignore[arg-type]
-            vb = self.amplifier.path(u, second)
-            v = np.concatenate([va, vb[1:]])
-            u_eff = np.concatenate([self.hysteresis.path_monotone(va),
-                                    self.hysteresis.path_monotone(vb)[1:]])
-        if self.creep is not None:
-            u_eff = self.creep.path(u_eff)
-        k0, k1 = (self._K @ u_eff).tolist()
+            j = int(round(fraction * self.substeps))
+        if kernel is not None:
+            k0, k1 = kernel
+        else:
+            if j == 0:
+                v = self.amplifier.path(u, self._times)
+                u_eff = self.hysteresis.path_monotone(v)
+            else:
+                first, second = self._split_times(j)
+                va = self.amplifier.path(before, first)  # type: ignore[arg-type]
+                vb = self.amplifier.path(u, second)
+                u_eff = np.concatenate([self.hysteresis.path_monotone(va),
+                                        self.hysteresis.path_monotone(vb)[1:]])
+            if self.creep is not None:
+                u_eff = self.creep.path(u_eff)
+            k0, k1 = (self._K @ u_eff).tolist()
         (p00, p01), (p10, p11) = self._phi_rows
         x0, x1 = self.state
         self.state = (p00 * x0 + p01 * x1 + k0, p10 * x0 + p11 * x1 + k1)
@@ -240,12 +250,10 @@ class LinearPlant:
     def _split_inputs(self, fraction: float) -> tuple[Array, Array]:
         """(B_first, B_second): the input maps of the two holds, ``B_first + B_second = B``."""
         if fraction not in self._split:
-            import scipy.linalg
-
             def zoh(h: float) -> tuple[Array, Array]:
                 M = np.zeros((3, 3))
                 M[:2, :2], M[:2, 2] = self._Ac, self._Bc
-                E = scipy.linalg.expm(M * h)
+                E = expm(M * h)
                 return E[:2, :2], E[:2, 2]
 
             phi_b, gam_b = zoh((1.0 - fraction) * self._dt)

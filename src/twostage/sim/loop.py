@@ -158,29 +158,33 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     controller.reset()
     cell.reset()
     no_estimate = (0.0, 0.0)
+    # the loop's methods bound once (a 1 s run is 1000 samples of a few microseconds each)
+    read = (lambda force, noise: force + noise) if cell.ideal else cell.read
+    measure, step, advance = sensor.measure, controller.step, plant.advance
     for k in range(n):
         force = plant.force                                   # measure
-        measured = cell.read(force, noise[k])
-        x_meas = sensor.measure(measured, plant.state)        # estimate the state
+        measured = read(force, noise[k])
+        state = plant.state
+        x_meas = measure(measured, state)                     # estimate the state
         if time_steps:
             t0 = perf_counter()
-            u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
+            u = step(x_meas, r_all[k + 1:k + 1 + horizon])    # control
             step_times.append(perf_counter() - t0)
         else:
-            u = controller.step(x_meas, r_all[k + 1:k + 1 + horizon])  # control
+            u = step(x_meas, r_all[k + 1:k + 1 + horizon])    # control
         if type(u) is not float or not -_INF < u < _INF:  # a NaN, or not a plain float
             u = check_command(u, label, k, k * dt)
         log_force.append(force)                               # log
-        log_x.append(plant.state[0])
+        log_x.append(state[0])
         log_meas.append(measured)
         log_u.append(u)
         log_v.append(plant.voltage)
         log_d.append(controller.disturbance or no_estimate)
         if delayed:                                           # apply over one sample
             before, after, fraction = delay.push(u)
-            plant.advance(after, before, fraction)
+            advance(after, before, fraction)
         else:
-            plant.advance(u)
+            advance(u)
     return SimResult(t=np.arange(n) * dt, reference=np.asarray(r_all[:n]),
                      force=np.array(log_force), force_measured=np.array(log_meas),
                      voltage=np.array(log_u), voltage_applied=np.array(log_v),
