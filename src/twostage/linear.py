@@ -273,13 +273,13 @@ def _balance(M: Array) -> Array:
     for _ in range(20):
         moved = False
         for i in range(n):
-            col = np.sum(A[..., :, i] * d[..., i:i + 1] / d, axis=-1)
-            row = np.sum(A[..., i, :] * d / d[..., i:i + 1], axis=-1)
-            ok = (col > 0.0) & (row > 0.0)
-            ratio = np.where(ok, row, 1.0) / np.where(ok, col, 1.0)
-            f = 2.0 ** np.round(0.5 * np.log2(ratio))
-            if np.any(f != 1.0):
-                d[..., i] *= f
+            cols = np.sum(A[..., :, i] * d[..., i:i + 1] / d, axis=-1)
+            rows = np.sum(A[..., i, :] * d / d[..., i:i + 1], axis=-1)
+            ok = (cols > 0.0) & (rows > 0.0)
+            ratio = np.where(ok, rows, 1.0) / np.where(ok, cols, 1.0)
+            factor = 2.0 ** np.round(0.5 * np.log2(ratio))
+            if np.any(factor != 1.0):
+                d[..., i] *= factor
                 moved = True
         if not moved:
             break
