@@ -147,8 +147,9 @@ def test_expm_against_exact_series(rig: ts.RigParams, h: float, size: int) -> No
 
 
 def test_expm_closed_forms() -> None:
-    """exp of a rotation generator is the rotation; of a stack, each matrix's own; of a
-    nilpotent Jordan block, I + N + N^2/2; a non-finite entry is refused."""
+    """exp of a rotation generator is the rotation; of a stack, each matrix's own, whatever
+    its companions; of a nilpotent Jordan block, I + N + N^2/2; a non-finite entry is
+    refused."""
     w = 2 * np.pi * 1500.0
     for t in (1e-5, 1e-3, 0.1):  # 1-norms 0.09 to 940: every Pade degree and squarings
         R = expm(np.array([[0.0, w], [-w, 0.0]]) * t)
@@ -157,10 +158,12 @@ def test_expm_closed_forms() -> None:
     N = np.diag([1.0, 1.0], k=1)
     np.testing.assert_array_equal(expm(N), np.eye(3) + N + N @ N / 2)
     rng = np.random.default_rng(3)
-    S = rng.standard_normal((5, 3, 3))
+    S = rng.standard_normal((5, 3, 3)) * np.array([0.01, 0.5, 1.0, 4.0, 40.0])[:, None, None]
     stacked = expm(S)
-    for k in range(5):
-        np.testing.assert_allclose(stacked[k], expm(S[k]), rtol=1e-12, atol=1e-14)
+    for k in range(5):  # bit for bit: each matrix gets its own degree and squarings, so its
+        # exponential does not depend on the stack (a sweep chunked two ways, the same rows)
+        np.testing.assert_array_equal(stacked[k], expm(S[k]))
+    np.testing.assert_array_equal(expm(S[[0, 2]]), stacked[[0, 2]])
     with pytest.raises(ValueError, match="non-finite"):
         expm(np.array([[np.nan, 0.0], [0.0, 1.0]]))
 

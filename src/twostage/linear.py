@@ -286,23 +286,30 @@ def _balance(M: Array) -> Array:
     return d
 
 
-def _expm_balanced(M: Array) -> Array:
-    """:func:`expm` of a balanced matrix (Higham 2005)."""
-    n = M.shape[-1]
-    eye = np.eye(n)
-    norm = float(np.max(np.sum(np.abs(M), axis=-2))) if M.size else 0.0
-    for m, (theta, b) in _PADE.items():
+def _pade_choice(norm: float) -> tuple[int, int]:
+    """The Pade degree and the number of squarings for a balanced matrix's 1-norm."""
+    for m, (theta, _) in _PADE.items():
         if norm <= theta:
-            M2 = M @ M
-            powers = [eye, M2]
-            for _ in range(2, m // 2 + 1):
-                powers.append(powers[-1] @ M2)
-            U = M @ sum(b[2 * i + 1] * P for i, P in enumerate(powers))
-            V = sum(b[2 * i] * P for i, P in enumerate(powers))
-            return np.asarray(np.linalg.solve(V - U, V + U))
-    theta, b = _PADE13
-    s = max(0, int(np.ceil(np.log2(norm / theta))))
-    A = M / 2.0**s
+            return m, 0
+    return 13, max(0, int(math.ceil(math.log2(norm / _PADE13[0]))))
+
+
+def _pade(A: Array, m: int, s: int) -> Array:
+    """``exp(A)`` of a stack (S, n, n) by the [m/m] approximant of ``A / 2^s``, squared s
+    times (Higham 2005, Algorithm 2.3)."""
+    n = A.shape[-1]
+    eye = np.eye(n)
+    if m < 13:
+        b = _PADE[m][1]
+        A2 = A @ A
+        powers = [np.broadcast_to(eye, A.shape), A2]
+        for _ in range(2, m // 2 + 1):
+            powers.append(powers[-1] @ A2)
+        U = A @ sum(b[2 * i + 1] * P for i, P in enumerate(powers))
+        V = sum(b[2 * i] * P for i, P in enumerate(powers))
+        return np.asarray(np.linalg.solve(V - U, V + U))
+    b = _PADE13[1]
+    A = A / 2.0**s
     A2 = A @ A
     A4 = A2 @ A2
     A6 = A4 @ A2
@@ -314,6 +321,22 @@ def _expm_balanced(M: Array) -> Array:
     for _ in range(s):
         E = E @ E
     return np.asarray(E)
+
+
+def _expm_balanced(M: Array) -> Array:
+    """:func:`expm` of a balanced matrix or stack (Higham 2005). Each matrix gets its own
+    degree and squarings, so a matrix's exponential does not depend on the stack it is in
+    (a sweep chunked two ways gives the same rows)."""
+    stack = M.reshape(-1, *M.shape[-2:])
+    if stack.shape[0] == 0:
+        return M.copy()
+    norms = np.max(np.sum(np.abs(stack), axis=-2), axis=-1).tolist()
+    choices = [_pade_choice(v) for v in norms]
+    out = np.empty_like(stack)
+    for key in sorted(set(choices)):
+        idx = [k for k, c in enumerate(choices) if c == key]
+        out[idx] = _pade(stack[idx], *key)
+    return out.reshape(M.shape)
 
 
 def discretize(Ac: Array, Bc: Array, dt: float) -> tuple[Array, Array]:
