@@ -320,7 +320,10 @@ class Supervisor:
         preload : float
             The latched preload [N].
         """
-        kv = self.rig.force_per_volt
+        rig = self.rig
+        if rig is not getattr(self, "_kv_rig", None):  # a property chain: once per rig
+            self._kv_rig, self._kv = rig, rig.force_per_volt
+        kv = self._kv
         rest = self.sp.piezo_rest_voltage
         return (preload + kv * (self.rig.piezo.u_min - rest),
                 preload + kv * (self.rig.piezo.u_max - rest))

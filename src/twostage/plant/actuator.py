@@ -163,7 +163,8 @@ class TwoStagePlant:
         a = self._stuck_a
         limit, supply = self.current_limit, self.rig.motor.supply_voltage
         U = float(motor_voltage)
-        for j in range(self.substeps):
+        idle = not switch and self.stuck and U == 0.0 and abs(self.current) < 1e-9
+        for j in range(0 if idle else self.substeps):
             if switch:
                 U = float(before[0] if j < switch else motor_voltage)  # type: ignore[index]
             i0, w0, th0 = self.current, self.speed, self.angle
@@ -212,6 +213,8 @@ class TwoStagePlant:
                     self.touch_time = self.time + (j + min(max(frac, 0.0), 1.0)) * h
             self.current, self.speed, self.angle = i1, w1, th1
             self._update_force()
+        if idle:  # held and de-energised all sample long: nothing moves (as substep by substep)
+            self.current = 0.0
         self.time += self.dt
         if self.touch_time is None and self.position + self.x_free > gap:
             self.touch_time = self.time  # touched by the stack's extension alone

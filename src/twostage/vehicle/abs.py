@@ -38,6 +38,7 @@ or the preload to latch.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -125,6 +126,13 @@ def slip(v: float, w: float, r: float) -> float:
     return max(-1.0, min(1.0, (v - w * r) / max(v, V_EPS)))
 
 
+def _burckhardt(curve: Burckhardt | MagicFormula) -> tuple[bool, float, float, float]:
+    """(True, c1, c2, c3) of a Burckhardt curve, (False, 0, 0, 0) of another."""
+    if isinstance(curve, Burckhardt):
+        return True, curve.c1, curve.c2, curve.c3
+    return False, 0.0, 0.0, 0.0
+
+
 class QuarterCar:
     """One wheel and its share of the car (module docstring).
 
@@ -140,6 +148,7 @@ class QuarterCar:
         self.c_rr, self.mu_pad, self.r_eff = vp.rolling_resistance, vp.pad_friction, \
             vp.effective_radius
         self.road = road
+        self._other = road.other_side  # the other side's mu (a constant of the road)
         self.v, self.w, self.x = v0, v0 / self.r, 0.0
 
     def torque(self, force: float) -> float:
@@ -153,27 +162,47 @@ class QuarterCar:
         return slip(self.v, self.w, self.r)
 
     def advance(self, t: float, h: float, n: int, brake_torque: float) -> None:
-        """``n`` explicit-Euler substeps of ``h`` from ``t`` with a constant brake torque."""
-        m, J, r = self.m, self.J, self.r
-        other = self.road.other_side
+        """``n`` explicit-Euler substeps of ``h`` from ``t`` with a constant brake torque
+        (the friction curve looked up once when the road's surface cannot change within
+        them, the Burckhardt curve written out: the same arithmetic as ``curve.mu``)."""
+        m, J, r, c_rr = self.m, self.J, self.r, self.c_rr
+        other = self._other
+        road = self.road
+        changing = road.name == "mu-jump" and t <= road.jump_time <= t + n * h
+        curve = road.wheel(t)
+        burckhardt, c1, c2, c3 = _burckhardt(curve)
+        lock = curve.mu(1.0) * m * G * r
+        v, w, x = self.v, self.w, self.x
         for i in range(n):
-            if self.v <= 0.0:
-                self.v, self.w = 0.0, 0.0
-                return
-            curve = self.road.wheel(t + i * h)
-            s = self.slip
-            mu = math.copysign(curve.mu(abs(s)), s)
+            if v <= 0.0:
+                v, w = 0.0, 0.0
+                break
+            if changing:
+                c = road.wheel(t + i * h)
+                if c is not curve:
+                    curve = c
+                    burckhardt, c1, c2, c3 = _burckhardt(curve)
+                    lock = curve.mu(1.0) * m * G * r
+            if w <= 0.0:
+                s = 1.0
+            else:
+                s = (v - w * r) / (v if v > V_EPS else V_EPS)
+                s = 1.0 if s > 1.0 else -1.0 if s < -1.0 else s
+            a = abs(s)
+            mu = math.copysign(c1 * (1.0 - math.exp(-c2 * a)) - c3 * a if burckhardt
+                               else curve.mu(a), s)
             t_tyre = mu * m * G * r
-            locked_now = self.w <= 0.0 and brake_torque >= curve.mu(1.0) * m * G * r
-            decel = G * ((mu if other is None else 0.5 * (mu + other)) + self.c_rr)
-            w_new = 0.0 if locked_now else self.w + h * (t_tyre - brake_torque) / J
-            v_new = self.v - h * decel
+            locked_now = w <= 0.0 and brake_torque >= lock
+            decel = G * ((mu if other is None else 0.5 * (mu + other)) + c_rr)
+            w_new = 0.0 if locked_now else w + h * (t_tyre - brake_torque) / J
+            v_new = v - h * decel
             if v_new <= 0.0:  # stops within the substep: the distance to rest
-                self.x += self.v * self.v / (2.0 * decel)
-                self.v, self.w = 0.0, 0.0
-                return
-            self.x += 0.5 * h * (self.v + v_new)
-            self.v, self.w = v_new, max(0.0, w_new)
+                x += v * v / (2.0 * decel)
+                v, w = 0.0, 0.0
+                break
+            x += 0.5 * h * (v + v_new)
+            v, w = v_new, (w_new if w_new > 0.0 else 0.0)
+        self.v, self.w, self.x = v, w, x
 
 
 @dataclass
@@ -230,8 +259,8 @@ class ABS:
     floor_hits: int = 0
     ceiling_hits: int = 0
     _floor_run: int = 0
-    _speeds: list[float] = field(default_factory=list)
-    _wheel: list[float] = field(default_factory=list)
+    _speeds: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
+    _wheel: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
     _preload: float | None = None  #: the latched preload the slip loop last ran with [N]
 
     _force: float = 0.0  #: the clamp force at the start of the sample [N]
@@ -292,8 +321,8 @@ class ABS:
                 sup.phase.value in ("FORCE", "HOLD"):
             sup.release()  # at standstill
             self.released = True
-        self._speeds = (self._speeds + [car.v])[-RELATCH_WINDOW:]
-        self._wheel = (self._wheel + [car.w])[-RELATCH_WINDOW:]
+        self._speeds.append(car.v)  # the last RELATCH_WINDOW samples (deques of that length)
+        self._wheel.append(car.w)
         self.log["clamp_force_reference_kN"].append(ref / 1e3)
         done = sup.phase.value == "FAULT" or (self.released and sup.phase.value == "RELEASED")
         return done

@@ -18,6 +18,7 @@ them (:mod:`twostage.vehicle.abs`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Protocol
@@ -90,8 +91,10 @@ SURFACES = tuple(BURCKHARDT)
 ROADS = (*SURFACES, "mu-jump", "mu-split-free")
 
 
+@functools.cache
 def tyre(surface: str, model: str = "burckhardt") -> Burckhardt | MagicFormula:
-    """The friction curve of ``surface`` (one of :data:`SURFACES`) in ``model``."""
+    """The friction curve of ``surface`` (one of :data:`SURFACES`) in ``model`` (one
+    immutable object per pair: the quarter car asks for it every substep)."""
     if surface not in BURCKHARDT:
         raise ScenarioError(f"road surface {surface!r}: accepted " + ", ".join(SURFACES))
     if model == "burckhardt":
