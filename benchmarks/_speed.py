@@ -111,7 +111,7 @@ class OsqpEveryStep(DaqpEveryStep):
         bu[N:] = self.law.u_max - u
         bl[N:] = self.law.u_min - u
         self._osqp.update(q=-self.law.hessian @ du_free, l=bl, u=bu)
-        return float(self._osqp.solve().x[0])
+        return float(self._osqp.solve(raise_error=False).x[0])
 
 
 def _replay(ctl: Any, inputs: list[Any]) -> list[float]:
@@ -487,6 +487,26 @@ def _one_second(old: bool) -> tuple[float, float]:
     return time.perf_counter() - w0, time.process_time() - c0
 
 
+def one_second_times(old: bool, runs: int) -> list[tuple[float, float]]:
+    """``runs`` timings of :func:`_one_second` after two untimed ones (warm caches)."""
+    _one_second(old)
+    _one_second(old)
+    return [_one_second(old) for _ in range(runs)]
+
+
+def _old_path_in_child(runs: int) -> list[tuple[float, float]]:
+    """The 0.11.0 path's timings in a child process: the OpenBLAS threads its scipy ``expm``
+    wakes spin there, not beside the runs timed here (and end with it)."""
+    import json
+    import sys
+
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import _speed; "
+            "print(json.dumps(_speed.one_second_times(True, int(sys.argv[2]))))")
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(runs)],
+                         capture_output=True, text=True, check=True).stdout
+    return [tuple(x) for x in json.loads(out.splitlines()[-1])]  # type: ignore[misc]
+
+
 def single_run_sections(repeat: int, quick: bool, say: Say) -> list[dict[str, Any]]:
     """4: one simulated second, wall and CPU, against the 0.11.0 path, in the same run."""
     runs = 3 if quick else 5
@@ -495,25 +515,19 @@ def single_run_sections(repeat: int, quick: bool, say: Say) -> list[dict[str, An
 
     def measure(which: str) -> Callable[[], list[float]]:
         def run() -> list[float]:
-            out = []
-            for _ in range(runs):
-                time.sleep(0.8)  # OpenBLAS's workers (woken by an old run) fall asleep
-                w, c = _one_second(which == "old")
-                wall[which].append(w)
-                cpu[which].append(c)
-                out.append(w)
-            return out
+            got = one_second_times(False, runs) if which == "new" else _old_path_in_child(runs)
+            wall[which] += [w for w, _ in got]
+            cpu[which] += [c for _, c in got]
+            return [w for w, _ in got]
         return run
 
-    _one_second(False)
-    new_name = f"twostage {ts.__version__}"
+    new_name = "this tree: numpy expm, the sample in closed form"
     base_name = "the 0.11.0 path: scipy expm, array plant (baseline)"
     walls = _section("One simulated second: wall time", "ms",
                      {new_name: measure("new"), base_name: measure("old")},
                      base_name, repeat, say, scale=1e3)
-    cpu_times = {"new": iter([]), "old": iter([])}
-    cpu_times["new"] = iter([cpu["new"][i * runs:(i + 1) * runs] for i in range(repeat)])
-    cpu_times["old"] = iter([cpu["old"][i * runs:(i + 1) * runs] for i in range(repeat)])
+    cpu_times = {k: iter([cpu[k][i * runs:(i + 1) * runs] for i in range(repeat)])
+                 for k in ("new", "old")}
     cpus = _section("One simulated second: CPU time", "ms",
                     {new_name: lambda: next(cpu_times["new"]),
                      base_name: lambda: next(cpu_times["old"])},
@@ -523,8 +537,11 @@ def single_run_sections(repeat: int, quick: bool, say: Say) -> list[dict[str, An
         verdict = "meets" if med <= SINGLE_RUN_TARGET * 1e3 else "misses"
         sec["notes"].append(f"Target: <= {SINGLE_RUN_TARGET * 1e3:g} ms of {name} time; "
                             f"median {med:.2f} ms: {verdict} it.")
+        sec["notes"].append("The 0.11.0 path runs in a child process (the OpenBLAS threads "
+                            "its scipy expm wakes spin there), this version in this one; "
+                            "each times its runs after two untimed ones.")
         sec["inputs"] = (f"ts.MPC.from_rig + HystereticPlant + simulate(1.0 s), the default "
-                         f"rig, a 10 Hz sine; {runs} runs per repetition, 0.8 s apart")
+                         f"rig, a 10 Hz sine; {runs} runs per repetition")
     return [walls, cpus]
 
 
@@ -660,9 +677,9 @@ def headline(results: dict[str, Any]) -> list[str]:
              "DAQP on every step"),
             ("Exported C step against a plain C loop", "exported", "the exported C step",
              "a plain C loop of the same multiply-adds"),
-            ("One simulated second: wall time", "twostage", "one simulated second (design "
+            ("One simulated second: wall time", "this tree", "one simulated second (design "
              "included), wall", "the 0.11.0 path"),
-            ("One simulated second: CPU time", "twostage", "the same, CPU", "the 0.11.0 path"),
+            ("One simulated second: CPU time", "this tree", "the same, CPU", "the 0.11.0 path"),
             ("Plant step: the C plant FMU against the Python plant", "plant FMU",
              "the plant FMU's step in C", "the Python plant"),
             ("Robustness study: the batch engine against the single-run loop", "batch",

@@ -140,7 +140,7 @@ def bench_osqp(ctl: ts.MPC, xs, rs, repeat: int) -> tuple[list[float], float]:  
             rhs = d.H.T @ (np.asarray(r) / 1e3 - d.model.y_offset - d.P @ z
                            - d.L @ np.tile(dist, N))
             solver.update(q=-rhs, l=np.full(N, d.u_min - u), u=np.full(N, d.u_max - u))
-            sol = solver.solve()
+            sol = solver.solve(raise_error=False)
             u_new = float(np.clip(u + sol.x[0], d.u_min, d.u_max))
             out.append(clock() - t0 - cost)
             u_ref = ctl.step(x, r)  # the closed form on the same input, outside the timing

@@ -101,7 +101,7 @@ def qp_comparison(rig: ts.RigParams, inputs: list[Any]) -> None:
         q = -ctl.law.hessian @ free
         solver.update(q=q, l=np.concatenate([np.full(N, -s), np.full(N, -200.0 - u0)]),
                       u=np.concatenate([np.full(N, s), np.full(N, 1000.0 - u0)]))
-        sol = solver.solve()
+        sol = solver.solve(raise_error=False)
         os_t.append(clock() - t0 - cost)
         worst = max(worst, abs(float(sol.x[0]) - ref))
         active += abs(free[0] - ref) > 1e-9

@@ -55,3 +55,64 @@ def test_a_no_op_times_to_about_zero() -> None:
     # the per-call estimate and the block estimate agree within the clock's cost (a loose
     # bound: timings on a shared machine); the old correction was off by more than it
     assert abs(med - block) <= max(cost, 50.0)
+
+
+@pytest.fixture(scope="module")
+def speed(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    """benchmarks/_speed.py, imported as benchmarks/run.py does (its folder on sys.path)."""
+    import sys
+
+    folder = str(Path(__file__).resolve().parents[1] / "benchmarks")
+    sys.path.insert(0, folder)
+    try:
+        import _speed
+    finally:
+        sys.path.remove(folder)
+    return _speed
+
+
+def test_a_section_reports_each_repetitions_ratio(speed) -> None:  # type: ignore[no-untyped-def]
+    """Fake clocks with known times: the speed-up is the baseline's median over the case's,
+    repetition by repetition; the median and range of those are what the file reports, and
+    --against agrees within the larger spread and differs beyond it."""
+    base = iter([[100.0, 110.0, 90.0], [200.0, 200.0, 200.0], [100.0, 100.0, 100.0]])
+    case = iter([[50.0, 50.0, 60.0], [50.0, 50.0, 50.0], [25.0, 25.0, 25.0]])
+    sec = speed._section("t", "us", {"case": lambda: next(case), "base": lambda: next(base)},
+                         "base", 3, lambda s: None, scale=1.0)
+    row = next(r for r in sec["rows"] if r["case"] == "case")
+    assert [row["speedup_lo"], row["speedup"], row["speedup_hi"]] == [2.0, 4.0, 4.0]
+    assert row["median"] == 50.0 and row["samples"] == 9
+    assert next(r for r in sec["rows"] if r["case"] == "base")["speedup"] == 1.0
+    results = {"sections": [sec]}
+    def shifted(by: float) -> dict[str, object]:
+        return {"sections": [{**sec, "rows": [dict(row, speedup=row["speedup"] + by),
+                                              sec["rows"][1]]}]}
+
+    moved, far = shifted(1.9), shifted(2.1)
+    assert speed.agreement(results, moved)[1] is True   # 1.9 <= spread 2.0
+    assert speed.agreement(results, far)[1] is False    # 2.1 > 2.0: "DIFFERS"
+    assert "| case | 50 |" in speed.render({"machine": {}, "repeat": 3, "duration_s": 1.0,
+                                            "quick": True, "sections": [sec]})
+
+
+def test_the_qp_baselines_solve_the_constrained_mpcs_own_qp(speed) -> None:  # type: ignore[no-untyped-def]
+    """The benchmark's DAQP-every-step and OSQP-every-step baselines are the constrained MPC's
+    QP and nothing else: on closed-loop inputs where its bounds are active, DAQP on every
+    step gives the controller's commands to 1e-9 V (the same solver at the same optimum;
+    where no bound is active the QP's optimum is the unconstrained one the controller
+    takes), OSQP to 1e-5 V (its eps 1e-10 on a Hessian of norm ~1e6)."""
+    import twostage as ts
+    from twostage.control.catalog import FAST_LAM
+    from twostage.control.predictive import PredictiveMPC
+
+    rig = ts.RigParams()
+    inputs = speed._constrained_inputs(rig, True)
+    law = PredictiveMPC.from_rig(rig, lam=FAST_LAM).law
+    ctl = PredictiveMPC(law)
+    ref = speed._replay(ctl, inputs)
+    assert ctl.qp_solves > 10  # the bounds are active on some steps
+    daqp_every = speed._replay(speed.DaqpEveryStep(law), inputs)
+    assert max(abs(a - b) for a, b in zip(daqp_every, ref)) <= 1e-9
+    pytest.importorskip("osqp")
+    osqp_every = speed._replay(speed.OsqpEveryStep(law), inputs)
+    assert max(abs(a - b) for a, b in zip(osqp_every, ref)) <= 1e-5
