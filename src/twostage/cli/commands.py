@@ -34,15 +34,25 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
     from ..experiments.reproduce import reproduce
     from ..report import render_report
+    from ..robust.uncertainty import check_int
 
+    check_int("--workers", args.workers, 1)
     rig = load_rig(args)
     truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
     say = progress(args)
-    rep = reproduce(rig, say, true_rig=truth)
-    say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
-    write_files(args.out, render_report(rep), last="report.html",
-                protect=input_paths(args))
+    if args.workers > 1:  # the application's runs and the figures in a pool, the rest here
+        from ..sweep.run import worker_pool
+
+        with worker_pool(args.workers) as pool:
+            rep = reproduce(rig, say, true_rig=truth, executor=pool)
+            say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
+            files = render_report(rep, executor=pool)
+    else:
+        rep = reproduce(rig, say, true_rig=truth)
+        say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
+        files = render_report(rep)
+    write_files(args.out, files, last="report.html", protect=input_paths(args))
     say(f"report: {Path(args.out) / 'report.html'} ({time.perf_counter() - start:.1f} s)")
     return 0
 

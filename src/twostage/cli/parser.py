@@ -309,6 +309,10 @@ def build_parser() -> argparse.ArgumentParser:
     _config_option(p)
     _true_options(p)
     _out_option(p, "twostage-report", "the report")
+    p.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1),
+                   help="processes: the application's runs and the figures go to a pool of "
+                        "this many beside this one (default: the CPU count; 1: all here). "
+                        "The report is the same")
     p.set_defaults(func=cmd_reproduce)
     for command in sub.choices.values():  # one meaning in every command
         command.add_argument("-q", "--quiet", action="store_true",

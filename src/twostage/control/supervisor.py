@@ -546,8 +546,12 @@ class Supervisor:
         x = self._sensor.measure(f_meas, self._stack_state)
         r0, target = self._reference, self.target
         rate = self.sp.force_rate * self.dt
-        preview = [r0 + max(-rate * j, min(rate * j, target - r0))
-                   for j in range(1, self.controller.horizon + 1)]
+        gap = target - r0
+        if -rate <= gap <= rate:  # within one sample's move: every preview sample at r0 + gap
+            preview = [r0 + gap] * self.controller.horizon
+        else:
+            preview = [r0 + max(-rate * j, min(rate * j, gap))
+                       for j in range(1, self.controller.horizon + 1)]
         u = self.controller.step(x, preview)
         if type(u) is not float or not -_INF < u < _INF:  # a NaN, or not a plain float
             u = check_command(u, getattr(self.controller, "name",

@@ -61,6 +61,24 @@ class ApplicationRuns:
         """The ``application`` block of the JSON."""
         return {"abs": self.abs_rows, "launch": self.launch_rows, "notes": self.notes}
 
+    @classmethod
+    def merge(cls, parts: Sequence[ApplicationRuns]) -> ApplicationRuns:
+        """The runs of several :func:`run_applications` calls (each on some controllers), in
+        the order given: the same as one call on all their controllers in that order."""
+        abs_rows: list[dict[str, Any]] = []
+        launch_rows: list[dict[str, Any]] = []
+        abs_kept: dict[str, Any] = {}
+        launch_kept: dict[str, Any] = {}
+        notes: dict[str, list[str]] = {}
+        for p in parts:
+            abs_rows += p.abs_rows
+            launch_rows += p.launch_rows
+            abs_kept.update(p.abs_kept)
+            launch_kept.update(p.launch_kept)
+            notes.update(p.notes)
+        return cls(abs_rows=abs_rows, launch_rows=launch_rows, abs_kept=abs_kept,
+                   launch_kept=launch_kept, notes=notes)
+
 
 def run_applications(progress: Callable[[str], None] | None = None, *,
                      names: Sequence[str] = APPLIED) -> ApplicationRuns:

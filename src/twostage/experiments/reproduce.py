@@ -9,12 +9,13 @@ into files without simulating anything.
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
 from ..linear import ForceModel
 from ..params import RigParams
-from .application import ApplicationRuns, run_applications
+from .application import APPLIED, ApplicationRuns, run_applications
 from .classes import ClassRuns, run_classes
 from .compare import ComparisonRuns, run_comparison_runs
 from .engage import EngagementRuns, run_engagements
@@ -55,11 +56,17 @@ class Reproduction:
 def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
               engagement: bool = True, comparison: bool = True,
               true_rig: RigParams | None = None, realistic: bool = True,
-              classes: bool = True, application: bool = True) -> Reproduction:
+              classes: bool = True, application: bool = True,
+              executor: Executor | None = None) -> Reproduction:
     """Run the report's experiments: controllers from the nominal ``rig``, runs on
     ``true_rig`` (default ``rig``); with ``realistic``, every paper check again on the
     realistic rig (the nominal rig with :data:`twostage.presets.TRUE_PRESETS`
-    ``realistic``). ``progress`` receives one line per step."""
+    ``realistic``). ``progress`` receives one line per step.
+
+    With an ``executor`` (a process pool: ``twostage reproduce --workers``), the
+    application's runs go to it, one controller a job, while this process runs the rest;
+    the result is the same as without (every run is seeded and independent of the others;
+    ``tests/test_report.py`` compares the two)."""
     from ..presets import preset_overrides
     from ..presets import true_rig as make_true
 
@@ -68,6 +75,9 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
     def paper_progress(i: int, n: int, run: Run) -> None:
         say(f"[{i + 1:2d}/{n}] {run.key} ({run.duration:g} s simulated)")
 
+    pending = []
+    if application and executor is not None:  # the longest first: the paper's MPC's long roads
+        pending = [executor.submit(run_applications, None, names=(name,)) for name in APPLIED]
     real = make_true(rig, preset_overrides("realistic")) if realistic else None
     paper = run_paper(rig, paper_progress, true_rig=true_rig, realistic=real, scan=True)
     engage = run_engagements(rig, lambda text: say(f"[engage] {text}"), true_rig=true_rig) \
@@ -75,8 +85,15 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
     compared = run_comparison_runs(rig, lambda text: say(f"[compare] {text}"),
                                    true_rig=true_rig) if comparison else None
     presets = run_classes(lambda text: say(f"[classes] {text}")) if classes else None
-    applied = run_applications(lambda text: say(f"[application] {text}")) \
-        if application else None
+    if pending:
+        parts = []
+        for name, job in zip(APPLIED, pending):
+            parts.append(job.result())
+            say(f"[application] {name} (in a worker)")
+        applied: ApplicationRuns | None = ApplicationRuns.merge(parts)
+    else:
+        applied = run_applications(lambda text: say(f"[application] {text}")) \
+            if application else None
     return Reproduction(rig=rig, model=ForceModel.from_rig(rig).summary(), paper=paper,
                         engagement=engage, comparison=compared, classes=presets,
                         application=applied)

@@ -12,6 +12,7 @@ Nothing here simulates: :func:`render_report` turns a
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
 from .. import __version__
@@ -41,10 +42,12 @@ def _truth_note(rep: Reproduction) -> str:
                 for k, v in diff.items()) + ".</p>")
 
 
-def render_report(rep: Reproduction) -> dict[str, bytes]:
-    """Every file of the ``twostage reproduce`` report (``report.html`` among them)."""
+def render_report(rep: Reproduction, executor: Executor | None = None) -> dict[str, bytes]:
+    """Every file of the ``twostage reproduce`` report (``report.html`` among them); with
+    an ``executor`` (a process pool), the parts' figures are drawn in its workers, the
+    files the same bytes (``tests/test_report.py``)."""
     rig = rep.rig
-    body, files = paper.figures(rep.paper)
+    first = executor.submit(paper.figures, rep.paper) if executor is not None else None
     summary = {"twostage_version": __version__, **paper.summary(rep.paper), "model": rep.model,
                "rig": to_dict(rig)}
     extra, links = "", ""
@@ -61,9 +64,14 @@ def render_report(rep: Reproduction) -> dict[str, bytes]:
         ("application", rep.application, application.section,
          "The actuator in its application, every controller: ABS stops of a quarter car "
          "and a clutch launch, <a href='#application'>the fifth part</a>."))
+    drawn: dict[str, Any] = {}
+    if executor is not None:  # every part at once; gathered in the report's order below
+        drawn = {key: executor.submit(section, runs) for key, runs, section, _ in parts
+                 if runs is not None}
+    body, files = first.result() if first is not None else paper.figures(rep.paper)
     for key, runs, section, link in parts:
         if runs is not None:
-            html, more, summary[key] = section(runs)
+            html, more, summary[key] = drawn[key].result() if key in drawn else section(runs)
             files.update(more)
             extra += html
             links += f"<p>{link}</p>"
