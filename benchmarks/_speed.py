@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from _timer import call_times, overhead
 from bench_controller import NumpyGain, _states, bench_numpy, bench_osqp
+from bench_controllers import _inputs
 
 import twostage as ts
 from twostage.control.catalog import FAST_LAM
@@ -28,7 +29,7 @@ from twostage.control.inputs import checked_step_inputs
 from twostage.control.predictive import PredictiveMPC
 from twostage.io import atomic_write_text
 from twostage.linear import continuous_matrices
-from twostage.sim.references import Sine, Step
+from twostage.sim.references import Sine
 
 Say = Callable[[str], None]
 #: The single-run target of issue 19 [s], and reproduce's.
@@ -172,21 +173,8 @@ def controller_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
 
 def _constrained_inputs(rig: ts.RigParams, quick: bool) -> list[Any]:
     """(x_meas, r_preview) logged from closed-loop runs of the constrained MPC: a step (the
-    slew and voltage bounds active) and a 10 Hz sine."""
-    out: list[Any] = []
-    N, dt = rig.controller.horizon, rig.controller.dt
-    kf, pre = rig.force_per_displacement, rig.load.preload
-    for ref, duration in ((Step(initial=1250.0, final=3500.0, t_step=0.05), 0.5),
-                          (Sine(mean=3000.0, amplitude=1000.0, freq=10.0),
-                           0.25 if quick else 1.0)):
-        res = ts.simulate(rig, PredictiveMPC.from_rig(rig, lam=FAST_LAM), ref,
-                          duration=duration)
-        x = (res.force_measured - pre) / kf
-        xdot = np.concatenate([[0.0], np.diff(x) / dt])
-        r = ref(np.arange(len(x) + N + 1) * dt)
-        out += [((float(x[k]), float(xdot[k])), r[k + 1:k + 1 + N].tolist())
-                for k in range(len(x))]
-    return out
+    slew and voltage bounds active) and a 10 Hz sine (bench_controllers.py's inputs)."""
+    return _inputs(rig, 0.25 if quick else 1.0)
 
 
 def constrained_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:

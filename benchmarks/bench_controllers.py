@@ -32,13 +32,14 @@ from twostage.control.predictive import PredictiveMPC
 from twostage.sim.references import Sine, Step
 
 
-def _inputs(rig: ts.RigParams) -> list[tuple[tuple[float, float], list[float]]]:
+def _inputs(rig: ts.RigParams, sine_duration: float = 1.0
+            ) -> list[tuple[tuple[float, float], list[float]]]:
     """(x_meas, r_preview) of closed-loop runs of the constrained MPC (step and 10 Hz)."""
     out: list[tuple[tuple[float, float], list[float]]] = []
     N, dt = rig.controller.horizon, rig.controller.dt
     kf, pre = rig.force_per_displacement, rig.load.preload
     for ref, duration in ((Step(initial=1250.0, final=3500.0, t_step=0.05), 0.5),
-                          (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 1.0)):
+                          (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), sine_duration)):
         res = ts.simulate(rig, PredictiveMPC.from_rig(rig, lam=FAST_LAM), ref,
                           duration=duration)
         x = (res.force_measured - pre) / kf

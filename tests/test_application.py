@@ -310,3 +310,43 @@ def test_docs_quote_the_wet_stop() -> None:
            f"{m['braking_distance_m']:.2f} m | {m['actuator_cycles']} |")
     docs = Path(__file__).resolve().parents[1] / "docs" / "application.md"
     assert row in docs.read_text(), row
+
+
+def test_application_parts_merge_into_one_run() -> None:
+    """reproduce --workers runs the application one controller a job and merges the parts:
+    the merge equals one run_applications call on the same controllers in the same order
+    (rows, the kept runs, the last controller's notes), number for number."""
+    from twostage.experiments.application import ApplicationRuns, run_applications
+
+    names = ("pid", "mpsmc")
+    whole = run_applications(names=names)
+    merged = ApplicationRuns.merge([run_applications(names=(n,)) for n in names])
+    assert json.dumps(merged.summary(), default=str) == json.dumps(whole.summary(), default=str)
+    assert list(merged.abs_kept) == list(whole.abs_kept)
+    assert list(merged.launch_kept) == list(whole.launch_kept)
+    for label in whole.abs_kept:
+        np.testing.assert_array_equal(merged.abs_kept[label].force, whole.abs_kept[label].force)
+
+
+def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
+    """render_report with a process pool (reproduce --workers) gives every file, figure
+    PNGs included, byte for byte as drawn here, in the same order."""
+    from twostage.experiments.reproduce import reproduce
+    from twostage.report import render_report
+    from twostage.sweep.run import worker_pool
+
+    rep = reproduce(ts.RigParams(), comparison=False, classes=False, application=False,
+                    realistic=False)
+    here = render_report(rep)
+    with worker_pool(2) as pool:
+        pooled = render_report(rep, executor=pool)
+    assert list(pooled) == list(here)
+    assert all(pooled[k] == here[k] for k in here)
+
+
+def test_reproduce_refuses_no_workers(capsys: pytest.CaptureFixture[str],
+                                      tmp_path: Path) -> None:
+    assert main(["reproduce", "--workers", "0", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "--workers = 0: expected an integer >= 1" in err and err.count("\n") == 1
+    assert not (tmp_path / "r").exists()
