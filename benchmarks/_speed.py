@@ -537,20 +537,27 @@ def reproduce_section(say: Say) -> dict[str, Any]:
     """5: ``twostage reproduce`` on the defaults, in this process (imports already done)."""
     from twostage.cli import main as cli
 
+    def cpu_all() -> float:  # this process and its finished children (the pool's workers)
+        t = os.times()
+        return t.user + t.system + t.children_user + t.children_system
+
     with tempfile.TemporaryDirectory() as tmp:
-        w0, c0 = time.perf_counter(), time.process_time()
+        w0, c0 = time.perf_counter(), cpu_all()
         cli(["reproduce", "--out", str(Path(tmp) / "report"), "-q"])
-        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        wall, cpu = time.perf_counter() - w0, cpu_all() - c0
     say(f"  reproduce: {wall:.1f} s")
     verdict = "meets" if wall <= REPRODUCE_TARGET else "misses"
     return {"title": "twostage reproduce", "unit": "s", "baseline": None, "repeat": 1,
             "rows": [{"case": "twostage reproduce (defaults), wall", "baseline": False,
                       "median": wall, "p99": wall, "samples": 1, "speedup": None,
                       "speedup_lo": None, "speedup_hi": None},
-                     {"case": "twostage reproduce (defaults), CPU", "baseline": False,
+                     {"case": "twostage reproduce (defaults), CPU of all its processes",
+                      "baseline": False,
                       "median": cpu, "p99": cpu, "samples": 1, "speedup": None,
                       "speedup_lo": None, "speedup_hi": None}],
-            "notes": [f"Target: <= {REPRODUCE_TARGET:g} s; {wall:.1f} s: {verdict} it."],
+            "notes": [f"Target: <= {REPRODUCE_TARGET:g} s; {wall:.1f} s: {verdict} it.",
+                      f"--workers {os.cpu_count()} (the default): the application's runs and "
+                      "the figures in a pool of that many processes beside this one."],
             "inputs": "one run, in-process after the imports"}
 
 
@@ -676,10 +683,12 @@ def headline(results: dict[str, Any]) -> list[str]:
         r = _row(results, title, start)
         if r is None:
             continue
-        sp = r["speedup"]
-        rel = f"{sp:.2f}x faster than" if sp >= 1 else f"{1 / sp:.2f}x slower than"
-        out.append(f"- {what}: {_fmt(r['median'])} {r['unit']} median, {rel} {base} "
-                   f"(range {r['speedup_lo']:.2f}-{r['speedup_hi']:.2f}x)")
+        sp, lo, hi = r["speedup"], r["speedup_lo"], r["speedup_hi"]
+        if sp >= 1:
+            rel = f"{sp:.2f}x faster than {base} (range {lo:.2f}-{hi:.2f}x)"
+        else:
+            rel = f"{1 / sp:.2f}x slower than {base} (range {1 / hi:.2f}-{1 / lo:.2f}x)"
+        out.append(f"- {what}: {_fmt(r['median'])} {r['unit']} median, {rel}")
     r = _row(results, "twostage reproduce", "twostage reproduce (defaults), wall")
     if r is not None:
         out.append(f"- `twostage reproduce` on the defaults: {r['median']:.1f} s "
@@ -750,7 +759,8 @@ def agreement(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], bool
             diff = abs(r["speedup"] - b["speedup"])
             agree = diff <= spread
             ok &= agree
-            lines.append(f"  {sec['title']} / {r['case']}: {b['speedup']:.2f}x then, "
-                         f"{r['speedup']:.2f}x now, difference {diff:.2f} <= spread "
-                         f"{spread:.2f}: {'agrees' if agree else 'DIFFERS'}")
+            lines.append(f"  {sec['title']} / {r['case']}: {b['speedup']:.3g}x then, "
+                         f"{r['speedup']:.3g}x now, difference {diff:.2g} "
+                         f"{'<=' if agree else '>'} spread {spread:.2g}: "
+                         f"{'agrees' if agree else 'DIFFERS'}")
     return lines, ok

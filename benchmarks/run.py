@@ -1,6 +1,7 @@
 """Every benchmark against its strongest baseline, in one process; writes docs/speed.md.
 
     python benchmarks/run.py [--quick] [--out docs/speed.md] [--against docs/speed.json]
+    python benchmarks/run.py --from-json docs/speed.json   (re-render, measure nothing)
 
 Each section times a case and its baseline on the same inputs in the same repetition, so
 a ratio compares like with like whatever the machine does meanwhile. A section runs
@@ -53,13 +54,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="another run's JSON: check every ratio against it")
     parser.add_argument("--no-docs", action="store_true",
                         help="do not rewrite the README's and the docs' speed blocks")
+    parser.add_argument("--from-json", type=Path, default=None, metavar="FILE.json",
+                        help="measure nothing: render --out and the blocks from a saved run")
     args = parser.parse_args(argv)
     repeat = args.repeat or (3 if args.quick else 5)
     if repeat < 2:
         parser.error(f"--repeat = {repeat}: accepted >= 2 (a spread needs two repetitions)")
     previous = json.loads(args.against.read_text()) if args.against else None
-    results = _speed.run_all(repeat=repeat, quick=args.quick, say=lambda s: print(s,
-                                                                                 flush=True))
+    if args.from_json is not None:
+        results = json.loads(args.from_json.read_text())
+    else:
+        results = _speed.run_all(repeat=repeat, quick=args.quick,
+                                 say=lambda s: print(s, flush=True))
     markdown = _speed.render(results)
     _speed.write_atomic(args.out, markdown)
     _speed.write_atomic(args.out.with_suffix(".json"), json.dumps(results, indent=1) + "\n")
