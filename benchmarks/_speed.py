@@ -130,13 +130,13 @@ def controller_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
     base = NumpyGain(ctl)
     cost = overhead()
 
-    def closed() -> list[float]:
-        ctl.reset()
-        return call_times(ctl.step, zip(xs, rs), cost=cost)
+    def closed() -> list[float]:  # fresh controllers a repetition (memory layout varies too)
+        c = ts.MPC(ctl.law)
+        return call_times(c.step, zip(xs, rs), cost=cost)
 
     def numpy_gain() -> list[float]:
-        base.reset()
-        return call_times(base.step, zip(xs, rs), cost=cost)
+        b = NumpyGain(ctl)
+        return call_times(b.step, zip(xs, rs), cost=cost)
 
     cases: dict[str, Callable[[], list[float]]] = {
         "paper's MPC (twostage.MPC.step, compiled closed form)": closed,
@@ -187,15 +187,16 @@ def constrained_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
     cost = overhead()
     cases: dict[str, Callable[[], list[float]]] = {}
 
-    def timer(c: Any) -> Callable[[], list[float]]:
-        def run() -> list[float]:
+    def timer(make: Callable[[], Any]) -> Callable[[], list[float]]:
+        def run() -> list[float]:  # a fresh controller (and solver workspace) a repetition
+            c = make()
             c.reset()
             return call_times(c.step, inputs, cost=cost)
         return run
 
     cases["constrained MPC (twostage: free optimum, check, DAQP when a bound is active)"] = \
-        timer(ctl)
-    cases["DAQP on its QP every step (baseline)"] = timer(daqp_every)
+        timer(lambda: PredictiveMPC(law))
+    cases["DAQP on its QP every step (baseline)"] = timer(lambda: DaqpEveryStep(law))
     ref = _replay(ctl, inputs)
     active = ctl.qp_solves
     notes = [f"Bounds are active on {active} of the {len(inputs)} steps (lambda = "
@@ -205,12 +206,13 @@ def constrained_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
     notes.append(f"DAQP on every step gives the same U to {worst:.1e} V.")
     try:
         osqp_every = OsqpEveryStep(law)
-        cases["OSQP on its QP every step (warm start, eps 1e-10)"] = timer(osqp_every)
+        cases["OSQP on its QP every step (warm start, eps 1e-10)"] = timer(
+            lambda: OsqpEveryStep(law))
         worst = max(abs(a - b) for a, b in zip(_replay(osqp_every, inputs), ref))
         notes.append(f"OSQP on every step gives the same U to {worst:.1e} V (its tolerance).")
     except ImportError:
         notes.append("OSQP is not installed (pip install -e '.[bench]'): its row is missing.")
-    timer(ctl)()  # warm-up
+    timer(lambda: PredictiveMPC(law))()  # warm-up
     out = _section("Constrained MPC against its own QP", "us", cases,
                    "DAQP on its QP every step (baseline)", repeat, say, notes)
     out["inputs"] = f"{len(inputs)} closed-loop inputs (a 1.25 -> 3.5 kN step, a 10 Hz sine)"
@@ -626,7 +628,7 @@ def render(results: dict[str, Any]) -> str:
              "repetition of the same process. *Speed-up* = the baseline's median time / the "
              "case's, per repetition: the table gives the median over the repetitions and "
              "their range (the spread); two runs agree when their speed-ups differ by no "
-             "more than the larger spread (`run.py --against`).", "",
+             "more than the spread the earlier run reports (`run.py --against`).", "",
              "| machine | |", "| --- | --- |"]
     lines += [f"| {k} | {v} |" for k, v in m.items()]
     lines += ["", f"{results['repeat']} repetitions per section; the whole run took "
@@ -745,8 +747,9 @@ def update_blocks(root: Path, results: dict[str, Any]) -> list[Path]:
 
 
 def agreement(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], bool]:
-    """Every speed-up of ``new`` against ``old``'s: within the larger of the two spreads."""
-    lines, ok = ["agreement with the earlier run (|difference| <= the larger spread):"], True
+    """Every speed-up of ``new`` against ``old``'s: the difference within the spread ``old``
+    reports (its range over the repetitions), as issue 19 asks of two runs."""
+    lines, ok = ["agreement with the earlier run (|difference| <= the spread it reports):"], True
     for sec in new["sections"]:
         before = next((s for s in old["sections"] if s["title"] == sec["title"]), None)
         if before is None:
@@ -755,12 +758,12 @@ def agreement(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], bool
             b = next((x for x in before["rows"] if x["case"] == r["case"]), None)
             if b is None or r["speedup"] is None or r["baseline"]:
                 continue
-            spread = max(r["speedup_hi"] - r["speedup_lo"], b["speedup_hi"] - b["speedup_lo"])
+            spread = b["speedup_hi"] - b["speedup_lo"]
             diff = abs(r["speedup"] - b["speedup"])
             agree = diff <= spread
             ok &= agree
-            lines.append(f"  {sec['title']} / {r['case']}: {b['speedup']:.3g}x then, "
-                         f"{r['speedup']:.3g}x now, difference {diff:.2g} "
-                         f"{'<=' if agree else '>'} spread {spread:.2g}: "
-                         f"{'agrees' if agree else 'DIFFERS'}")
+            lines.append(f"  {sec['title']} / {r['case']}: {b['speedup']:.3g}x then "
+                         f"({b['speedup_lo']:.3g}-{b['speedup_hi']:.3g}x), {r['speedup']:.3g}x "
+                         f"now, difference {diff:.2g} {'<=' if agree else '>'} spread "
+                         f"{spread:.2g}: {'agrees' if agree else 'DIFFERS'}")
     return lines, ok

@@ -9,7 +9,7 @@ a ratio compares like with like whatever the machine does meanwhile. A section r
 ``reproduce``); the file reports each case's median and p99 over all its samples, and the
 *speed-up* (baseline time / case time) of every repetition: their median and their range,
 the spread. ``--against`` reads another run's JSON and says, ratio by ratio, whether the two
-runs agree within the larger of the two spreads.
+runs agree within the spread the earlier run reports.
 
 Sections (``benchmarks/_speed.py`` holds the measurements):
 
