@@ -450,6 +450,71 @@ def robustness_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
     return out
 
 
+def _sweep_spec(n: int, seed: int = 1) -> Any:
+    """bench_sweep.py's sweep: one-second 10 Hz scenarios, wn, zeta and alpha perturbed."""
+    from twostage.sweep.spec import parse_spec
+
+    return parse_spec({
+        "sweep": {"name": "bench", "sampling": "lhs", "samples": n, "seed": seed},
+        "parameters": {"piezo.wn": {"low": 800.0, "high": 1400.0},
+                       "piezo.zeta": {"low": 0.5, "high": 1.0},
+                       "hysteresis.bouc_wen.alpha": {"low": 0.1, "high": 0.4}},
+        "scenario": {"kind": "sine", "freq": 10.0, "duration": 1.0},
+    })
+
+
+def sweep_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
+    """A sweep (Parquet parts written) by the batch engine against the single-run engine."""
+    from twostage.sweep.run import run_sweep
+
+    batch_n, single_n = (100, 12) if quick else (400, 40)
+    seed = [1]
+
+    def timed(engine: str, n: int) -> Callable[[], list[float]]:
+        def run() -> list[float]:
+            seed[0] += 1
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                run_sweep(_sweep_spec(n, seed[0]), Path(tmp) / "out", progress=False,
+                          engine=engine)
+                return [(time.perf_counter() - t0) / n]
+        return run
+
+    for engine in ("single", "batch"):  # first-use imports (pyarrow, the compiled loop)
+        timed(engine, 4)()
+    out = _section("Sweep: the batch engine against the single-run engine", "ms per scenario",
+                   {"batch engine, 1 process (twostage sweep)": timed("batch", batch_n),
+                    "single-run engine, 1 process (baseline)": timed("single", single_n)},
+                   "single-run engine, 1 process (baseline)", repeat, say, scale=1e3)
+    out["notes"].append(f"One-second 10 Hz scenarios of the paper's MPC, wn, zeta and alpha "
+                        f"perturbed (Latin hypercube), the rows written as Parquet parts; "
+                        f"{batch_n} scenarios per batch repetition, {single_n} per single-run "
+                        "one, fresh seeds each (benchmarks/bench_sweep.py adds 2 processes "
+                        "and Dask).")
+    out["inputs"] = "run_sweep in this process, a fresh folder each repetition"
+    return out
+
+
+def sweep_10k_section(say: Say) -> dict[str, Any]:
+    """``twostage sweep benchmarks/sweep_10k.toml --workers 2``, once."""
+    from twostage.cli import main as cli
+
+    spec = Path(__file__).parent / "sweep_10k.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        cli(["sweep", str(spec), "--out", str(Path(tmp) / "out"), "--workers", "2", "-q"])
+        wall = time.perf_counter() - t0
+    say(f"  sweep of 10,000: {wall:.1f} s")
+    return {"title": "twostage sweep of 10,000 one-second scenarios", "unit": "s",
+            "baseline": None, "repeat": 1,
+            "rows": [{"case": "twostage sweep benchmarks/sweep_10k.toml --workers 2, wall",
+                      "baseline": False, "median": wall, "p99": wall, "samples": 1,
+                      "speedup": None, "speedup_lo": None, "speedup_hi": None}],
+            "notes": ["A Latin hypercube over wn, zeta and alpha, 10 Hz sine, the paper's "
+                      "MPC; one run, in-process after the imports."],
+            "inputs": "one run"}
+
+
 def _one_second(old: bool) -> tuple[float, float]:
     """Wall and CPU time [s] of a design and one simulated second of the default rig (the
     paper's MPC, a 10 Hz sine); ``old``: the 0.11.0 path (module docstring of run.py)."""
@@ -606,7 +671,9 @@ def run_all(*, repeat: int, quick: bool, say: Say) -> dict[str, Any]:
             sections.append(extra)
     sections += single_run_sections(repeat, quick, say)
     sections.append(robustness_section(repeat, quick, say))
+    sections.append(sweep_section(repeat, quick, say))
     if not quick:
+        sections.append(sweep_10k_section(say))
         sections.append(reproduce_section(say))
     return {"machine": info, "quick": quick, "repeat": repeat, "sections": sections,
             "duration_s": time.perf_counter() - t0}
@@ -680,7 +747,9 @@ def headline(results: dict[str, Any]) -> list[str]:
             ("Plant step: the C plant FMU against the Python plant", "plant FMU",
              "the plant FMU's step in C", "the Python plant"),
             ("Robustness study: the batch engine against the single-run loop", "batch",
-             "a robustness study's batch engine (1 process)", "the single-run loop")]
+             "a robustness study's batch engine (1 process)", "the single-run loop"),
+            ("Sweep: the batch engine against the single-run engine", "batch",
+             "a sweep's batch engine (1 process, Parquet written)", "the single-run engine")]
     for title, start, what, base in spec:
         r = _row(results, title, start)
         if r is None:
@@ -691,6 +760,10 @@ def headline(results: dict[str, Any]) -> list[str]:
         else:
             rel = f"{1 / sp:.2f}x slower than {base} (range {1 / hi:.2f}-{1 / lo:.2f}x)"
         out.append(f"- {what}: {_fmt(r['median'])} {r['unit']} median, {rel}")
+    r = _row(results, "twostage sweep of 10,000 one-second scenarios", "twostage sweep")
+    if r is not None:
+        out.append(f"- `twostage sweep` of 10,000 one-second scenarios on 2 processes: "
+                   f"{r['median']:.1f} s")
     r = _row(results, "twostage reproduce", "twostage reproduce (defaults), wall")
     if r is not None:
         out.append(f"- `twostage reproduce` on the defaults: {r['median']:.1f} s "
@@ -718,11 +791,15 @@ def blocks(results: dict[str, Any]) -> dict[str, list[str]]:
         "export": [stamp, ""] + _section_table(results, "Exported C step against a plain C loop"),
         "robustness": [stamp, ""] + _section_table(
             results, "Robustness study: the batch engine against the single-run loop"),
+        "sweep": [stamp, ""] + _section_table(
+            results, "Sweep: the batch engine against the single-run engine")
+        + [""] + _section_table(results, "twostage sweep of 10,000 one-second scenarios"),
     }
 
 
 BLOCK = re.compile(r"(<!-- speed:(?P<name>[a-z]+) -->\n)(?P<body>.*?)(<!-- /speed -->)", re.S)
-PAGES = ("README.md", "docs/controllers.md", "docs/export.md", "docs/robustness.md")
+PAGES = ("README.md", "docs/controllers.md", "docs/export.md", "docs/robustness.md",
+         "docs/sweeps.md")
 
 
 def update_blocks(root: Path, results: dict[str, Any]) -> list[Path]:

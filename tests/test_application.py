@@ -325,7 +325,8 @@ def test_application_parts_merge_into_one_run() -> None:
     assert list(merged.abs_kept) == list(whole.abs_kept)
     assert list(merged.launch_kept) == list(whole.launch_kept)
     for label in whole.abs_kept:
-        np.testing.assert_array_equal(merged.abs_kept[label].force, whole.abs_kept[label].force)
+        for key, column in whole.abs_kept[label].series.items():
+            np.testing.assert_array_equal(merged.abs_kept[label].series[key], column)
 
 
 def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
