@@ -601,31 +601,45 @@ def single_run_sections(repeat: int, quick: bool, say: Say) -> list[dict[str, An
 
 
 def reproduce_section(say: Say) -> dict[str, Any]:
-    """5: ``twostage reproduce`` on the defaults, in this process (imports already done)."""
+    """5: ``twostage reproduce`` on the defaults with its default pool, against the same
+    command in one process (``--workers 1``), in this process (imports already done)."""
     from twostage.cli import main as cli
 
     def cpu_all() -> float:  # this process and its finished children (the pool's workers)
         t = os.times()
         return t.user + t.system + t.children_user + t.children_system
 
-    with tempfile.TemporaryDirectory() as tmp:
-        w0, c0 = time.perf_counter(), cpu_all()
-        cli(["reproduce", "--out", str(Path(tmp) / "report"), "-q"])
-        wall, cpu = time.perf_counter() - w0, cpu_all() - c0
-    say(f"  reproduce: {wall:.1f} s")
+    def run(workers: int) -> tuple[float, float]:
+        with tempfile.TemporaryDirectory() as tmp:
+            w0, c0 = time.perf_counter(), cpu_all()
+            cli(["reproduce", "--out", str(Path(tmp) / "report"), "-q",
+                 "--workers", str(workers)])
+            return time.perf_counter() - w0, cpu_all() - c0
+
+    workers = max(1, os.cpu_count() or 1)
+    wall, cpu = run(workers)
+    wall1, cpu1 = run(1)
+    say(f"  reproduce: {wall:.1f} s (--workers 1: {wall1:.1f} s)")
     verdict = "meets" if wall <= REPRODUCE_TARGET else "misses"
+
+    def row(case: str, value: float, base: float | None, baseline: bool = False
+            ) -> dict[str, Any]:
+        sp = None if base is None else base / value
+        return {"case": case, "baseline": baseline, "median": value, "p99": value,
+                "samples": 1, "speedup": sp, "speedup_lo": sp, "speedup_hi": sp}
+
     return {"title": "twostage reproduce", "unit": "s", "baseline": None, "repeat": 1,
-            "rows": [{"case": "twostage reproduce (defaults), wall", "baseline": False,
-                      "median": wall, "p99": wall, "samples": 1, "speedup": None,
-                      "speedup_lo": None, "speedup_hi": None},
-                     {"case": "twostage reproduce (defaults), CPU of all its processes",
-                      "baseline": False,
-                      "median": cpu, "p99": cpu, "samples": 1, "speedup": None,
-                      "speedup_lo": None, "speedup_hi": None}],
+            "rows": [row(f"twostage reproduce (defaults, --workers {workers}), wall", wall,
+                         wall1),
+                     row("twostage reproduce --workers 1 (baseline), wall", wall1, wall1,
+                         True),
+                     row(f"--workers {workers}: CPU of all its processes", cpu, None),
+                     row("--workers 1: CPU", cpu1, None)],
             "notes": [f"Target: <= {REPRODUCE_TARGET:g} s; {wall:.1f} s: {verdict} it.",
-                      f"--workers {os.cpu_count()} (the default): the application's runs and "
-                      "the figures in a pool of that many processes beside this one."],
-            "inputs": "one run, in-process after the imports"}
+                      f"--workers {workers} (the default): the application's runs and the "
+                      "figures in a pool of that many processes beside this one. One run "
+                      "each: no spread (not compared by --against)."],
+            "inputs": "one run each, in-process after the imports"}
 
 
 def machine() -> dict[str, str]:
@@ -760,14 +774,11 @@ def headline(results: dict[str, Any]) -> list[str]:
         else:
             rel = f"{1 / sp:.2f}x slower than {base} (range {1 / hi:.2f}-{1 / lo:.2f}x)"
         out.append(f"- {what}: {_fmt(r['median'])} {r['unit']} median, {rel}")
-    r = _row(results, "twostage sweep of 10,000 one-second scenarios", "twostage sweep")
-    if r is not None:
-        out.append(f"- `twostage sweep` of 10,000 one-second scenarios on 2 processes: "
-                   f"{r['median']:.1f} s")
-    r = _row(results, "twostage reproduce", "twostage reproduce (defaults), wall")
-    if r is not None:
-        out.append(f"- `twostage reproduce` on the defaults: {r['median']:.1f} s "
-                   f"(target <= {REPRODUCE_TARGET:g} s)")
+    r = _row(results, "twostage reproduce", "twostage reproduce (defaults")
+    if r is not None and r["speedup"] is not None:
+        out.append(f"- `twostage reproduce` on the defaults: {r['median']:.1f} s, "
+                   f"{r['speedup']:.2f}x faster than the same command with --workers 1 "
+                   f"(one run each; target <= {REPRODUCE_TARGET:g} s)")
     return out
 
 
@@ -833,7 +844,7 @@ def agreement(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], bool
             continue
         for r in sec["rows"]:
             b = next((x for x in before["rows"] if x["case"] == r["case"]), None)
-            if b is None or r["speedup"] is None or r["baseline"]:
+            if b is None or r["speedup"] is None or r["baseline"] or r["samples"] < 2:
                 continue
             spread = b["speedup_hi"] - b["speedup_lo"]
             diff = abs(r["speedup"] - b["speedup"])

@@ -48,8 +48,7 @@ def test_speed_blocks_are_the_generated_ones(monkeypatch: pytest.MonkeyPatch) ->
                 f"{page}: the speed block {m.group('name')!r} differs from docs/speed.json; "
                 "run python benchmarks/run.py")
     assert seen == set(made)
-    figures = [line for line in made["headline"] if line.startswith("- ") and "reproduce" not in
-               line]
+    figures = [line for line in made["headline"] if line.startswith("- ")]
     assert figures and all(re.search(r"\d+\.\d\dx (faster|slower) than", f) for f in figures)
     # speed.md itself is the rendering of the same results
     assert (root / "docs" / "speed.md").read_text() == _speed.render(results)
