@@ -15,6 +15,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -45,33 +46,62 @@ def write_atomic(path: Path, text: str) -> None:
 # --------------------------------------------------------------------------- sections
 
 
+class Section:
+    """A case and its baseline (and other cases), timed repetition by repetition.
+
+    :meth:`repetition` runs every case once, in turn; the speed-up of a case in a
+    repetition is the baseline's median over the case's. ``run_all`` interleaves the
+    sections' repetitions (the first of every section, then the second ...), so each
+    section's spread covers the machine's drift over the whole run, not a few seconds of
+    it. ``scale`` turns a sample into ``unit`` (ns -> us by default); ``finish`` adds the
+    notes known only after the measurements.
+    """
+
+    def __init__(self, title: str, unit: str, cases: dict[str, Callable[[], list[float]]],
+                 baseline: str, notes: list[str] | None = None, scale: float = 1e-3,
+                 inputs: str = "") -> None:
+        self.title, self.unit, self.cases, self.baseline = title, unit, cases, baseline
+        self.notes = list(notes or [])
+        self.scale, self.inputs = scale, inputs
+        self.finish: Callable[[dict[str, Any]], None] | None = None
+        self.samples: dict[str, list[float]] = {c: [] for c in cases}
+        self.speedups: dict[str, list[float]] = {c: [] for c in cases}
+
+    def repetition(self) -> None:
+        medians = {}
+        for case, measure in self.cases.items():
+            times = [t * self.scale for t in measure()]
+            self.samples[case] += times
+            medians[case] = statistics.median(times)
+        for case in self.cases:
+            self.speedups[case].append(medians[self.baseline] / medians[case])
+
+    def result(self) -> dict[str, Any]:
+        rows = []
+        for case in self.cases:
+            a = np.array(self.samples[case])
+            s = self.speedups[case]
+            rows.append({"case": case, "baseline": case == self.baseline,
+                         "median": float(np.median(a)), "p99": float(np.percentile(a, 99)),
+                         "samples": int(a.size), "speedup": float(statistics.median(s)),
+                         "speedup_lo": float(min(s)), "speedup_hi": float(max(s))})
+        out = {"title": self.title, "unit": self.unit, "baseline": self.baseline,
+               "repeat": len(next(iter(self.speedups.values()))), "rows": rows,
+               "notes": list(self.notes), "inputs": self.inputs}
+        if self.finish is not None:
+            self.finish(out)
+        return out
+
+
 def _section(title: str, unit: str, cases: dict[str, Callable[[], list[float]]],
              baseline: str, repeat: int, say: Say, notes: list[str] | None = None,
              scale: float = 1e-3) -> dict[str, Any]:
-    """Run every case ``repeat`` times, in turn within each repetition; the speed-up of a
-    case in a repetition is the baseline's median over the case's (same repetition).
-    ``scale`` turns a sample into ``unit`` (ns -> us by default)."""
-    samples: dict[str, list[float]] = {c: [] for c in cases}
-    speedups: dict[str, list[float]] = {c: [] for c in cases}
+    """One :class:`Section` run ``repeat`` times on its own, and its result."""
+    sec = Section(title, unit, cases, baseline, notes, scale)
     for rep in range(repeat):
-        medians = {}
-        for case, measure in cases.items():
-            times = [t * scale for t in measure()]
-            samples[case] += times
-            medians[case] = statistics.median(times)
-        for case in cases:
-            speedups[case].append(medians[baseline] / medians[case])
+        sec.repetition()
         say(f"  {title}: repetition {rep + 1}/{repeat}")
-    rows = []
-    for case in cases:
-        a = np.array(samples[case])
-        s = speedups[case]
-        rows.append({"case": case, "baseline": case == baseline, "median": float(np.median(a)),
-                     "p99": float(np.percentile(a, 99)), "samples": int(a.size),
-                     "speedup": float(statistics.median(s)), "speedup_lo": float(min(s)),
-                     "speedup_hi": float(max(s))})
-    return {"title": title, "unit": unit, "baseline": baseline, "repeat": repeat,
-            "rows": rows, "notes": notes or []}
+    return sec.result()
 
 
 class DaqpEveryStep(PredictiveMPC):
@@ -121,7 +151,7 @@ def _replay(ctl: Any, inputs: list[Any]) -> list[float]:
     return [ctl.step(x, r) for x, r in inputs]
 
 
-def controller_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
+def controller_section(quick: bool) -> Section:
     """1: the paper's MPC step against the precomputed numpy gain, naive numpy, OSQP."""
     rig = ts.RigParams()
     n = 500 if quick else 2000
@@ -162,12 +192,16 @@ def controller_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
     except ImportError:
         notes.append("OSQP is not installed (pip install -e '.[bench]'): its row is missing.")
     closed()  # warm-up
-    out = _section("Controller step: the paper's MPC", "us", cases,
-                   "numpy: the same law, precomputed (baseline)", repeat, say, notes)
-    if osqp_worst:
-        out["notes"].append(f"OSQP's U agrees with the closed form to {max(osqp_worst):.1e} V "
-                            f"(on the first {n // 4} inputs).")
-    out["inputs"] = f"{n} closed-loop inputs (a 1 Hz sine), horizon {ctl.horizon}"
+    out = Section("Controller step: the paper's MPC", "us", cases,
+                  "numpy: the same law, precomputed (baseline)", notes,
+                  inputs=f"{n} closed-loop inputs (a 1 Hz sine), horizon {ctl.horizon}")
+
+    def finish(res: dict[str, Any]) -> None:
+        if osqp_worst:
+            res["notes"].append(f"OSQP's U agrees with the closed form to "
+                                f"{max(osqp_worst):.1e} V (on the first {n // 4} inputs).")
+
+    out.finish = finish
     return out
 
 
@@ -177,7 +211,7 @@ def _constrained_inputs(rig: ts.RigParams, quick: bool) -> list[Any]:
     return _inputs(rig, 0.25 if quick else 1.0)
 
 
-def constrained_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
+def constrained_section(quick: bool) -> Section:
     """2: the constrained MPC against DAQP and OSQP on its own QP, every step."""
     rig = ts.RigParams()
     inputs = _constrained_inputs(rig, quick)
@@ -213,10 +247,10 @@ def constrained_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
     except ImportError:
         notes.append("OSQP is not installed (pip install -e '.[bench]'): its row is missing.")
     timer(lambda: PredictiveMPC(law))()  # warm-up
-    out = _section("Constrained MPC against its own QP", "us", cases,
-                   "DAQP on its QP every step (baseline)", repeat, say, notes)
-    out["inputs"] = f"{len(inputs)} closed-loop inputs (a 1.25 -> 3.5 kN step, a 10 Hz sine)"
-    return out
+    return Section("Constrained MPC against its own QP", "us", cases,
+                   "DAQP on its QP every step (baseline)", notes,
+                   inputs=f"{len(inputs)} closed-loop inputs (a 1.25 -> 3.5 kN step, a 10 Hz "
+                          "sine)")
 
 
 PLAIN_C = r"""
@@ -307,7 +341,7 @@ int main(int argc, char **argv)
 """
 
 
-def c_section(repeat: int, quick: bool, say: Say) -> dict[str, Any] | None:
+def c_section(quick: bool, stack: ExitStack) -> Section | None:
     """3: the exported C step against a plain C loop of the same arithmetic."""
     from twostage.export import export_c
     from twostage.export.harness import compile_c, find_compiler
@@ -324,56 +358,60 @@ def c_section(repeat: int, quick: bool, say: Say) -> dict[str, Any] | None:
     xs, rs = _states(rig, 500 if quick else 2000)
     results: dict[str, list[list[float]]] = {"export": [], "plain": []}
     agree = 0.0
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        for name, text in export_c(rig).items():
-            (folder / name).write_text(text)
-        (folder / "bench.c").write_text(C_DRIVER % {"plain": PLAIN_C % values})
-        exe = compile_c([folder / "bench.c", folder / "twostage_mpc.c"], folder / "bench",
-                        flags=("-Wno-unused-result", "-Wno-unused-function"))
-        path = folder / "inputs.csv"
-        path.write_text("".join(",".join(f"{v:.17g}" for v in (*x, *(ri / 1e3 for ri in r)))
-                                + "\n" for x, r in zip(xs, rs)))
+    folder = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+    for name, text in export_c(rig).items():
+        (folder / name).write_text(text)
+    (folder / "bench.c").write_text(C_DRIVER % {"plain": PLAIN_C % values})
+    exe = compile_c([folder / "bench.c", folder / "twostage_mpc.c"], folder / "bench",
+                    flags=("-Wno-unused-result", "-Wno-unused-function"))
+    path = folder / "inputs.csv"
+    path.write_text("".join(",".join(f"{v:.17g}" for v in (*x, *(ri / 1e3 for ri in r)))
+                            + "\n" for x, r in zip(xs, rs)))
 
-        def run() -> dict[str, list[float]]:
-            out = subprocess.run([str(exe), str(path), "200" if quick else "1000"],
-                                 capture_output=True, text=True, check=True).stdout
-            got: dict[str, list[float]] = {"export": [], "plain": []}
-            nonlocal agree
-            for line in out.splitlines():
-                key, value = line.split()
-                if key in got:
-                    got[key].append(float(value))
-                elif key == "agree":
-                    agree = max(agree, float(value))
-            return got
+    def run() -> dict[str, list[float]]:
+        out = subprocess.run([str(exe), str(path), "200" if quick else "1000"],
+                             capture_output=True, text=True, check=True).stdout
+        got: dict[str, list[float]] = {"export": [], "plain": []}
+        nonlocal agree
+        for line in out.splitlines():
+            key, value = line.split()
+            if key in got:
+                got[key].append(float(value))
+            elif key == "agree":
+                agree = max(agree, float(value))
+        return got
 
-        cache: dict[str, list[float]] = {}
+    cache: dict[str, list[float]] = {}
 
-        def export_case() -> list[float]:
-            got = run()
-            cache["plain"] = got["plain"]
-            results["export"].append(got["export"])
-            return got["export"]
+    def export_case() -> list[float]:
+        got = run()
+        cache["plain"] = got["plain"]
+        results["export"].append(got["export"])
+        return got["export"]
 
-        def plain_case() -> list[float]:
-            return cache["plain"]  # the same executable's alternate passes
+    def plain_case() -> list[float]:
+        return cache["plain"]  # the same executable's alternate passes
 
-        out = _section("Exported C step against a plain C loop", "ns",
-                       {"exported tsmpc_step (double, checks included)": export_case,
-                        "plain C: the folded law's multiply-adds, no checks (baseline)":
-                            plain_case},
-                       "plain C: the folded law's multiply-adds, no checks (baseline)",
-                       repeat, say, scale=1.0)
-    out["notes"].append(f"One executable (-O2) times both on the same {len(xs)} inputs, "
-                        "alternating 9 passes; a sample is one pass's mean per step. They "
-                        f"give the same U to {agree:.1e} V. The exported step adds the "
-                        "input-range and finiteness checks of docs/export.md.")
-    out["inputs"] = f"{len(xs)} closed-loop inputs (a 1 Hz sine), horizon {law.horizon}"
+    out = Section("Exported C step against a plain C loop", "ns",
+                  {"exported tsmpc_step (double, checks included)": export_case,
+                   "plain C: the folded law's multiply-adds, no checks (baseline)":
+                       plain_case},
+                  "plain C: the folded law's multiply-adds, no checks (baseline)",
+                  scale=1.0,
+                  inputs=f"{len(xs)} closed-loop inputs (a 1 Hz sine), horizon "
+                         f"{law.horizon}")
+
+    def finish(res: dict[str, Any]) -> None:
+        res["notes"].append(f"One executable (-O2) times both on the same {len(xs)} inputs, "
+                            "alternating 9 passes; a sample is one pass's mean per step. They "
+                            f"give the same U to {agree:.1e} V. The exported step adds the "
+                            "input-range and finiteness checks of docs/export.md.")
+
+    out.finish = finish
     return out
 
 
-def fmu_section(repeat: int, quick: bool, say: Say) -> dict[str, Any] | None:
+def fmu_section(quick: bool, stack: ExitStack) -> Section | None:
     """The plant FMU's step in C against the Python plant on the same commands."""
     from bench_fmu import c_ns_per_step, commands, python_ns_per_step
 
@@ -383,30 +421,30 @@ def fmu_section(repeat: int, quick: bool, say: Say) -> dict[str, Any] | None:
         return None
     rig = ts.RigParams()
     u = commands(rig, 0.5 if quick else 2.0)
-    with tempfile.TemporaryDirectory() as tmp:
-        count = [0]
+    tmp = stack.enter_context(tempfile.TemporaryDirectory())
+    count = [0]
 
-        def c_case() -> list[float]:
-            count[0] += 1
-            folder = Path(tmp) / f"rep{count[0]}"
-            folder.mkdir()
-            return c_ns_per_step(rig, u, folder)
+    def c_case() -> list[float]:
+        count[0] += 1
+        folder = Path(tmp) / f"rep{count[0]}"
+        folder.mkdir()
+        return c_ns_per_step(rig, u, folder)
 
-        out = _section("Plant step: the C plant FMU against the Python plant", "ns",
-                       {"plant FMU, fmi2DoStep in C (no Python)": c_case,
-                        "Python HystereticPlant.advance + force (baseline)":
-                            lambda: python_ns_per_step(rig, u)},
-                       "Python HystereticPlant.advance + force (baseline)", repeat, say,
-                       scale=1.0)
-    out["notes"].append("A sample is one pass's mean per step over the commands (5 passes "
-                        "per repetition); the C driver is compiled with -O2 (bench_fmu.py). "
-                        "scripts/fmu_accuracy.py prints the two plants' agreement.")
-    out["inputs"] = (f"{len(u)} commands of the paper's MPC in a closed-loop 10 Hz run, the "
-                     "default rig")
+    out = Section("Plant step: the C plant FMU against the Python plant", "ns",
+                  {"plant FMU, fmi2DoStep in C (no Python)": c_case,
+                   "Python HystereticPlant.advance + force (baseline)":
+                       lambda: python_ns_per_step(rig, u)},
+                  "Python HystereticPlant.advance + force (baseline)", scale=1.0,
+                  notes=["A sample is one pass's mean per step over the commands (5 "
+                         "passes per repetition); the C driver is compiled with -O2 "
+                         "(bench_fmu.py). scripts/fmu_accuracy.py prints the two plants' "
+                         "agreement."],
+                  inputs=f"{len(u)} commands of the paper's MPC in a closed-loop 10 Hz "
+                         "run, the default rig")
     return out
 
 
-def robustness_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
+def robustness_section(quick: bool) -> Section:
     """The batch engine against the single-run loop on the default uncertainty set."""
     from twostage.robust.study import Item, StudyJob, run_items, run_row
     from twostage.robust.uncertainty import load_set
@@ -436,17 +474,16 @@ def robustness_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
         return [(time.perf_counter() - t0) / (single * per_rig)]
 
     run_items(uset, items(4))  # warm-up: first-use imports and compilation untimed
-    out = _section("Robustness study: the batch engine against the single-run loop",
-                   "ms per scenario-second",
-                   {"batch engine, 1 process (twostage.robust.run_items)": batch,
-                    "single-run loop, one simulate per rig (run_row, baseline)": loop},
-                   "single-run loop, one simulate per rig (run_row, baseline)", repeat, say,
-                   scale=1e3)
-    out["notes"].append(f"The paper's MPC on the default set's step, 1 Hz and 10 Hz sine "
+    out = Section("Robustness study: the batch engine against the single-run loop",
+                  "ms per scenario-second",
+                  {"batch engine, 1 process (twostage.robust.run_items)": batch,
+                   "single-run loop, one simulate per rig (run_row, baseline)": loop},
+                  "single-run loop, one simulate per rig (run_row, baseline)", scale=1e3)
+    out.notes.append(f"The paper's MPC on the default set's step, 1 Hz and 10 Hz sine "
                         f"({per_rig:g} scenario-seconds per rig), {rigs} rigs per batch and "
                         f"{single} per loop repetition; each repetition draws fresh seeds. "
                         "Whole studies on 2 processes: benchmarks/bench_robustness.py.")
-    out["inputs"] = "the shipped default uncertainty set (twostage robustness)"
+    out.inputs = "the shipped default uncertainty set (twostage robustness)"
     return out
 
 
@@ -463,7 +500,7 @@ def _sweep_spec(n: int, seed: int = 1) -> Any:
     })
 
 
-def sweep_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
+def sweep_section(quick: bool) -> Section:
     """A sweep (Parquet parts written) by the batch engine against the single-run engine."""
     from twostage.sweep.run import run_sweep
 
@@ -482,16 +519,16 @@ def sweep_section(repeat: int, quick: bool, say: Say) -> dict[str, Any]:
 
     for engine in ("single", "batch"):  # first-use imports (pyarrow, the compiled loop)
         timed(engine, 4)()
-    out = _section("Sweep: the batch engine against the single-run engine", "ms per scenario",
-                   {"batch engine, 1 process (twostage sweep)": timed("batch", batch_n),
-                    "single-run engine, 1 process (baseline)": timed("single", single_n)},
-                   "single-run engine, 1 process (baseline)", repeat, say, scale=1e3)
-    out["notes"].append(f"One-second 10 Hz scenarios of the paper's MPC, wn, zeta and alpha "
+    out = Section("Sweep: the batch engine against the single-run engine", "ms per scenario",
+                  {"batch engine, 1 process (twostage sweep)": timed("batch", batch_n),
+                   "single-run engine, 1 process (baseline)": timed("single", single_n)},
+                  "single-run engine, 1 process (baseline)", scale=1e3)
+    out.notes.append(f"One-second 10 Hz scenarios of the paper's MPC, wn, zeta and alpha "
                         f"perturbed (Latin hypercube), the rows written as Parquet parts; "
                         f"{batch_n} scenarios per batch repetition, {single_n} per single-run "
                         "one, fresh seeds each (benchmarks/bench_sweep.py adds 2 processes "
                         "and Dask).")
-    out["inputs"] = "run_sweep in this process, a fresh folder each repetition"
+    out.inputs = "run_sweep in this process, a fresh folder each repetition"
     return out
 
 
@@ -562,41 +599,39 @@ def _old_path_in_child(runs: int) -> list[tuple[float, float]]:
     return [tuple(x) for x in json.loads(out.splitlines()[-1])]  # type: ignore[misc]
 
 
-def single_run_sections(repeat: int, quick: bool, say: Say) -> list[dict[str, Any]]:
-    """4: one simulated second, wall and CPU, against the 0.11.0 path, in the same run."""
+def single_run_sections(quick: bool) -> list[Section]:
+    """4: one simulated second, wall and CPU, against the 0.11.0 path, in the same run (the
+    CPU section reads the times the wall section's repetition took: keep them in turn)."""
     runs = 3 if quick else 5
-    wall: dict[str, list[float]] = {"new": [], "old": []}
-    cpu: dict[str, list[float]] = {"new": [], "old": []}
+    cpu: dict[str, list[list[float]]] = {"new": [], "old": []}
 
     def measure(which: str) -> Callable[[], list[float]]:
         def run() -> list[float]:
             got = one_second_times(False, runs) if which == "new" else _old_path_in_child(runs)
-            wall[which] += [w for w, _ in got]
-            cpu[which] += [c for _, c in got]
+            cpu[which].append([c for _, c in got])
             return [w for w, _ in got]
         return run
 
     new_name = "this tree: numpy expm, the sample in closed form"
     base_name = "the 0.11.0 path: scipy expm, array plant (baseline)"
-    walls = _section("One simulated second: wall time", "ms",
-                     {new_name: measure("new"), base_name: measure("old")},
-                     base_name, repeat, say, scale=1e3)
-    cpu_times = {k: iter([cpu[k][i * runs:(i + 1) * runs] for i in range(repeat)])
-                 for k in ("new", "old")}
-    cpus = _section("One simulated second: CPU time", "ms",
-                    {new_name: lambda: next(cpu_times["new"]),
-                     base_name: lambda: next(cpu_times["old"])},
-                    base_name, repeat, lambda s: None, scale=1e3)
+    inputs = (f"ts.MPC.from_rig + HystereticPlant + simulate(1.0 s), the default rig, a 10 Hz "
+              f"sine; {runs} runs per repetition")
+    walls = Section("One simulated second: wall time", "ms",
+                    {new_name: measure("new"), base_name: measure("old")}, base_name,
+                    scale=1e3, inputs=inputs)
+    cpus = Section("One simulated second: CPU time", "ms",
+                   {new_name: lambda: cpu["new"][-1], base_name: lambda: cpu["old"][-1]},
+                   base_name, scale=1e3, inputs=inputs)
     for sec, name in ((walls, "wall"), (cpus, "CPU")):
-        med = next(r for r in sec["rows"] if r["case"] == new_name)["median"]
-        verdict = "meets" if med <= SINGLE_RUN_TARGET * 1e3 else "misses"
-        sec["notes"].append(f"Target: <= {SINGLE_RUN_TARGET * 1e3:g} ms of {name} time; "
-                            f"median {med:.2f} ms: {verdict} it.")
-        sec["notes"].append("The 0.11.0 path runs in a child process (the OpenBLAS threads "
-                            "its scipy expm wakes spin there), this version in this one; "
-                            "each times its runs after two untimed ones.")
-        sec["inputs"] = (f"ts.MPC.from_rig + HystereticPlant + simulate(1.0 s), the default "
-                         f"rig, a 10 Hz sine; {runs} runs per repetition")
+        def finish(res: dict[str, Any], name: str = name) -> None:
+            med = next(r for r in res["rows"] if r["case"] == new_name)["median"]
+            verdict = "meets" if med <= SINGLE_RUN_TARGET * 1e3 else "misses"
+            res["notes"].append(f"Target: <= {SINGLE_RUN_TARGET * 1e3:g} ms of {name} time; "
+                                f"median {med:.2f} ms: {verdict} it.")
+            res["notes"].append("The 0.11.0 path runs in a child process (the OpenBLAS "
+                                "threads its scipy expm wakes spin there), this version in "
+                                "this one; each times its runs after two untimed ones.")
+        sec.finish = finish
     return [walls, cpus]
 
 
@@ -676,20 +711,27 @@ def machine() -> dict[str, str]:
 
 
 def run_all(*, repeat: int, quick: bool, say: Say) -> dict[str, Any]:
-    """Every section; the JSON ``run.py`` writes."""
+    """Every section; the JSON ``run.py`` writes. The sections' repetitions are interleaved
+    (:class:`Section`); the one-off commands (the 10,000-scenario sweep, reproduce) last."""
     t0 = time.perf_counter()
     info = machine()
-    sections = [controller_section(repeat, quick, say), constrained_section(repeat, quick, say)]
-    for extra in (c_section(repeat, quick, say), fmu_section(repeat, quick, say)):
-        if extra is not None:
-            sections.append(extra)
-    sections += single_run_sections(repeat, quick, say)
-    sections.append(robustness_section(repeat, quick, say))
-    sections.append(sweep_section(repeat, quick, say))
+    with ExitStack() as stack:
+        sections: list[Section] = [controller_section(quick), constrained_section(quick)]
+        for extra in (c_section(quick, stack), fmu_section(quick, stack)):
+            if extra is not None:
+                sections.append(extra)
+        sections += single_run_sections(quick)
+        sections += [robustness_section(quick), sweep_section(quick)]
+        for rep in range(repeat):
+            for sec in sections:
+                sec.repetition()
+            say(f"  repetition {rep + 1}/{repeat} of {len(sections)} sections "
+                f"({time.perf_counter() - t0:.0f} s)")
+        results = [sec.result() for sec in sections]
     if not quick:
-        sections.append(sweep_10k_section(say))
-        sections.append(reproduce_section(say))
-    return {"machine": info, "quick": quick, "repeat": repeat, "sections": sections,
+        results.append(sweep_10k_section(say))
+        results.append(reproduce_section(say))
+    return {"machine": info, "quick": quick, "repeat": repeat, "sections": results,
             "duration_s": time.perf_counter() - t0}
 
 
@@ -706,7 +748,10 @@ def render(results: dict[str, Any]) -> str:
     lines = ["# Speed", "",
              "Generated by `python benchmarks/run.py" + (" --quick" if results["quick"] else "")
              + "`; do not edit by hand. Each case is timed beside its baseline in the same "
-             "repetition of the same process. *Speed-up* = the baseline's median time / the "
+             "repetition of the same process, and the sections' repetitions are interleaved "
+             "over the run (the first of every section, then the second, ...), so a spread "
+             "covers the machine's drift over the whole run. *Speed-up* = the baseline's "
+             "median time / the "
              "case's, per repetition: the table gives the median over the repetitions and "
              "their range (the spread); two runs agree when their speed-ups differ by no "
              "more than the spread the earlier run reports (`run.py --against`).", "",

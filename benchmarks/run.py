@@ -5,8 +5,9 @@
 
 Each section times a case and its baseline on the same inputs in the same repetition, so
 a ratio compares like with like whatever the machine does meanwhile. A section runs
-``--repeat`` times (5; 3 with ``--quick``, which also shortens the inputs and skips
-``reproduce``); the file reports each case's median and p99 over all its samples, and the
+``--repeat`` times (7; 3 with ``--quick``, which also shortens the inputs and skips the
+10,000-scenario sweep and ``reproduce``), the sections' repetitions interleaved over the
+run; the file reports each case's median and p99 over all its samples, and the
 *speed-up* (baseline time / case time) of every repetition: their median and their range,
 the spread. ``--against`` reads another run's JSON and says, ratio by ratio, whether the two
 runs agree within the spread the earlier run reports.
@@ -19,14 +20,18 @@ Sections (``benchmarks/_speed.py`` holds the measurements):
    is active) against DAQP and OSQP solving exactly its QP (the same lambda, voltage and
    slew bounds) on every step, the moves' agreement beside the times;
 3. the exported C step against a plain C loop doing the same arithmetic (the folded law's
-   ~20 multiply-adds, no checks), one executable, the same inputs;
+   ~20 multiply-adds, no checks), one executable, the same inputs; the plant FMU's C step
+   against the Python plant;
 4. one simulated second of the default hysteretic rig (design included), wall and CPU time,
    against the 0.11.0 path (scipy's ``expm`` at the design, which leaves OpenBLAS threads
    spinning, and the array evaluation of the amplifier and Bouc-Wen in every sample);
-5. ``twostage reproduce`` on the defaults (not with ``--quick``).
+5. a robustness study's and a sweep's batch engine against the single-run loop;
+6. once each, not with ``--quick``: the 10,000-scenario sweep of ``sweep_10k.toml`` on 2
+   processes, and ``twostage reproduce`` on the defaults against ``--workers 1``.
 
-The headline figures of the README and the speed tables of ``docs/controllers.md`` and
-``docs/export.md`` are blocks this script rewrites from the same results
+The headline figures of the README and the speed tables of ``docs/controllers.md``,
+``docs/export.md``, ``docs/robustness.md`` and ``docs/sweeps.md`` are blocks this script
+rewrites from the same results
 (``<!-- speed:NAME -->`` ... ``<!-- /speed -->``); ``tests/test_readme.py`` checks that they
 match ``docs/speed.json``.
 """
@@ -46,7 +51,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
-                        help="3 repetitions, shorter inputs, no reproduce (about a minute)")
+                        help="3 repetitions, shorter inputs, no one-off commands (under a minute)")
     parser.add_argument("--repeat", type=int, default=None, help="repetitions per section")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "speed.md",
                         help="the Markdown file (its JSON beside it, .json)")
@@ -57,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--from-json", type=Path, default=None, metavar="FILE.json",
                         help="measure nothing: render --out and the blocks from a saved run")
     args = parser.parse_args(argv)
-    repeat = args.repeat or (3 if args.quick else 5)
+    repeat = args.repeat or (3 if args.quick else 7)
     if repeat < 2:
         parser.error(f"--repeat = {repeat}: accepted >= 2 (a spread needs two repetitions)")
     previous = json.loads(args.against.read_text()) if args.against else None
