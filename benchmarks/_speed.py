@@ -586,15 +586,18 @@ def one_second_times(old: bool, runs: int) -> list[tuple[float, float]]:
     return [_one_second(old) for _ in range(runs)]
 
 
-def _old_path_in_child(runs: int) -> list[tuple[float, float]]:
-    """The 0.11.0 path's timings in a child process: the OpenBLAS threads its scipy ``expm``
-    wakes spin there, not beside the runs timed here (and end with it)."""
+def _in_child(old: bool, runs: int) -> list[tuple[float, float]]:
+    """:func:`one_second_times` in a fresh child process: both paths start from the same
+    state (not this process's, which has run every other benchmark), and the OpenBLAS
+    threads the 0.11.0 path's scipy ``expm`` wakes spin there and end with it."""
     import json
     import sys
 
     code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import _speed; "
-            "print(json.dumps(_speed.one_second_times(True, int(sys.argv[2]))))")
-    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(runs)],
+            "print(json.dumps(_speed.one_second_times(sys.argv[3] == 'old', "
+            "int(sys.argv[2]))))")
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(runs),
+                          "old" if old else "new"],
                          capture_output=True, text=True, check=True).stdout
     return [tuple(x) for x in json.loads(out.splitlines()[-1])]  # type: ignore[misc]
 
@@ -607,7 +610,7 @@ def single_run_sections(quick: bool) -> list[Section]:
 
     def measure(which: str) -> Callable[[], list[float]]:
         def run() -> list[float]:
-            got = one_second_times(False, runs) if which == "new" else _old_path_in_child(runs)
+            got = _in_child(which == "old", runs)
             cpu[which].append([c for _, c in got])
             return [w for w, _ in got]
         return run
@@ -628,9 +631,10 @@ def single_run_sections(quick: bool) -> list[Section]:
             verdict = "meets" if med <= SINGLE_RUN_TARGET * 1e3 else "misses"
             res["notes"].append(f"Target: <= {SINGLE_RUN_TARGET * 1e3:g} ms of {name} time; "
                                 f"median {med:.2f} ms: {verdict} it.")
-            res["notes"].append("The 0.11.0 path runs in a child process (the OpenBLAS "
-                                "threads its scipy expm wakes spin there), this version in "
-                                "this one; each times its runs after two untimed ones.")
+            res["notes"].append("Each path runs in a fresh child process a repetition (the "
+                                "OpenBLAS threads the 0.11.0 path's scipy expm wakes spin "
+                                "there and end with it) and times its runs after two untimed "
+                                "ones.")
         sec.finish = finish
     return [walls, cpus]
 
