@@ -124,7 +124,8 @@ class HystereticPlant:
             self._e0 = self._contact.approach_for_force(self._preload)
             self._x_to_free = rig.free_extension_per_state
         self._split: dict[int, tuple[Array, Array]] = {}
-        # The default rig's sample in closed form (:mod:`.sample_map`), the same numbers
+        # The default rig's sample in closed form (:mod:`.sample_map`): the same numbers to
+        # rounding, a tenth of the cost
         self._map: SampleMap | None = None
         if type(self.hysteresis) is BoucWen and self.creep is None:
             sample_map = SampleMap(self.amplifier, self.hysteresis, self._K, self._times)
