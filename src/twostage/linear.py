@@ -236,7 +236,8 @@ def expm(M: Array) -> Array:
     2005), in numpy alone: :func:`scipy.linalg.expm` computes the same to rounding
     (tested) but calls scipy's OpenBLAS, whose worker threads then spin for about half a
     second and double the CPU time of a short run after a design (``docs/speed.md``).
-    A stack shares the scaling of its largest 1-norm.
+    Each matrix of a stack is balanced, scaled and approximated as it would be alone, so
+    its exponential does not depend on its companions.
     """
     M = np.asarray(M, dtype=float)
     if not np.all(np.isfinite(M)):
@@ -250,40 +251,34 @@ def _balance(M: Array) -> Array:
     """Diagonal scales ``d`` (powers of 2, exact) with the rows and columns of
     ``D^-1 M D`` about equal in 1-norm (Parlett and Reinsch's balancing, LAPACK's
     ``gebal``): ``exp(M) = D exp(D^-1 M D) D^-1``, and the balanced matrix has a far
-    smaller norm when the states' scales differ (eq. 8's ``x`` [m] beside ``x'`` [m/s])."""
+    smaller norm when the states' scales differ (eq. 8's ``x`` [m] beside ``x'`` [m/s]).
+    A stack is balanced matrix by matrix (:func:`_balance_one`), so each gets the scales
+    it gets alone."""
+    if M.ndim == 2:
+        return _balance_one(np.abs(M).tolist())
     n = M.shape[-1]
-    if M.ndim == 2:  # one small matrix: plain floats, cheaper than array calls
-        a = np.abs(M).tolist()
-        scale = [1.0] * n
-        for _ in range(20):  # one index at a time (Gauss-Seidel), as gebal does
-            moved = False
-            for i in range(n):
-                col = sum(a[k][i] * scale[i] / scale[k] for k in range(n) if k != i)
-                row = sum(a[i][k] * scale[k] / scale[i] for k in range(n) if k != i)
-                if col > 0.0 and row > 0.0:
-                    f = 2.0 ** round(0.5 * math.log2(row / col))
-                    if f != 1.0:
-                        scale[i] *= f
-                        moved = True
-            if not moved:
-                break
-        return np.array(scale)
-    d = np.ones(M.shape[:-1])
-    A = np.abs(M) * (1.0 - np.eye(n))
+    stack = np.abs(M).reshape(-1, n, n)
+    return np.array([_balance_one(a) for a in stack.tolist()]).reshape(M.shape[:-1])
+
+
+def _balance_one(a: list[list[float]]) -> Array:
+    """:func:`_balance` of one small matrix given as ``|M|`` in plain floats (cheaper than
+    array calls at this size), one index at a time (Gauss-Seidel), as gebal does."""
+    n = len(a)
+    scale = [1.0] * n
     for _ in range(20):
         moved = False
         for i in range(n):
-            cols = np.sum(A[..., :, i] * d[..., i:i + 1] / d, axis=-1)
-            rows = np.sum(A[..., i, :] * d / d[..., i:i + 1], axis=-1)
-            ok = (cols > 0.0) & (rows > 0.0)
-            ratio = np.where(ok, rows, 1.0) / np.where(ok, cols, 1.0)
-            factor = 2.0 ** np.round(0.5 * np.log2(ratio))
-            if np.any(factor != 1.0):
-                d[..., i] *= factor
-                moved = True
+            col = sum(a[k][i] * scale[i] / scale[k] for k in range(n) if k != i)
+            row = sum(a[i][k] * scale[k] / scale[i] for k in range(n) if k != i)
+            if col > 0.0 and row > 0.0:
+                f = 2.0 ** round(0.5 * math.log2(row / col))
+                if f != 1.0:
+                    scale[i] *= f
+                    moved = True
         if not moved:
             break
-    return d
+    return np.array(scale)
 
 
 def _pade_choice(norm: float) -> tuple[int, int]:

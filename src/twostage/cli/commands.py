@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 from .. import __version__
@@ -35,23 +36,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from ..experiments.reproduce import reproduce
     from ..report import render_report
     from ..robust.uncertainty import check_int
+    from ..sweep.run import worker_pool
 
     check_int("--workers", args.workers, 1)
     rig = load_rig(args)
     truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
     say = progress(args)
-    if args.workers > 1:  # the application's runs and the figures in a pool, the rest here
-        from ..sweep.run import worker_pool
-
-        with worker_pool(args.workers) as pool:
-            rep = reproduce(rig, say, true_rig=truth, executor=pool)
-            say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
-            files = render_report(rep, executor=pool)
-    else:
-        rep = reproduce(rig, say, true_rig=truth)
+    # the application's runs and the figures in a pool of --workers, the rest here
+    with worker_pool(args.workers) if args.workers > 1 else nullcontext() as pool:
+        rep = reproduce(rig, say, true_rig=truth, executor=pool)
         say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
-        files = render_report(rep)
+        files = render_report(rep, executor=pool)
     write_files(args.out, files, last="report.html", protect=input_paths(args))
     say(f"report: {Path(args.out) / 'report.html'} ({time.perf_counter() - start:.1f} s)")
     return 0

@@ -148,6 +148,7 @@ class Supervisor:
                  controller_factory: Callable[[RigParams], ForceController | MPC] | None = None
                  ) -> None:
         self.rig = rig
+        self._kv = rig.force_per_volt  # [N/V], a property chain: computed once
         self.dt = dt = rig.controller.dt
         self.sp = sp = rig.supervisor
         self.motor = MotorModel.from_rig(rig)
@@ -320,9 +321,6 @@ class Supervisor:
         preload : float
             The latched preload [N].
         """
-        rig = self.rig
-        if rig is not getattr(self, "_kv_rig", None):  # a property chain: once per rig
-            self._kv_rig, self._kv = rig, rig.force_per_volt
         kv = self._kv
         rest = self.sp.piezo_rest_voltage
         return (preload + kv * (self.rig.piezo.u_min - rest),

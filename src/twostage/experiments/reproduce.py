@@ -66,7 +66,7 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
     With an ``executor`` (a process pool: ``twostage reproduce --workers``), the
     application's runs go to it, one controller a job, while this process runs the rest;
     the result is the same as without (every run is seeded and independent of the others;
-    ``tests/test_report.py`` compares the two)."""
+    ``tests/test_application.py`` compares the two)."""
     from ..presets import preset_overrides
     from ..presets import true_rig as make_true
 

@@ -45,7 +45,7 @@ def _truth_note(rep: Reproduction) -> str:
 def render_report(rep: Reproduction, executor: Executor | None = None) -> dict[str, bytes]:
     """Every file of the ``twostage reproduce`` report (``report.html`` among them); with
     an ``executor`` (a process pool), the parts' figures are drawn in its workers, the
-    files the same bytes (``tests/test_report.py``)."""
+    files the same bytes (``tests/test_application.py``)."""
     rig = rep.rig
     first = executor.submit(paper.figures, rep.paper) if executor is not None else None
     summary = {"twostage_version": __version__, **paper.summary(rep.paper), "model": rep.model,

@@ -85,6 +85,11 @@ class Road:
             return tyre("ice", self.model)
         return tyre(self.name, self.model)
 
+    def changes_within(self, t0: float, t1: float) -> bool:
+        """Whether :meth:`wheel` may give another curve somewhere in ``[t0, t1]`` than at
+        ``t0`` (mu-jump's jump; every other road is one surface)."""
+        return self.name == "mu-jump" and t0 <= self.jump_time <= t1
+
     @property
     def other_side(self) -> float | None:
         """mu of the other side's wheels (mu-split-free: at the dry peak), else None."""
@@ -168,7 +173,7 @@ class QuarterCar:
         m, J, r, c_rr = self.m, self.J, self.r, self.c_rr
         other = self._other
         road = self.road
-        changing = road.name == "mu-jump" and t <= road.jump_time <= t + n * h
+        changing = road.changes_within(t, t + n * h)
         curve = road.wheel(t)
         burckhardt, c1, c2, c3 = _burckhardt(curve)
         lock = curve.mu(1.0) * m * G * r

@@ -94,7 +94,7 @@ ROADS = (*SURFACES, "mu-jump", "mu-split-free")
 @functools.cache
 def tyre(surface: str, model: str = "burckhardt") -> Burckhardt | MagicFormula:
     """The friction curve of ``surface`` (one of :data:`SURFACES`) in ``model`` (one
-    immutable object per pair: the quarter car asks for it every substep)."""
+    immutable object per pair: the quarter car asks for it every sample)."""
     if surface not in BURCKHARDT:
         raise ScenarioError(f"road surface {surface!r}: accepted " + ", ".join(SURFACES))
     if model == "burckhardt":
