@@ -102,15 +102,12 @@ class Section:
         return out
 
 
-def _section(title: str, unit: str, cases: dict[str, Callable[[], list[float]]],
-             baseline: str, repeat: int, say: Say, notes: list[str] | None = None,
-             scale: float = 1e-3) -> dict[str, Any]:
-    """One :class:`Section` run ``repeat`` times on its own, and its result."""
-    sec = Section(title, unit, cases, baseline, notes, scale)
-    for rep in range(repeat):
-        sec.repetition()
-        say(f"  {title}: repetition {rep + 1}/{repeat}")
-    return sec.result()
+def _once(case: str, value: float, base: float | None = None, baseline: bool = False
+          ) -> dict[str, Any]:
+    """The row of a command timed once (no spread), its speed-up over ``base`` if any."""
+    sp = None if base is None else base / value
+    return {"case": case, "baseline": baseline, "median": value, "p99": value,
+            "samples": 1, "speedup": sp, "speedup_lo": sp, "speedup_hi": sp}
 
 
 class DaqpEveryStep(PredictiveMPC):
@@ -365,7 +362,6 @@ def c_section(quick: bool, stack: ExitStack) -> Section | None:
               "kp0": float(law.k_prev[0]), "kp1": float(law.k_prev[1]),
               "umax": float(law.u_max), "umin": float(law.u_min)}
     xs, rs = _states(rig, 500 if quick else 2000)
-    results: dict[str, list[list[float]]] = {"export": [], "plain": []}
     agree = 0.0
     folder = Path(stack.enter_context(tempfile.TemporaryDirectory()))
     for name, text in export_c(rig).items():
@@ -395,7 +391,6 @@ def c_section(quick: bool, stack: ExitStack) -> Section | None:
     def export_case() -> list[float]:
         got = run()
         cache["plain"] = got["plain"]
-        results["export"].append(got["export"])
         return got["export"]
 
     def plain_case() -> list[float]:
@@ -553,9 +548,7 @@ def sweep_10k_section(say: Say) -> dict[str, Any]:
     say(f"  sweep of 10,000: {wall:.1f} s")
     return {"title": "twostage sweep of 10,000 one-second scenarios", "unit": "s",
             "baseline": None, "repeat": 1,
-            "rows": [{"case": "twostage sweep benchmarks/sweep_10k.toml --workers 2, wall",
-                      "baseline": False, "median": wall, "p99": wall, "samples": 1,
-                      "speedup": None, "speedup_lo": None, "speedup_hi": None}],
+            "rows": [_once("twostage sweep benchmarks/sweep_10k.toml --workers 2, wall", wall)],
             "notes": ["A Latin hypercube over wn, zeta and alpha, 10 Hz sine, the paper's "
                       "MPC; one run, in-process after the imports."],
             "inputs": "one run"}
@@ -669,20 +662,13 @@ def reproduce_section(say: Say) -> dict[str, Any]:
     wall1, cpu1 = run(1)
     say(f"  reproduce: {wall:.1f} s (--workers 1: {wall1:.1f} s)")
     verdict = "meets" if wall <= REPRODUCE_TARGET else "misses"
-
-    def row(case: str, value: float, base: float | None, baseline: bool = False
-            ) -> dict[str, Any]:
-        sp = None if base is None else base / value
-        return {"case": case, "baseline": baseline, "median": value, "p99": value,
-                "samples": 1, "speedup": sp, "speedup_lo": sp, "speedup_hi": sp}
-
     return {"title": "twostage reproduce", "unit": "s", "baseline": None, "repeat": 1,
-            "rows": [row(f"twostage reproduce (defaults, --workers {workers}), wall", wall,
-                         wall1),
-                     row("twostage reproduce --workers 1 (baseline), wall", wall1, wall1,
-                         True),
-                     row(f"--workers {workers}: CPU of all its processes", cpu, None),
-                     row("--workers 1: CPU", cpu1, None)],
+            "rows": [_once(f"twostage reproduce (defaults, --workers {workers}), wall", wall,
+                           wall1),
+                     _once("twostage reproduce --workers 1 (baseline), wall", wall1, wall1,
+                           True),
+                     _once(f"--workers {workers}: CPU of all its processes", cpu),
+                     _once("--workers 1: CPU", cpu1)],
             "notes": [f"Target: <= {REPRODUCE_TARGET:g} s; {wall:.1f} s: {verdict} it.",
                       f"--workers {workers} (the default): the application's runs and the "
                       "figures in a pool of that many processes beside this one. One run "

@@ -74,11 +74,14 @@ def speed(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-
 def test_a_section_reports_each_repetitions_ratio(speed) -> None:  # type: ignore[no-untyped-def]
     """Fake clocks with known times: the speed-up is the baseline's median over the case's,
     repetition by repetition; the median and range of those are what the file reports, and
-    --against agrees within the larger spread and differs beyond it."""
+    --against agrees within the earlier run's spread and differs beyond it."""
     base = iter([[100.0, 110.0, 90.0], [200.0, 200.0, 200.0], [100.0, 100.0, 100.0]])
     case = iter([[50.0, 50.0, 60.0], [50.0, 50.0, 50.0], [25.0, 25.0, 25.0]])
-    sec = speed._section("t", "us", {"case": lambda: next(case), "base": lambda: next(base)},
-                         "base", 3, lambda s: None, scale=1.0)
+    timed = speed.Section("t", "us", {"case": lambda: next(case), "base": lambda: next(base)},
+                          "base", scale=1.0)
+    for _ in range(3):
+        timed.repetition()
+    sec = timed.result()
     row = next(r for r in sec["rows"] if r["case"] == "case")
     assert [row["speedup_lo"], row["speedup"], row["speedup_hi"]] == [2.0, 4.0, 4.0]
     assert row["median"] == 50.0 and row["samples"] == 9
