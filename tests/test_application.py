@@ -345,6 +345,24 @@ def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
     assert all(pooled[k] == here[k] for k in here)
 
 
+def test_parts_run_and_drawn_in_workers_give_the_same_report() -> None:
+    """reproduce --workers (reproduce_drawn: every part a job in a forked pool, drawn in the
+    worker that ran it) writes the files of the one-process path, byte for byte, in the
+    same order."""
+    from twostage.experiments.reproduce import reproduce, reproduce_drawn
+    from twostage.report import render_report
+    from twostage.sweep.run import worker_pool
+
+    parts = {"comparison": False, "application": False, "realistic": False}
+    here = render_report(reproduce(ts.RigParams(), **parts))
+    with worker_pool(2, fork=True) as pool:
+        rep, drawn = reproduce_drawn(ts.RigParams(), executor=pool, **parts)
+    assert sorted(drawn) == ["classes", "engagement", "paper"]
+    pooled = render_report(rep, drawn=drawn)
+    assert list(pooled) == list(here)
+    assert all(pooled[k] == here[k] for k in here)
+
+
 def test_reproduce_refuses_no_workers(capsys: pytest.CaptureFixture[str],
                                       tmp_path: Path) -> None:
     assert main(["reproduce", "--workers", "0", "--out", str(tmp_path / "r")]) == 2

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from contextlib import nullcontext
 from pathlib import Path
 
 from .. import __version__
@@ -33,7 +32,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
-    from ..experiments.reproduce import reproduce
+    from ..experiments.reproduce import reproduce, reproduce_drawn
     from ..report import render_report
     from ..robust.uncertainty import check_int
     from ..sweep.run import worker_pool
@@ -43,11 +42,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     truth, _ = load_true_rig(args, rig)
     start = time.perf_counter()
     say = progress(args)
-    # the application's runs and the figures in a pool of --workers, the rest here
-    with worker_pool(args.workers) if args.workers > 1 else nullcontext() as pool:
-        rep = reproduce(rig, say, true_rig=truth, executor=pool)
+    if args.workers == 1:
+        rep = reproduce(rig, say, true_rig=truth)
         say(f"simulated in {time.perf_counter() - start:.1f} s; writing the report")
-        files = render_report(rep, executor=pool)
+        files = render_report(rep)
+    else:  # every part run and drawn in a pool of --workers (forked: no imports again)
+        with worker_pool(args.workers, fork=True) as pool:
+            rep, drawn = reproduce_drawn(rig, say, true_rig=truth, executor=pool)
+        say(f"simulated and drawn in {time.perf_counter() - start:.1f} s; writing the report")
+        files = render_report(rep, drawn=drawn)
     write_files(args.out, files, last="report.html", protect=input_paths(args))
     say(f"report: {Path(args.out) / 'report.html'} ({time.perf_counter() - start:.1f} s)")
     return 0

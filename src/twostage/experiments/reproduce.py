@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 from ..linear import ForceModel
@@ -53,6 +54,17 @@ class Reproduction:
     application: ApplicationRuns | None = None
 
 
+def _job(key: str, run: Callable[..., Any], draw: bool) -> tuple[Any, Any]:
+    """One part of the report in a worker: ``run(progress=None)`` and, with ``draw``, the
+    part drawn from its runs (:func:`twostage.report.draw_part`)."""
+    runs = run(progress=None)
+    if not draw:
+        return runs, None
+    from ..report import draw_part
+
+    return runs, draw_part(key, runs)
+
+
 def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
               engagement: bool = True, comparison: bool = True,
               true_rig: RigParams | None = None, realistic: bool = True,
@@ -63,10 +75,32 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
     realistic rig (the nominal rig with :data:`twostage.presets.TRUE_PRESETS`
     ``realistic``). ``progress`` receives one line per step.
 
-    With an ``executor`` (a process pool: ``twostage reproduce --workers``), the
-    application's runs go to it, one controller a job, while this process runs the rest;
-    the result is the same as without (every run is seeded and independent of the others;
+    With an ``executor`` (a process pool: ``twostage reproduce --workers``), every part
+    is a job (the application one controller a job), the longest first; the result is
+    the same as without (every run is seeded and independent of the others;
     ``tests/test_application.py`` compares the two)."""
+    return _reproduce(rig, progress, engagement=engagement, comparison=comparison,
+                      true_rig=true_rig, realistic=realistic, classes=classes,
+                      application=application, executor=executor, draw=False)[0]
+
+
+def reproduce_drawn(rig: RigParams, progress: Callable[[str], None] | None = None, *,
+                    executor: Executor, true_rig: RigParams | None = None,
+                    **parts: bool) -> tuple[Reproduction, dict[str, Any]]:
+    """:func:`reproduce` in the ``executor``'s workers, each part drawn in the worker that
+    ran it as soon as its runs are done (what ``twostage reproduce --workers`` does):
+    the reproduction and its drawn parts, for
+    ``twostage.report.render_report(rep, drawn=drawn)`` -- the same files as
+    ``render_report(reproduce(...))``. ``parts``: :func:`reproduce`'s switches."""
+    return _reproduce(rig, progress, true_rig=true_rig, executor=executor, draw=True,
+                      **parts)
+
+
+def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
+               engagement: bool = True, comparison: bool = True,
+               true_rig: RigParams | None = None, realistic: bool = True,
+               classes: bool = True, application: bool = True,
+               executor: Executor | None, draw: bool) -> tuple[Reproduction, dict[str, Any]]:
     from ..presets import preset_overrides
     from ..presets import true_rig as make_true
 
@@ -75,25 +109,54 @@ def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
     def paper_progress(i: int, n: int, run: Run) -> None:
         say(f"[{i + 1:2d}/{n}] {run.key} ({run.duration:g} s simulated)")
 
-    pending = []
-    if application and executor is not None:  # the longest first: the paper's MPC's long roads
-        pending = [executor.submit(run_applications, None, names=(name,)) for name in APPLIED]
+    def tagged(tag: str) -> Callable[[str], None]:
+        return lambda text: say(f"[{tag}] {text}")
+
     real = make_true(rig, preset_overrides("realistic")) if realistic else None
-    paper = run_paper(rig, paper_progress, true_rig=true_rig, realistic=real, scan=True)
-    engage = run_engagements(rig, lambda text: say(f"[engage] {text}"), true_rig=true_rig) \
-        if engagement else None
-    compared = run_comparison_runs(rig, lambda text: say(f"[compare] {text}"),
-                                   true_rig=true_rig) if comparison else None
-    presets = run_classes(lambda text: say(f"[classes] {text}")) if classes else None
-    if pending:
-        parts = []
-        for name, job in zip(APPLIED, pending):
-            parts.append(job.result())
-            say(f"[application] {name} (in a worker)")
-        applied: ApplicationRuns | None = ApplicationRuns.merge(parts)
+    # (key, label, the run given its progress, that progress), the longest first
+    parts: list[tuple[str, str, Callable[..., Any], Callable[..., None]]] = []
+    if comparison:
+        parts.append(("comparison", "compare",
+                      partial(run_comparison_runs, rig, true_rig=true_rig), tagged("compare")))
+    parts.append(("paper", "paper",
+                  partial(run_paper, rig, true_rig=true_rig, realistic=real, scan=True),
+                  paper_progress))
+    if application:
+        parts += [("application", f"application: {name}",
+                   partial(run_applications, names=(name,)), tagged("application"))
+                  for name in APPLIED]
+    if engagement:
+        parts.append(("engagement", "engage", partial(run_engagements, rig, true_rig=true_rig),
+                      tagged("engage")))
+    if classes:
+        parts.append(("classes", "classes", run_classes, tagged("classes")))
+    results: list[tuple[str, Any, Any]] = []
+    if executor is None:  # here, one after the other, in the report's order
+        for key in ("paper", "engagement", "comparison", "classes", "application"):
+            results += [(key, run(progress=shown), None)
+                        for k, _, run, shown in parts if k == key]
     else:
-        applied = run_applications(lambda text: say(f"[application] {text}")) \
-            if application else None
-    return Reproduction(rig=rig, model=ForceModel.from_rig(rig).summary(), paper=paper,
-                        engagement=engage, comparison=compared, classes=presets,
-                        application=applied)
+        jobs = [executor.submit(_job, key, run, draw and key != "application")
+                for key, _, run, _ in parts]
+        for (key, label, _, _), job in zip(parts, jobs):
+            runs, drawn_part = job.result()
+            say(f"[{label}] done (in a worker)")
+            results.append((key, runs, drawn_part))
+    found: dict[str, Any] = {}
+    drawn: dict[str, Any] = {}
+    for key, runs, drawn_part in results:
+        if key != "application":
+            found[key] = runs
+        if drawn_part is not None:
+            drawn[key] = drawn_part
+    applied = [runs for key, runs, _ in results if key == "application"]
+    if applied:  # the controllers' parts in APPLIED's order: one run_applications call
+        found["application"] = ApplicationRuns.merge(applied)
+        if draw:
+            from ..report import draw_part
+
+            drawn["application"] = draw_part("application", found["application"])
+    rep = Reproduction(rig=rig, model=ForceModel.from_rig(rig).summary(), paper=found["paper"],
+                       engagement=found.get("engagement"), comparison=found.get("comparison"),
+                       classes=found.get("classes"), application=found.get("application"))
+    return rep, drawn

@@ -50,18 +50,33 @@ class Creep:
         e = np.exp(-h / self.tau)
         a = 1.0 - e
         self._e, self._a, self._c = e, a, (h - self.tau * a) / h
-        self._cache: dict[int, tuple[Array, Array]] = {}
+        self._cache: dict[int, Array] = {}
         self.reset()
 
-    def _kernels(self, n: int) -> tuple[Array, Array]:
-        """(e^k for k = 1..n, the lower-triangular e^(k-m)) per element, cached by ``n``."""
+    def _step_map(self, n: int) -> Array:
+        """The ``(n + D, D + n + 1)`` matrix taking ``[y; w_0..w_n]`` (the D elements and a
+        piece of n steps) to ``[u_out_1 - w_1 .. u_out_n - w_n; y_n]``, cached by ``n``.
+
+        The recursion ``y_(k+1) = e y_k + a w_k + c (w_(k+1) - w_k)`` unrolled: element d at
+        step k is ``e^k y + sum_(m<k) e^(k-1-m) ((a - c) w_m + c w_(m+1))``, and
+        ``u_out_k = w_k + gamma sum_d y_(d,k)``.
+        """
         if n not in self._cache:
+            D = len(self.tau)
             k = np.arange(1, n + 1)
-            powers = self._e[:, None] ** k[None, :]
-            diff = k[:, None] - k[None, :]
-            lower = np.where(diff[None] >= 0, self._e[:, None, None] ** np.maximum(diff, 0)[None],
-                             0.0)
-            self._cache[n] = (powers, lower)
+            powers = self._e[:, None] ** k[None, :]                       # (D, n): e^k
+            lag = k[:, None] - 1 - np.arange(n)[None, :]                   # (n, n): k-1-m
+            lower = np.where(lag[None] >= 0, self._e[:, None, None] ** np.maximum(lag, 0)[None],
+                             0.0)                                           # (D, n, n)
+            drive = np.zeros((D, n, n + 1))                                 # (D, n, n + 1)
+            drive[:, :, :-1] += (self._a - self._c)[:, None, None] * lower
+            drive[:, :, 1:] += self._c[:, None, None] * lower
+            out = np.zeros((n + D, D + n + 1))
+            out[:n, :D] = self.gamma * powers.T
+            out[:n, D:] = self.gamma * drive.sum(axis=0)
+            out[n:, :D] = np.diag(powers[:, -1])
+            out[n:, D:] = drive[:, -1, :]
+            self._cache[n] = out
         return self._cache[n]
 
     def reset(self) -> None:
@@ -72,17 +87,18 @@ class Creep:
         """Outputs at points ``spacing`` apart, ``w[0]`` at the current time [V].
 
         ``w[0]`` must equal the last point of the previous call (the input is continuous);
-        the elements move to the last point. The recursion is unrolled as matrix products
-        over pieces of at most :data:`_PIECE` steps (a sample's substeps are one piece).
+        the elements move to the last point. The recursion is one matrix product per
+        piece of at most :data:`_PIECE` steps (:meth:`_step_map`; a sample's substeps are
+        one piece).
         """
         w = np.asarray(w, dtype=float)
         out = np.empty_like(w)
         out[0] = w[0] + self.gamma * float(self.y.sum())
+        D = len(self.tau)
         for start in range(0, len(w) - 1, _PIECE):
             piece = w[start:start + _PIECE + 1]
-            powers, lower = self._kernels(len(piece) - 1)
-            g = self._a[:, None] * piece[None, :-1] + self._c[:, None] * np.diff(piece)[None, :]
-            ys = powers * self.y[:, None] + np.einsum("dkm,dm->dk", lower, g)
-            out[start + 1:start + len(piece)] = piece[1:] + self.gamma * ys.sum(axis=0)
-            self.y = ys[:, -1].copy()
+            n = len(piece) - 1
+            z = self._step_map(n) @ np.concatenate((self.y, piece))
+            out[start + 1:start + 1 + n] = piece[1:] + z[:n]
+            self.y = z[n:n + D]
         return out

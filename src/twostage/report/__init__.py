@@ -11,7 +11,7 @@ Nothing here simulates: :func:`render_report` turns a
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
@@ -26,7 +26,7 @@ from .identification import render_identification
 if TYPE_CHECKING:
     from ..experiments.reproduce import Reproduction
 
-__all__ = ["render_comparison", "render_identification", "render_report"]
+__all__ = ["DRAW", "draw_part", "render_comparison", "render_identification", "render_report"]
 
 
 def _truth_note(rep: Reproduction) -> str:
@@ -42,36 +42,61 @@ def _truth_note(rep: Reproduction) -> str:
                 for k, v in diff.items()) + ".</p>")
 
 
-def render_report(rep: Reproduction, executor: Executor | None = None) -> dict[str, bytes]:
-    """Every file of the ``twostage reproduce`` report (``report.html`` among them); with
-    an ``executor`` (a process pool), the parts' figures are drawn in its workers, the
-    files the same bytes (``tests/test_application.py``)."""
+#: What draws each part of the report from its runs: the paper's figures give
+#: ``(html, files)``, the other parts ``(html, files, metrics block)``.
+DRAW: dict[str, Callable[[Any], Any]] = {
+    "paper": paper.figures, "engagement": engagement.section,
+    "comparison": comparison.section, "classes": classes.section,
+    "application": application.section}
+
+
+def draw_part(key: str, runs: Any) -> Any:
+    """Part ``key`` of the report drawn from its runs (:data:`DRAW`): what
+    :func:`render_report` takes as ``drawn[key]``."""
+    return DRAW[key](runs)
+
+
+def render_report(rep: Reproduction, executor: Executor | None = None,
+                  drawn: Mapping[str, Any] | None = None) -> dict[str, bytes]:
+    """Every file of the ``twostage reproduce`` report (``report.html`` among them).
+
+    ``drawn`` holds parts already drawn (:func:`draw_part`), e.g. in the worker that ran
+    them (:func:`twostage.experiments.reproduce.reproduce_drawn`); with an ``executor``
+    (a process pool) the others are drawn in its workers, here without. The files are
+    the same bytes whichever way (``tests/test_application.py``)."""
     rig = rep.rig
-    first = executor.submit(paper.figures, rep.paper) if executor is not None else None
+    done: dict[str, Any] = dict(drawn or {})
+    parts: tuple[tuple[str, Any, str], ...] = (
+        ("engagement", rep.engagement,
+         "The whole engagement (stroke phase, supervisor, faults) is in <a href='#engage'>the "
+         "second part</a>."),
+        ("comparison", rep.comparison,
+         "Every controller beyond the paper, compared on the same rig: <a href='#compare'>the "
+         "third part</a>."),
+        ("classes", rep.classes,
+         "The shipped actuator classes (the 4 kN clutch, the 10 kN brake) side by side: "
+         "<a href='#classes'>the fourth part</a>."),
+        ("application", rep.application,
+         "The actuator in its application, every controller: ABS stops of a quarter car "
+         "and a clutch launch, <a href='#application'>the fifth part</a>."))
+    runs_of = {"paper": rep.paper, **{key: runs for key, runs, _ in parts}}
+    pending = {key: executor.submit(draw_part, key, runs) for key, runs in runs_of.items()
+               if runs is not None and key not in done} if executor is not None else {}
+
+    def part(key: str) -> Any:
+        if key not in done:
+            done[key] = pending[key].result() if key in pending else \
+                draw_part(key, runs_of[key])
+        return done[key]
+
     summary = {"twostage_version": __version__, **paper.summary(rep.paper), "model": rep.model,
                "rig": to_dict(rig)}
     extra, links = "", ""
-    parts: tuple[tuple[str, Any, Callable[[Any], Any], str], ...] = (
-        ("engagement", rep.engagement, engagement.section,
-         "The whole engagement (stroke phase, supervisor, faults) is in <a href='#engage'>the "
-         "second part</a>."),
-        ("comparison", rep.comparison, comparison.section,
-         "Every controller beyond the paper, compared on the same rig: <a href='#compare'>the "
-         "third part</a>."),
-        ("classes", rep.classes, classes.section,
-         "The shipped actuator classes (the 4 kN clutch, the 10 kN brake) side by side: "
-         "<a href='#classes'>the fourth part</a>."),
-        ("application", rep.application, application.section,
-         "The actuator in its application, every controller: ABS stops of a quarter car "
-         "and a clutch launch, <a href='#application'>the fifth part</a>."))
-    drawn: dict[str, Any] = {}
-    if executor is not None:  # every part at once; gathered in the report's order below
-        drawn = {key: executor.submit(section, runs) for key, runs, section, _ in parts
-                 if runs is not None}
-    body, files = first.result() if first is not None else paper.figures(rep.paper)
-    for key, runs, section, link in parts:
+    body, paper_files = part("paper")
+    files = dict(paper_files)
+    for key, runs, link in parts:
         if runs is not None:
-            html, more, summary[key] = drawn[key].result() if key in drawn else section(runs)
+            html, more, summary[key] = part(key)
             files.update(more)
             extra += html
             links += f"<p>{link}</p>"

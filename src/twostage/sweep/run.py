@@ -649,13 +649,21 @@ def one_blas_thread() -> None:
         os.environ.setdefault(var, "1")
 
 
-def worker_pool(workers: int) -> ProcessPoolExecutor:
-    """A pool of ``workers`` fresh (spawned) processes, one BLAS thread each, that exit
-    with this one."""
+def worker_pool(workers: int, *, fork: bool = False) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes, one BLAS thread each, that exit with this one.
+
+    By default they are spawned: fresh interpreters, each importing what its jobs need
+    (about a second of CPU each here). With ``fork``, on Linux, they are copies of this
+    process, started in milliseconds with everything it imported: for a caller whose
+    jobs are its own functions and data (``twostage reproduce``), not a long-lived
+    server. Elsewhere ``fork`` is ignored (macOS's system libraries are not fork-safe;
+    Windows cannot fork).
+    """
     import multiprocessing
 
     one_blas_thread()
     # spawn: fresh interpreters that read the thread limits set before at import
-    context = multiprocessing.get_context("spawn")
+    method = "fork" if fork and sys.platform.startswith("linux") else "spawn"
+    context = multiprocessing.get_context(method)
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=exit_with_parent, initargs=(os.getpid(),))
