@@ -641,9 +641,72 @@ def single_run_sections(quick: bool) -> list[Section]:
     return [walls, cpus]
 
 
+def _sims(count: int) -> float:
+    """Wall time [s] of ``count`` designs and simulated seconds of the default rig: the
+    same single-threaded work in every process of :func:`pair_throughput`."""
+    t0 = time.perf_counter()
+    for _ in range(count):
+        _one_second(False)
+    return time.perf_counter() - t0
+
+
+def pair_throughput(count: int, reps: int) -> list[float]:
+    """What two processes at once get done against one, ``reps`` times: ``2 t_1 / t_2``,
+    ``t_1`` the wall time of :func:`_sims` alone here and ``t_2`` that of the slower of two
+    forked copies running it at the same time (2.0: two full cores; 1.0: one)."""
+    import multiprocessing
+
+    ratios = []
+    _sims(2)  # warm
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        pool.map(_sims, [1, 1])
+        for _ in range(reps):
+            alone = _sims(count)
+            pair = max(pool.map(_sims, [count, count]))
+            ratios.append(2.0 * alone / pair)
+    return ratios
+
+
+def _import_cpu() -> float:
+    """CPU time [s] of a fresh interpreter importing what ``twostage reproduce`` needs."""
+    import sys
+
+    code = ("import time; c = time.process_time(); import twostage.cli, "
+            "twostage.experiments.reproduce, twostage.report, twostage.plotting; "
+            "print(time.process_time() - c)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    return float(out.split()[-1])
+
+
+def reproduce_parts() -> dict[str, float]:
+    """CPU time [s] of each part of the report in this process, run and drawn
+    (:func:`twostage.experiments.reproduce.report_parts`, the application drawn once after
+    its controllers): the work the default pool shares out."""
+    from twostage.experiments.application import ApplicationRuns
+    from twostage.experiments.reproduce import report_parts
+    from twostage.report import draw_part
+
+    cpu: dict[str, float] = {}
+    applied = []
+    for part in report_parts(ts.RigParams()):
+        c0 = time.process_time()
+        runs = part.run(progress=None)
+        if part.key == "application":
+            applied.append(runs)
+        else:
+            draw_part(part.key, runs)
+        cpu[part.key] = cpu.get(part.key, 0.0) + time.process_time() - c0
+    c0 = time.process_time()
+    draw_part("application", ApplicationRuns.merge(applied))
+    cpu["application"] += time.process_time() - c0
+    return cpu
+
+
 def reproduce_section(say: Say) -> dict[str, Any]:
     """5: ``twostage reproduce`` on the defaults with its default pool, against the same
-    command in one process (``--workers 1``), in this process (imports already done)."""
+    command in one process (``--workers 1``), in this process (imports already done); the
+    parts' work and this machine's two-process throughput, which bound it from below."""
     from twostage.cli import main as cli
 
     def cpu_all() -> float:  # this process and its finished children (the pool's workers)
@@ -661,18 +724,37 @@ def reproduce_section(say: Say) -> dict[str, Any]:
     wall, cpu = run(workers)
     wall1, cpu1 = run(1)
     say(f"  reproduce: {wall:.1f} s (--workers 1: {wall1:.1f} s)")
+    parts = reproduce_parts()
+    imports = _import_cpu()
+    pair = pair_throughput(60, 3)
+    work = sum(parts.values())
+    bound = imports + work / (statistics.median(pair) if workers >= 2 else 1.0)
+    say(f"  reproduce's parts: {work:.1f} s of CPU; two processes at once: "
+        f"{statistics.median(pair):.2f}x one")
     verdict = "meets" if wall <= REPRODUCE_TARGET else "misses"
+    rows = [_once(f"twostage reproduce (defaults, --workers {workers}), wall", wall, wall1),
+            _once("twostage reproduce --workers 1 (baseline), wall", wall1, wall1, True),
+            _once(f"--workers {workers}: CPU of all its processes", cpu),
+            _once("--workers 1: CPU", cpu1),
+            _once("imports of a fresh process, CPU", imports)]
+    rows += [_once(f"part: {key}, run and drawn, CPU", value) for key, value in parts.items()]
+    rows.append(_once("the parts together, CPU", work))
     return {"title": "twostage reproduce", "unit": "s", "baseline": None, "repeat": 1,
-            "rows": [_once(f"twostage reproduce (defaults, --workers {workers}), wall", wall,
-                           wall1),
-                     _once("twostage reproduce --workers 1 (baseline), wall", wall1, wall1,
-                           True),
-                     _once(f"--workers {workers}: CPU of all its processes", cpu),
-                     _once("--workers 1: CPU", cpu1)],
+            "rows": rows,
+            "pair_throughput": pair,
             "notes": [f"Target: <= {REPRODUCE_TARGET:g} s; {wall:.1f} s: {verdict} it.",
-                      f"--workers {workers} (the default): the application's runs and the "
-                      "figures in a pool of that many processes beside this one. One run "
-                      "each: no spread (not compared by --against)."],
+                      f"--workers {workers} (the default): every part a job in a forked "
+                      "pool of that many processes, each part drawn in the worker that ran "
+                      "it. One run each: no spread (not compared by --against).",
+                      "Two processes at once on this machine get "
+                      f"{statistics.median(pair):.2f}x the work of one done "
+                      f"(range {min(pair):.2f}-{max(pair):.2f}x, {len(pair)} tries; the same "
+                      "single-threaded simulations alone and in two forked copies).",
+                      f"The imports ({imports:.1f} s) and the parts' work ({work:.1f} s of "
+                      f"CPU in one process) need at least {imports + work / 2:.1f} s of wall "
+                      f"time on two full cores, perfectly shared, and about {bound:.1f} s at "
+                      f"this machine's two-process throughput; the target is "
+                      f"{REPRODUCE_TARGET:g} s."],
             "inputs": "one run each, in-process after the imports"}
 
 

@@ -15,6 +15,7 @@ import pytest
 import twostage as ts
 from twostage.cli import main
 from twostage.control.catalog import NAMES
+from twostage.experiments.application import APPLIED
 
 METRIC_NAMES = {"settling_time_s", "overshoot_pct", "steady_state_error_kN", "rms_error_kN",
                 "rms_error_pct", "max_error_kN", "hysteresis_width_pct"}
@@ -250,7 +251,10 @@ def test_interrupted_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Mo
 
 def test_reproduce_writes_complete_report(reproduction: tuple[Path, str]) -> None:
     out, stderr = reproduction
-    assert "[14/14]" in stderr  # progress is shown
+    # progress is shown: every paper run in one process, every part done in a pool
+    one = os.cpu_count() == 1
+    assert ("[14/14]" if one else "[paper] done (in a worker)") in stderr
+    assert one or stderr.count("done (in a worker)") == 4 + len(APPLIED)
     html = (out / "report.html").read_text()
     for number in range(8, 17):
         assert f"Fig. {number}:" in html

@@ -96,14 +96,47 @@ def reproduce_drawn(rig: RigParams, progress: Callable[[str], None] | None = Non
                       **parts)
 
 
-def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
-               engagement: bool = True, comparison: bool = True,
-               true_rig: RigParams | None = None, realistic: bool = True,
-               classes: bool = True, application: bool = True,
-               executor: Executor | None, draw: bool) -> tuple[Reproduction, dict[str, Any]]:
+@dataclass(frozen=True)
+class Part:
+    """One job of the report: ``run(progress=...)`` gives the runs of part ``key``
+    (``tag``: its progress lines' prefix; ``label``: its name in them)."""
+
+    key: str
+    tag: str
+    label: str
+    run: Callable[..., Any]
+
+
+def report_parts(rig: RigParams, *, true_rig: RigParams | None = None, realistic: bool = True,
+                 engagement: bool = True, comparison: bool = True, classes: bool = True,
+                 application: bool = True) -> list[Part]:
+    """The jobs of :func:`reproduce` (its switches), the longest first: the comparison,
+    the paper's figures, the application one controller a job, the engagement, the
+    classes."""
     from ..presets import preset_overrides
     from ..presets import true_rig as make_true
 
+    real = make_true(rig, preset_overrides("realistic")) if realistic else None
+    parts = []
+    if comparison:
+        parts.append(Part("comparison", "compare", "compare",
+                          partial(run_comparison_runs, rig, true_rig=true_rig)))
+    parts.append(Part("paper", "paper", "paper",
+                      partial(run_paper, rig, true_rig=true_rig, realistic=real, scan=True)))
+    if application:
+        parts += [Part("application", "application", f"application: {name}",
+                       partial(run_applications, names=(name,))) for name in APPLIED]
+    if engagement:
+        parts.append(Part("engagement", "engage", "engage",
+                          partial(run_engagements, rig, true_rig=true_rig)))
+    if classes:
+        parts.append(Part("classes", "classes", "classes", run_classes))
+    return parts
+
+
+def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
+               true_rig: RigParams | None = None, executor: Executor | None, draw: bool,
+               **switches: bool) -> tuple[Reproduction, dict[str, Any]]:
     say = progress or (lambda text: None)
 
     def paper_progress(i: int, n: int, run: Run) -> None:
@@ -112,36 +145,19 @@ def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
     def tagged(tag: str) -> Callable[[str], None]:
         return lambda text: say(f"[{tag}] {text}")
 
-    real = make_true(rig, preset_overrides("realistic")) if realistic else None
-    # (key, label, the run given its progress, that progress), the longest first
-    parts: list[tuple[str, str, Callable[..., Any], Callable[..., None]]] = []
-    if comparison:
-        parts.append(("comparison", "compare",
-                      partial(run_comparison_runs, rig, true_rig=true_rig), tagged("compare")))
-    parts.append(("paper", "paper",
-                  partial(run_paper, rig, true_rig=true_rig, realistic=real, scan=True),
-                  paper_progress))
-    if application:
-        parts += [("application", f"application: {name}",
-                   partial(run_applications, names=(name,)), tagged("application"))
-                  for name in APPLIED]
-    if engagement:
-        parts.append(("engagement", "engage", partial(run_engagements, rig, true_rig=true_rig),
-                      tagged("engage")))
-    if classes:
-        parts.append(("classes", "classes", run_classes, tagged("classes")))
+    parts = report_parts(rig, true_rig=true_rig, **switches)
     results: list[tuple[str, Any, Any]] = []
     if executor is None:  # here, one after the other, in the report's order
         for key in ("paper", "engagement", "comparison", "classes", "application"):
-            results += [(key, run(progress=shown), None)
-                        for k, _, run, shown in parts if k == key]
+            results += [(key, p.run(progress=paper_progress if key == "paper" else
+                                    tagged(p.tag)), None) for p in parts if p.key == key]
     else:
-        jobs = [executor.submit(_job, key, run, draw and key != "application")
-                for key, _, run, _ in parts]
-        for (key, label, _, _), job in zip(parts, jobs):
+        jobs = [executor.submit(_job, p.key, p.run, draw and p.key != "application")
+                for p in parts]
+        for p, job in zip(parts, jobs):
             runs, drawn_part = job.result()
-            say(f"[{label}] done (in a worker)")
-            results.append((key, runs, drawn_part))
+            say(f"[{p.label}] done (in a worker)")
+            results.append((p.key, runs, drawn_part))
     found: dict[str, Any] = {}
     drawn: dict[str, Any] = {}
     for key, runs, drawn_part in results:
