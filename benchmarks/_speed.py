@@ -750,11 +750,14 @@ def reproduce_section(say: Say) -> dict[str, Any]:
                       f"{statistics.median(pair):.2f}x the work of one done "
                       f"(range {min(pair):.2f}-{max(pair):.2f}x, {len(pair)} tries; the same "
                       "single-threaded simulations alone and in two forked copies).",
-                      f"The imports ({imports:.1f} s) and the parts' work ({work:.1f} s of "
-                      f"CPU in one process) need at least {imports + work / 2:.1f} s of wall "
-                      f"time on two full cores, perfectly shared, and about {bound:.1f} s at "
-                      f"this machine's two-process throughput; the target is "
-                      f"{REPRODUCE_TARGET:g} s."],
+                      f"On {workers} cores a second of wall time holds at most {workers} s "
+                      f"of CPU: the command's processes used {cpu:.1f} s, so it cannot take "
+                      f"less than {cpu / workers:.1f} s; {REPRODUCE_TARGET:g} s needs its work "
+                      f"below {workers * REPRODUCE_TARGET:g} s of CPU, "
+                      f"{cpu / (workers * REPRODUCE_TARGET):.1f}x less. Where the work goes: "
+                      "the parts' rows (each run and drawn in this process after the "
+                      f"command, {work:.1f} s together; about {bound:.1f} s of wall time with "
+                      "the imports, shared perfectly at the throughput above)."],
             "inputs": "one run each, in-process after the imports"}
 
 
