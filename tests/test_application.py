@@ -363,6 +363,28 @@ def test_parts_run_and_drawn_in_workers_give_the_same_report() -> None:
     assert all(pooled[k] == here[k] for k in here)
 
 
+def _broken_part(rig: ts.RigParams, progress: object = None, **kw: object) -> None:
+    """A part that fails (module level: a job pickles it by name)."""
+    from twostage.errors import ScenarioError
+
+    raise ScenarioError("the engagement part failed on purpose")
+
+
+def test_a_part_that_fails_in_a_worker_raises_its_error_here(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A part's error reaches the caller as itself (type and message), not as a broken
+    pool (the forked worker carries the patch)."""
+    import twostage.experiments.reproduce as rp
+    from twostage.errors import ScenarioError
+    from twostage.sweep.run import worker_pool
+
+    monkeypatch.setattr(rp, "run_engagements", _broken_part)
+    with worker_pool(1, fork=True) as pool:
+        with pytest.raises(ScenarioError, match="failed on purpose"):
+            rp.reproduce_drawn(ts.RigParams(), executor=pool, comparison=False,
+                               application=False, realistic=False)
+
+
 def test_reproduce_refuses_no_workers(capsys: pytest.CaptureFixture[str],
                                       tmp_path: Path) -> None:
     assert main(["reproduce", "--workers", "0", "--out", str(tmp_path / "r")]) == 2

@@ -154,10 +154,15 @@ def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
     else:
         jobs = [executor.submit(_job, p.key, p.run, draw and p.key != "application")
                 for p in parts]
-        for p, job in zip(parts, jobs):
-            runs, drawn_part = job.result()
-            say(f"[{p.label}] done (in a worker)")
-            results.append((p.key, runs, drawn_part))
+        try:
+            for p, job in zip(parts, jobs):
+                runs, drawn_part = job.result()
+                say(f"[{p.label}] done (in a worker)")
+                results.append((p.key, runs, drawn_part))
+        except BaseException:  # a part failed (or Ctrl-C): the queued parts never start
+            for job in jobs:
+                job.cancel()
+            raise
     found: dict[str, Any] = {}
     drawn: dict[str, Any] = {}
     for key, runs, drawn_part in results:
