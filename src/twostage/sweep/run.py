@@ -650,14 +650,16 @@ def one_blas_thread() -> None:
 
 
 def worker_pool(workers: int, *, fork: bool = False) -> ProcessPoolExecutor:
-    """A pool of ``workers`` processes, one BLAS thread each, that exit with this one.
+    """A pool of ``workers`` processes that exit with this one.
 
     By default they are spawned: fresh interpreters, each importing what its jobs need
-    (about a second of CPU each here). With ``fork``, on Linux, they are copies of this
-    process, started in milliseconds with everything it imported: for a caller whose
-    jobs are its own functions and data (``twostage reproduce``), not a long-lived
-    server. Elsewhere ``fork`` is ignored (macOS's system libraries are not fork-safe;
-    Windows cannot fork).
+    (about a second of CPU each here, ``benchmarks/run.py``), with one BLAS thread each
+    (set in the environment they start from). With ``fork``, on Linux, they are copies of
+    this process, started in milliseconds with everything it imported, and with its BLAS
+    threads (the simulations' small-matrix algebra uses none: :mod:`twostage.linear`):
+    for a caller whose jobs are its own functions and data (``twostage reproduce``).
+    Elsewhere ``fork`` is ignored (macOS's system libraries are not fork-safe; Windows
+    cannot fork).
     """
     import multiprocessing
 
