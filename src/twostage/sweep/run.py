@@ -656,7 +656,7 @@ def worker_pool(workers: int, *, fork: bool = False) -> ProcessPoolExecutor:
     (about a second of CPU each here, ``benchmarks/run.py``), with one BLAS thread each
     (set in the environment they start from). With ``fork``, on Linux, they are copies of
     this process, started in milliseconds with everything it imported, and with its BLAS
-    threads (a design and a simulation wake none: ``tests/test_linear.py``):
+    threads (a design wakes none of them: ``tests/test_linear.py``):
     for a caller whose jobs are its own functions and data (``twostage reproduce``).
     Elsewhere ``fork`` is ignored (macOS's system libraries are not fork-safe; Windows
     cannot fork).
