@@ -684,18 +684,16 @@ def reproduce_parts() -> dict[str, float]:
     (:func:`twostage.experiments.reproduce.report_parts`, the application drawn once after
     its controllers): the work the default pool shares out."""
     from twostage.experiments.application import ApplicationRuns
-    from twostage.experiments.reproduce import report_parts
+    from twostage.experiments.reproduce import report_parts, run_part
     from twostage.report import draw_part
 
     cpu: dict[str, float] = {}
     applied = []
     for part in report_parts(ts.RigParams()):
         c0 = time.process_time()
-        runs = part.run(progress=None)
+        runs, _ = run_part(part, draw=part.key != "application")  # as a worker does
         if part.key == "application":
             applied.append(runs)
-        else:
-            draw_part(part.key, runs)
         cpu[part.key] = cpu.get(part.key, 0.0) + time.process_time() - c0
     c0 = time.process_time()
     draw_part("application", ApplicationRuns.merge(applied))

@@ -54,17 +54,6 @@ class Reproduction:
     application: ApplicationRuns | None = None
 
 
-def _job(key: str, run: Callable[..., Any], draw: bool) -> tuple[Any, Any]:
-    """One part of the report in a worker: ``run(progress=None)`` and, with ``draw``, the
-    part drawn from its runs (:func:`twostage.report.draw_part`)."""
-    runs = run(progress=None)
-    if not draw:
-        return runs, None
-    from ..report import draw_part
-
-    return runs, draw_part(key, runs)
-
-
 def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
               engagement: bool = True, comparison: bool = True,
               true_rig: RigParams | None = None, realistic: bool = True,
@@ -134,6 +123,21 @@ def report_parts(rig: RigParams, *, true_rig: RigParams | None = None, realistic
     return parts
 
 
+def run_part(part: Part, draw: bool) -> tuple[Any, Any]:
+    """One part of the report, as a worker runs it: ``part.run(progress=None)`` and, with
+    ``draw``, the part drawn from its runs (:func:`twostage.report.draw_part`)."""
+    runs = part.run(progress=None)
+    if not draw:
+        return runs, None
+    from ..report import draw_part
+
+    return runs, draw_part(part.key, runs)
+
+
+#: The order of the report's parts (and of a run in one process).
+REPORT_ORDER = ("paper", "engagement", "comparison", "classes", "application")
+
+
 def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
                true_rig: RigParams | None = None, executor: Executor | None, draw: bool,
                **switches: bool) -> tuple[Reproduction, dict[str, Any]]:
@@ -148,12 +152,11 @@ def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
     parts = report_parts(rig, true_rig=true_rig, **switches)
     results: list[tuple[str, Any, Any]] = []
     if executor is None:  # here, one after the other, in the report's order
-        for key in ("paper", "engagement", "comparison", "classes", "application"):
-            results += [(key, p.run(progress=paper_progress if key == "paper" else
-                                    tagged(p.tag)), None) for p in parts if p.key == key]
+        for p in sorted(parts, key=lambda p: REPORT_ORDER.index(p.key)):
+            shown = paper_progress if p.key == "paper" else tagged(p.tag)
+            results.append((p.key, p.run(progress=shown), None))
     else:
-        jobs = [executor.submit(_job, p.key, p.run, draw and p.key != "application")
-                for p in parts]
+        jobs = [executor.submit(run_part, p, draw and p.key != "application") for p in parts]
         try:
             for p, job in zip(parts, jobs):
                 runs, drawn_part = job.result()
