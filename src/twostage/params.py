@@ -237,6 +237,24 @@ class MotorParams(_Section):
                                         "H-bridge current limit: the driver regulates its "
                                         "voltage (within +-supply) so ``|i|`` stays at most this "
                                         "(0: an ideal voltage source, the paper's eq. 2)")
+    sag_voltage: float = _spec(0.0, "V", 0.0, 1e3,
+                               "supply voltage during a sag (0: no sag); the driver's output "
+                               "stays within it from sag_start for sag_duration")
+    sag_start: float = _spec(0.0, "s", 0.0, 1e4, "when the supply sag begins")
+    sag_duration: float = _spec(0.0, "s", 0.0, 1e4, "how long the supply sag lasts")
+
+    def bus_voltage(self, t: float) -> float:
+        """The supply the driver has at time ``t`` [V]: ``supply_voltage``, or
+        ``sag_voltage`` within the sag.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        """
+        if self.sag_voltage and self.sag_start <= t < self.sag_start + self.sag_duration:
+            return min(self.sag_voltage, self.supply_voltage)
+        return self.supply_voltage
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -251,6 +269,9 @@ class ScrewParams(_Section):
     friction_coefficient: float = _spec(0.15, "", 0.0, 2.0, "thread friction coefficient mu")
     thread_angle: float = _spec(math.radians(30.0), "rad", 0.0, 2.0,
                                 "included thread angle (trapezoidal: \"30 deg\")")
+    seized: bool = _spec(False, "", None, None,
+                         "a seized thread: the rotor cannot turn whatever the torque (a fault "
+                         "to inject)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -355,6 +376,9 @@ class SensorParams(_Section):
                              "ADC range: readings are clipped to [-adc_range, adc_range]")
     offset_drift: float = _spec(0.0, "N/s", -1e5, 1e5,
                                 "load-cell zero drift, added to the reading times the time")
+    offset: float = _spec(0.0, "N", -1e5, 1e5,
+                          "load-cell zero offset, added to every reading (the supervisor "
+                          "tares it while released)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -437,11 +461,63 @@ class SupervisorParams(_Section):
                                    "more than this fraction of contact_rise above it")
     current_filter_hz: float = _spec(500.0, "Hz", 1.0, 1e5,
                                      "cut-off of the first-order current filter")
-    blanking: float = _spec(0.03, "s", 0.0, 10.0,
-                            "current checks ignored this long after the motor starts (inrush)")
+    blanking: float = _spec(0.1, "s", 0.0, 10.0,
+                            "current checks ignored after the motor starts until the inrush has "
+                            "settled (blanking_rate), at most this long")
+    blanking_rate: float = _spec(100.0, "A/s", 0.0, 1e6,
+                                 "the inrush has settled once the filtered current changes by "
+                                 "less than this for trip_samples + 1 samples in a row "
+                                 "(0: the whole blanking)")
     trip_samples: int = _spec(2, "", 1, 100,
                               "consecutive samples above a limit before it trips")
     brake_time: float = _spec(0.01, "s", 0.0, 10.0, "motor shorted after contact detection")
+    squeeze: str = _spec("force", "", None, None,
+                         "'force': the driver's current loop ramps the current and the load "
+                         "cell's force trips the latch (the current as a backstop); "
+                         "'voltage': the paper's strategy, a voltage ramp tripped on the "
+                         "current I_lim of the nominal motor and screw",
+                         choices=("force", "voltage"))
+    contact_force: float = _spec(25.0, "N", 0.0, 1e6,
+                                 "force squeeze: a contact whose load-cell reading after the "
+                                 "brake is below this is false; the approach resumes")
+    squeeze_ramp: float = _spec(0.03, "s", 1e-4, 10.0,
+                                "force squeeze: the current ramps from the breakaway current to "
+                                "the planned trip current in this time")
+    squeeze_damping: float = _spec(1.0, "", 0.0, 100.0,
+                                   "force squeeze: the current loop's command is lowered by "
+                                   "this times K / R times the speed estimated from the "
+                                   "driver's voltage (a pure current loop leaves the rotor "
+                                   "undamped on the pad: stick-slip overshoot; 1 emulates "
+                                   "the back-EMF damping of a voltage drive)")
+    resistance_samples: int = _spec(5, "", 3, 100,
+                                    "force squeeze: samples at half the breakaway current "
+                                    "(rotor held by the screw) that measure the winding "
+                                    "resistance; the first two are dropped (the current "
+                                    "loop's transient through the I/O delay)")
+    backstop: float = _spec(1.6, "", 1.0, 10.0,
+                            "force squeeze: the current backstop, this times the planned trip "
+                            "current (the envelope's weakest screw and motor need 1.52)")
+    preload_tolerance: float = _spec(0.05, "", 1e-3, 1.0,
+                                     "force squeeze: a latched preload further than this "
+                                     "fraction below its target is squeezed again")
+    resqueezes: int = _spec(2, "", 0, 10, "force squeeze: the most squeezes again")
+    learn_bounds: float = _spec(2.0, "", 1.0, 100.0,
+                                "the learned force per ampere stays within [1/b, b] times the "
+                                "nominal rig's")
+    supply_timeout: float = _spec(0.3, "s", 1e-3, 100.0,
+                                  "force squeeze: the supply limit may hold the current below "
+                                  "its command this long before the supply fault")
+    winding_limit: float = _spec(155.0, "degC", -60.0, 400.0,
+                                 "winding temperature (from the measured resistance) beyond "
+                                 "which the winding is a fault: its insulation class (F)")
+    open_fraction: float = _spec(0.1, "", 1e-4, 1.0,
+                                 "a motor start whose current stays below this fraction of U/R "
+                                 "(nominal R) for 5 samples is an open winding")
+    tare: bool = _spec(True, "", None, None,
+                       "tare the load cell while released: the mean reading is its zero")
+    tare_limit: float = _spec(500.0, "N", 0.0, 1e6,
+                              "the load cell is tared while released; a zero reading further "
+                              "from 0 than this is a load-cell fault")
     squeeze_margin: float = _spec(0.05, "", 1e-3, 1.0,
                                   "squeeze voltage = (1 + margin) R I_lim: the stall current "
                                   "alone cannot exceed the trip current by more")

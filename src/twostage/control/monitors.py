@@ -7,6 +7,9 @@
 - :class:`ContactDetector` -- the current spike at contact;
 - :class:`PreloadTrip` -- the filtered current above the trip current I_lim;
 - :class:`StallMonitor` -- the motor driven into a stall for too long;
+- :class:`StartBlanking` -- the current checks off until a motor start's inrush settles;
+- :class:`ResistanceMeter` -- the winding resistance measured with the rotor held;
+- :class:`ForceTrip` -- the squeeze's end on the load cell, its latency compensated;
 - :func:`current_out_of_range`, :func:`force_out_of_range` -- the sensor checks.
 
 :class:`~twostage.control.supervisor.Supervisor` composes them; ``docs/engagement.md``
@@ -237,6 +240,135 @@ class StallMonitor:
         if self.since is None:
             self.since = t
         return t - self.since >= self.stall_time
+
+
+class StartBlanking:
+    """The current checks are blanked after a motor start until its inrush has settled.
+
+    Settled: the filtered current changed by less than ``rate * dt`` for ``samples``
+    samples in a row (the inrush decays with the mechanical time constant, longer for a hot
+    winding, so a fixed time would be wrong at one end of the envelope or the other); at
+    most ``longest`` after the start. ``rate = 0`` blanks for ``longest``.
+
+    Parameters
+    ----------
+    rate
+        the settled current's largest change [A/s]
+    samples
+        consecutive settled samples
+    longest
+        the longest blanking [s]
+    dt
+        sample time [s]
+    """
+
+    def __init__(self, *, rate: float, samples: int, longest: float, dt: float) -> None:
+        self.step_limit = rate * dt
+        self.longest = longest
+        self.count = Consecutive(samples)
+        self.start(-math.inf)
+
+    def start(self, t: float, *, inrush: bool = True) -> None:
+        """A motor start at ``t`` [s]; without ``inrush`` nothing is blanked."""
+        self._start = t if inrush else -math.inf
+        self._settled = not inrush
+        self._last: float | None = None
+        self.count.reset()
+
+    def update(self, t: float, current: float) -> bool:
+        """One filtered current [A] at ``t`` [s]; True while the checks are blanked."""
+        if self._settled:
+            return False
+        if t - self._start >= self.longest - 1e-12:
+            self._settled = True
+            return False
+        last, self._last = self._last, current
+        if self.step_limit > 0.0 and last is not None and \
+                self.count.update(abs(current - last) < self.step_limit):
+            self._settled = True
+            return False
+        return True
+
+
+class ResistanceMeter:
+    """The winding resistance from samples with the rotor held (``U = R i``: no back-EMF,
+    and the inductive term gone once the current loop has settled).
+
+    ``R = sum U_k / sum i_k`` over the samples kept (the first ``drop`` are the current
+    loop's transient); the winding temperature follows from copper's coefficient,
+    ``T = T_ref + (R / R_ref - 1) / alpha``.
+    """
+
+    def __init__(self, drop: int = 1) -> None:
+        self.drop = drop
+        self.reset()
+
+    def reset(self) -> None:
+        """A new measurement."""
+        self._u = self._i = 0.0
+        self.samples = 0
+        self._seen = 0
+
+    def update(self, voltage: float, current: float) -> None:
+        """One sample: the driver's applied ``voltage`` [V] and the measured ``current`` [A]."""
+        self._seen += 1
+        if self._seen > self.drop:
+            self._u += voltage
+            self._i += current
+            self.samples += 1
+
+    @property
+    def value(self) -> float | None:
+        """The measured resistance [Ohm], None before a sample with current."""
+        return self._u / self._i if self.samples and self._i > 0.0 else None
+
+
+class ForceTrip:
+    """The squeeze's end on the load cell: the force predicted ``latency`` ahead,
+    ``F_k + slope_k latency``, at or above the wanted preload for ``samples`` samples
+    (the slope a least-squares line through the last ``window`` readings). ``latency`` is
+    what passes between a reading and the force ceasing to rise: the load cell's lag, the
+    I/O delay and the trip's own confirmation samples (``docs/engagement.md``).
+
+    Parameters
+    ----------
+    target
+        the preload to latch [N]
+    latency
+        the compensated latency [s]
+    samples
+        consecutive samples at or above the target
+    dt
+        sample time [s]
+    window
+        readings in the slope's fit (>= 2)
+    """
+
+    def __init__(self, *, target: float, latency: float, samples: int, dt: float,
+                 window: int = 5) -> None:
+        self.target, self.latency, self.dt, self.window = target, latency, dt, window
+        self.count = Consecutive(samples)
+        self.reset()
+
+    def reset(self) -> None:
+        """A new squeeze."""
+        self._f: list[float] = []
+        self.count.reset()
+        self.slope = 0.0
+
+    def update(self, force: float) -> bool:
+        """One load-cell reading [N]; True when the preload is reached."""
+        f = self._f
+        f.append(force)
+        if len(f) > self.window:
+            del f[0]
+        n = len(f)
+        if n >= 2:  # least-squares slope through (j dt, f_j), j = 0 .. n - 1
+            mean_j, mean_f = (n - 1) / 2.0, sum(f) / n
+            sxx = sum((j - mean_j) ** 2 for j in range(n))
+            self.slope = max(0.0, sum((j - mean_j) * (v - mean_f) for j, v in enumerate(f))
+                             / sxx / self.dt)
+        return self.count.update(force + self.slope * self.latency >= self.target)
 
 
 def current_out_of_range(current: float, current_range: float) -> str | None:

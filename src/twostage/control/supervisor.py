@@ -41,6 +41,7 @@ the target.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -54,9 +55,12 @@ from .monitors import (
     Consecutive,
     ContactDetector,
     CurrentFilter,
+    ForceTrip,
     Phase,
     PreloadTrip,
+    ResistanceMeter,
     StallMonitor,
+    StartBlanking,
     TravelEstimator,
     current_out_of_range,
     force_out_of_range,
@@ -67,7 +71,13 @@ from .plugin import adapt, check_command
 #: The phase names, in order (``Phase`` members are these strings).
 PHASES = tuple(p.value for p in Phase)
 #: Fault names, as reported in the JSON ``fault`` key.
-FAULTS = ("no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference")
+FAULTS = ("no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference",
+          "open_winding", "overtemperature", "supply")
+#: The stroke strategy of the paper and of releases up to 0.11 (the voltage squeeze tripped
+#: on the nominal motor's current, a fixed 30 ms blanking, no tare): what the actuator FMU
+#: implements in C, and the baseline the force squeeze is measured against.
+PAPER_STRATEGY = {"supervisor.squeeze": "voltage", "supervisor.tare": False,
+                  "supervisor.blanking": 0.03, "supervisor.blanking_rate": 0.0}
 #: Tolerance of the time comparisons: sample times are k dt, rounded [s].
 _T_EPS = 1e-12
 
@@ -164,7 +174,11 @@ class Supervisor:
                 raise ScenarioError(
                     f"supervisor.{key} = {value:g} V is out of range: accepted (0, "
                     f"{supply:g}] V (motor.supply_voltage)")
-        self._plan(rig.load.preload)
+        #: the nominal rig's force per ampere of a quasi-static forward squeeze,
+        #: 2 pi eta_s eta_g n K / lead [N/A] (the learned value starts here)
+        self.nominal_force_per_amp = 1.0 / self.screw.trip_current(1.0, self.motor.K)
+        self.force_per_amp = self.nominal_force_per_amp
+        self._plan(rig.load.preload, check_supply=True)
         self.controller_factory: Callable[[RigParams], ForceController | MPC] = \
             controller_factory or MPC.from_rig
         spring = self.screw.motor_torques(load.spring(rig.load.gap))[0]
@@ -179,16 +193,35 @@ class Supervisor:
             running_current=self.running_current, trip_samples=sp.trip_samples,
             baseline_time=sp.baseline_time, baseline_freeze=sp.baseline_freeze, dt=dt)
         self.engaged = Consecutive(sp.engaged_samples)
+        self.blanking = StartBlanking(rate=sp.blanking_rate, samples=sp.trip_samples + 1,
+                                      longest=sp.blanking, dt=dt)
+        self.resistance_meter = ResistanceMeter(drop=2)
+        bw = rig.sensor.bandwidth
+        #: what passes between a load-cell reading and the force ceasing to rise: the
+        #: cell's first-order lag, the I/O delay and the trip's confirmation [s]
+        self.force_latency = (1.0 / (2.0 * math.pi * bw) if bw > 0 else 0.0) \
+            + rig.timing.io_delay * dt + (sp.trip_samples - 0.5) * dt
         self.reset()
 
-    def _plan(self, preload: float) -> None:
-        """The trip current, squeeze voltage, trip and stall monitors for ``preload`` [N]."""
+    def _plan(self, preload: float, *, check_supply: bool = False) -> None:
+        """The trip current, squeeze voltage, trip and stall monitors for ``preload`` [N].
+
+        The voltage squeeze trips at ``I_lim`` of the nominal motor and screw; the force
+        squeeze plans ``I_lim`` from the learned force per ampere and backs it up with
+        ``backstop`` times that (within the driver's limit and the sensor's range)."""
         rig, sp = self.rig, self.sp
-        self.trip_current = self.screw.trip_current(
-            preload + self._load.spring(rig.load.gap), self.motor.K)
+        force = preload + self._load.spring(rig.load.gap)
+        if sp.squeeze == "force":
+            self.trip_current = force / self.force_per_amp
+        else:
+            self.trip_current = self.screw.trip_current(force, self.motor.K)
         self.squeeze_voltage = (1.0 + sp.squeeze_margin) * self.motor.R * self.trip_current
+        limit = rig.motor.driver_current_limit
+        backstop = min(sp.backstop * self.trip_current, 0.95 * sp.current_range)
+        #: the force squeeze's current backstop [A]
+        self.backstop_current = min(backstop, limit) if limit > 0 else backstop
         supply = rig.motor.supply_voltage
-        if self.squeeze_voltage > supply:
+        if (check_supply or sp.squeeze == "voltage") and self.squeeze_voltage > supply:
             needed = supply / ((1.0 + sp.squeeze_margin) * self.motor.R)
             f_max = preload * needed / self.trip_current
             raise ScenarioError(
@@ -215,6 +248,7 @@ class Supervisor:
         self.preload: float | None = None
         self.filter.reset()
         self.travel_estimate.reset()
+        self.travel_estimate.motor = self.motor
         self.contact.start(slow=False)
         self.trip.reset()
         self.stall.reset()
@@ -235,7 +269,28 @@ class Supervisor:
         self._stack_state = (0.0, 0.0)
         self._relatch: tuple[float, float] | None = None  # (preload, target) under way
         self._relatch_to: tuple[float, float] | None = None  # commanded
-        if self.planned_preload != self.rig.load.preload:
+        self.motor_mode = "voltage"  # what the motor command is: "voltage" [V] or "current" [A]
+        self._bus: float | None = None
+        self._applied: float | None = None
+        self._blank_now = False
+        self._start_peak: float | None = None
+        self._tare_sum, self._tare_n = 0.0, 0
+        #: the load cell's zero, measured while released [N]
+        self.tare = 0.0
+        self._f_last = 0.0
+        #: the winding resistance measured in the last squeeze [Ohm], and its temperature
+        #: [degC] (None before the first)
+        self.winding_resistance: float | None = None
+        self.winding_temperature: float | None = None
+        #: the force squeeze's facts: squeezes, supply-limited time [s], how it tripped
+        self.squeezes = 0
+        self.supply_limited_time = 0.0
+        self.trip_kind: str | None = None
+        self._squeeze: dict[str, float] = {}
+        # the learned force per ampere starts again from the nominal rig's
+        if self.force_per_amp != self.nominal_force_per_amp or \
+                self.planned_preload != self.rig.load.preload:
+            self.force_per_amp = self.nominal_force_per_amp
             self._plan(self.rig.load.preload)
 
     def engage(self, target: float) -> None:
@@ -347,9 +402,15 @@ class Supervisor:
         self._u_piezo = self.sp.piezo_rest_voltage
 
     def _start_motor(self, voltage: float, *, inrush: bool = True) -> None:
-        """Apply ``voltage``; with ``inrush`` the current checks are blanked for a while."""
+        """Apply ``voltage``; with ``inrush`` the current checks are blanked until it settles
+        (:class:`~twostage.control.monitors.StartBlanking`) and an open winding is looked
+        for over the first samples."""
         self._u_motor = voltage
-        self._motor_start = self._t if inrush else self._t - self.sp.blanking
+        self.motor_mode = "voltage"
+        self._motor_start = self._t
+        self.blanking.start(self._t, inrush=inrush)
+        self._blank_now = inrush
+        self._start_peak = 0.0 if inrush and voltage != 0.0 else None
         self.stall.reset()
 
     def _unreachable(self, preload: float, when: str) -> bool:
@@ -373,16 +434,39 @@ class Supervisor:
             self._trip_fault("current_sensor", message)
             return False
         self.filter.update(i_meas)
-        self.travel_estimate.update(i_meas, self._u_motor)
+        if self._applied is not None:
+            applied = self._applied
+        elif self.motor_mode == "current":
+            applied = self.travel_estimate.motor.R * i_meas
+        else:
+            applied = self._u_motor if self._bus is None else \
+                min(max(self._u_motor, -self._bus), self._bus)
+        self.travel_estimate.update(i_meas, applied)
+        self._blank_now = self.blanking.update(self._t, self.filter.value)
+        if self._start_peak is not None:
+            self._start_peak = max(self._start_peak, abs(self.filter.value))
+            if self._t - self._motor_start >= 5 * self.dt - _T_EPS:
+                u = abs(self._u_motor) if self._bus is None else \
+                    min(abs(self._u_motor), self._bus)
+                expected = u / self.motor.R
+                if self._start_peak < self.sp.open_fraction * expected:
+                    self._trip_fault("open_winding", (
+                        f"motor current at most {self._start_peak:.3g} A over 5 samples at "
+                        f"{u:.3g} V (expected about {expected:.3g} A): open winding or "
+                        "driver"))
+                    return False
+                self._start_peak = None
         return True
 
     @property
     def _blanked(self) -> bool:
-        """Within ``blanking`` of the motor's start (its inrush)."""
-        return self._t - self._motor_start < self.sp.blanking
+        """The current checks are off: a motor start's inrush has not settled."""
+        return self._blank_now
 
     def _check_stall(self) -> bool:
         """True (and FAULT) when the motor has been driven into a stall for too long."""
+        if self.step_name == "squeeze" and self.sp.squeeze == "force":
+            return False  # bounded by its backstop and its supply timeout
         driven = (self._u_motor != 0.0 or self.step_name == "squeeze") and not self._blanked
         if self.stall.update(self._t, driven=driven, current=self.filter.value,
                              voltage=self._u_motor):
@@ -401,7 +485,9 @@ class Supervisor:
         return True
 
     def step(self, t: float, current_meas: float, force_meas: float,
-             stack_state: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
+             stack_state: tuple[float, float] = (0.0, 0.0), *,
+             bus_voltage: float | None = None,
+             applied_voltage: float | None = None) -> tuple[float, float]:
         """One sample: read the sensors, maybe change phase, and return the voltages.
 
         Parameters
@@ -416,24 +502,50 @@ class Supervisor:
             the stack's state (x [m], x' [m/s]) from an ideal state sensor; read
             only with ``sensor.state_estimate = "full"`` (its x', the rest comes from the
             load cell)
+        bus_voltage
+            the driver's supply reading [V] (None: the nominal supply)
+        applied_voltage
+            the driver's report of the mean voltage it applied over the sample that ended
+            [V] (None: the command, within the supply)
 
         Returns
         -------
-        (motor voltage [V], stack voltage command [V]) for the next sample
+        (motor command, stack voltage command [V]) for the next sample: the motor command
+        is a voltage [V], or a current [A] for the driver's current loop while
+        :attr:`motor_mode` is ``"current"`` (the force squeeze)
         """
         self._t = t
         self._stack_state = stack_state
+        self._bus, self._applied = bus_voltage, applied_voltage
         pending, self._pending = self._pending, None
         if self.phase is Phase.FAULT:
             return 0.0, self.sp.piezo_rest_voltage
-        if self.phase is not Phase.RELEASED and not self._update_current(current_meas):
-            return self._u_motor, self._u_piezo
+        if self.phase is Phase.RELEASED:
+            if self.sp.tare and math.isfinite(force_meas):  # the zero of an unloaded cell
+                self._tare_sum += force_meas
+                self._tare_n += 1
+        else:
+            force_meas -= self.tare
+            if not self._update_current(current_meas):
+                return self._u_motor, self._u_piezo
+        self._f_last = force_meas
         _HANDLERS[self.phase](self, pending, current_meas, force_meas)
         return self._u_motor, self._u_piezo
 
     # --- phases ---------------------------------------------------------------
     def _released(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         if pending != "engage":
+            return
+        if self._tare_n:
+            self.tare = self._tare_sum / self._tare_n
+            self._tare_sum, self._tare_n = 0.0, 0
+            if abs(self.tare) > self.sp.tare_limit:
+                self._trip_fault("force_sensor", (
+                    f"load-cell zero {self.tare:.4g} N while released, beyond "
+                    f"+-{self.sp.tare_limit:g} N (supervisor.tare_limit)"))
+                return
+            f_meas -= self.tare
+        if self._over_temperature():
             return
         if self._unreachable(self.rig.load.preload, "planned preload"):
             return
@@ -451,6 +563,9 @@ class Supervisor:
         self._go(Phase.STROKE, "approach", cause)
         self._u_motor = self.sp.approach_voltage
         self.contact.start(slow=True)
+        if self.sp.blanking_rate > 0.0:  # the speed change's transient settles first
+            self.blanking.start(self._t)
+            self._blank_now = True
 
     def _stroke(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
@@ -485,10 +600,20 @@ class Supervisor:
                                f"{sp.fast_travel * 1e3:g} mm")
         elif self.step_name == "brake":
             if elapsed >= sp.brake_time - _T_EPS:
+                if sp.squeeze == "force":
+                    if f_meas < sp.contact_force:  # the load cell sees no contact
+                        self.contact_time = None
+                        self._approach(f"false contact: load cell {f_meas:.3g} N after the "
+                                       f"brake (below {sp.contact_force:g} N)")
+                        return
+                    self._begin_force_squeeze(f_meas, first=True)
+                    return
                 self._go(Phase.STROKE, "squeeze",
                          f"braked {sp.brake_time:g} s; squeeze towards "
                          f"{self.squeeze_voltage:.3g} V, trip at {self.trip_current:.3g} A")
                 self._start_motor(0.0, inrush=False)  # a ramp from 0 V: no inrush
+        elif self.step_name == "squeeze" and sp.squeeze == "force":
+            self._force_squeeze(i_meas, f_meas)
         elif self.step_name == "squeeze":
             i_filt = self.filter.value
             if elapsed > sp.false_contact_ramps * sp.squeeze_time and i_filt < self.stall.level:
@@ -511,7 +636,148 @@ class Supervisor:
                 return
             self._preload_samples = (self._preload_samples + [f_meas])[-sp.preload_samples:]
             if elapsed >= sp.settle_time - _T_EPS:
+                if sp.squeeze == "force" and self._settled_force_squeeze():
+                    return
                 self._hand_over()
+
+    # --- the force squeeze ------------------------------------------------------
+    def _over_temperature(self) -> bool:
+        """True (and FAULT) when the measured winding is beyond its insulation class."""
+        temp = self.winding_temperature
+        if temp is None or temp <= self.sp.winding_limit:
+            return False
+        self._trip_fault("overtemperature", (
+            f"winding at {temp:.4g} degC (measured resistance "
+            f"{self.winding_resistance:.4g} Ohm) beyond supervisor.winding_limit = "
+            f"{self.sp.winding_limit:g} degC"))
+        return True
+
+    def _begin_force_squeeze(self, f_meas: float, *, first: bool) -> None:
+        """The current loop from the breakaway: half of it first (``first``: the rotor held,
+        the winding resistance measured), then a ramp through the planned trip current."""
+        spring = self._load.spring(self.rig.load.gap)
+        breakaway = max(0.0, f_meas + spring) / self.force_per_amp
+        self.squeezes += 1
+        self.trip_kind = None
+        self.force_trip = ForceTrip(target=self.planned_preload, latency=self.force_latency,
+                                    samples=self.sp.trip_samples, dt=self.dt)
+        rate = max(self.trip_current - 0.8 * breakaway, 0.0) / self.sp.squeeze_ramp
+        self._squeeze = {"measure": float(self.sp.resistance_samples if first else 0),
+                         "command": 0.5 * breakaway if first else 0.8 * breakaway,
+                         "ramp_from": 0.8 * breakaway, "rate": max(rate, 1e-9),
+                         "peak": 0.0, "limited_since": -1.0, "backstop_count": 0.0}
+        self.resistance_meter.reset()
+        what = (f"measure the winding at {0.5 * breakaway:.3g} A, then " if first else "")
+        self._go(Phase.STROKE, "squeeze",
+                 f"{'braked ' + format(self.sp.brake_time, 'g') + ' s' if first else 'again'}; "
+                 f"{what}current ramp from {0.8 * breakaway:.3g} A through "
+                 f"{self.trip_current:.3g} A (backstop {self.backstop_current:.3g} A), trip "
+                 f"at {self.planned_preload / 1e3:.4g} kN on the load cell")
+        self._start_motor(0.0, inrush=False)
+        self.motor_mode = "current"
+        self._u_motor = self._squeeze["command"]
+
+    def _force_squeeze(self, i_meas: float, f_meas: float) -> None:
+        """One sample of the force squeeze (``docs/engagement.md``, "The force squeeze")."""
+        sq, sp = self._squeeze, self.sp
+        if not self._check_force(f_meas):
+            return
+        if sq["measure"] > 0:  # the rotor held: U = R i
+            if self._applied is not None and abs(i_meas - sq["command"]) <= \
+                    0.1 * sq["command"] + 3.0 * self.rig.sensor.current_noise_std:
+                self.resistance_meter.update(self._applied, i_meas)
+            sq["measure"] -= 1
+            if sq["measure"] <= 0:
+                self._measured_winding()
+                if self.phase is Phase.FAULT:
+                    return
+                sq["command"] = sq["ramp_from"]
+            self._u_motor = sq["command"]
+            return
+        i_filt = self.filter.value
+        sq["peak"] = max(sq["peak"], i_filt)
+        if self.force_trip.update(f_meas):
+            self._latch("force", f"trip: load cell {f_meas / 1e3:.4g} kN + "
+                        f"{self.force_trip.slope / 1e3:.3g} kN/s x "
+                        f"{self.force_latency * 1e3:.3g} ms >= "
+                        f"{self.planned_preload / 1e3:.4g} kN at {i_filt:.3g} A")
+            return
+        # the supply limit: the driver at its supply and the current below its command
+        limited = (self._applied is not None and self._bus is not None
+                   and abs(self._applied) >= 0.98 * self._bus
+                   and i_filt < 0.95 * sq["command"])
+        if limited:
+            if sq["limited_since"] < 0:
+                sq["limited_since"] = self._t
+                self.transitions.append(Transition(
+                    time=self._t, source="STROKE/squeeze", target="STROKE/squeeze",
+                    cause=f"supply limit: {self._bus:.3g} V drives {i_filt:.3g} A of the "
+                          f"{sq['command']:.3g} A commanded; the ramp waits"))
+            self.supply_limited_time += self.dt
+            if self._t - sq["limited_since"] >= sp.supply_timeout - _T_EPS:
+                self._trip_fault("supply", (
+                    f"the supply ({self._bus:.3g} V) drove {i_filt:.3g} A of the "
+                    f"{sq['command']:.3g} A the squeeze needs for {sp.supply_timeout:g} s; "
+                    f"load cell {f_meas / 1e3:.4g} kN of {self.planned_preload / 1e3:.4g} kN"))
+            return
+        sq["limited_since"] = -1.0
+        if sq["command"] >= self.backstop_current:
+            sq["backstop_count"] += 1.0
+            if sq["backstop_count"] >= sp.trip_samples + 1:
+                if f_meas < 0.5 * self.planned_preload:
+                    self._trip_fault("stall", (
+                        f"motor held at the {self.backstop_current:.3g} A backstop with "
+                        f"{f_meas / 1e3:.4g} kN on the load cell (wanted "
+                        f"{self.planned_preload / 1e3:.4g} kN): jammed screw or load cell"))
+                    return
+                self._latch("backstop", f"trip: current backstop {self.backstop_current:.3g} A "
+                            f"with {f_meas / 1e3:.4g} kN on the load cell")
+            return
+        sq["command"] = min(sq["command"] + sq["rate"] * self.dt, self.backstop_current)
+        # damping: the speed from eq. (2) with the measured R, omega = (U - R i) / K
+        r = self.travel_estimate.motor.R
+        speed = 0.0 if self._applied is None else (self._applied - r * i_meas) / self.motor.K
+        damp = sp.squeeze_damping * self.motor.K / r * max(speed, 0.0)
+        self._u_motor = max(0.0, sq["command"] - damp)
+
+    def _measured_winding(self) -> None:
+        """The winding resistance and temperature from the held samples."""
+        r = self.resistance_meter.value
+        if r is None:
+            return
+        th = self.rig.thermal
+        r_ref = self.rig.motor.resistance
+        self.winding_resistance = r
+        self.winding_temperature = th.reference_temperature + (r / r_ref - 1.0) / th.resistance_tc
+        self.travel_estimate.motor = dataclasses.replace(self.travel_estimate.motor, R=r)
+        self._over_temperature()
+
+    def _latch(self, kind: str, cause: str) -> None:
+        """Cut the motor (shorted, 0 V): the screw latches the force; settle."""
+        self.latch_time = self._t
+        self.trip_kind = kind
+        self._go(Phase.STROKE, "settle", cause + "; motor cut, screw latched")
+        self._u_motor = 0.0
+        self.motor_mode = "voltage"
+        self._preload_samples = []
+
+    def _settled_force_squeeze(self) -> bool:
+        """After the force squeeze's settle: learn the force per ampere and squeeze again if
+        the latched preload is short; True when squeezing again."""
+        sp = self.sp
+        preload = sum(self._preload_samples) / len(self._preload_samples)
+        peak = self._squeeze.get("peak", 0.0)
+        if self.trip_kind == "force" and peak > 0.0 and preload > 0.0:
+            k = (preload + self._load.spring(self.rig.load.gap)) / peak
+            b = sp.learn_bounds
+            self.force_per_amp = min(max(k, self.nominal_force_per_amp / b),
+                                     self.nominal_force_per_amp * b)
+            self._plan(self.planned_preload)
+        short = preload < (1.0 - sp.preload_tolerance) * self.planned_preload
+        if short and self.trip_kind == "force" and self.squeezes <= sp.resqueezes:
+            self._begin_force_squeeze(preload, first=False)
+            return True
+        return False
 
     def _hand_over(self) -> None:
         preload = sum(self._preload_samples) / len(self._preload_samples)

@@ -67,6 +67,7 @@ class TwoStagePlant:
         self.substeps = rig.simulation.motor_substeps
         self.h = self.dt / self.substeps
         self.current_limit = rig.motor.driver_current_limit
+        self._seized = rig.screw.seized  # a seized thread: the rotor never breaks away
         self._build_motor(rig.thermal.winding_temperature)
         # x of eq. (8) -> stack free extension: u_max gives the free stroke.
         self._x_to_free = rig.free_extension_per_state
@@ -93,6 +94,10 @@ class TwoStagePlant:
         self.piezo.reset()
         self._d = 0.0
         self.energy = {"supply": 0.0, "copper": 0.0, "viscous": 0.0, "screw": 0.0}
+        #: mean motor voltage the driver applied over the last sample [V]
+        self.applied_voltage = 0.0
+        #: the driver's supply at the end of the last sample [V]
+        self.bus_voltage = self.rig.motor.bus_voltage(0.0)
         self._update_force()
 
     # --- what the rig measures and what a test may look at --------------------
@@ -143,12 +148,24 @@ class TwoStagePlant:
 
     # --- integration ---------------------------------------------------------
     def advance(self, motor_voltage: float, piezo_voltage: float,
-                before: tuple[float, float] | None = None, fraction: float = 0.0) -> None:
-        """Hold both voltages for one control sample [V]; with ``before`` (motor, stack),
+                before: tuple[float, float] | None = None, fraction: float = 0.0, *,
+                current_mode: bool = False, before_current_mode: bool | None = None) -> None:
+        """Hold both commands for one control sample; with ``before`` (motor, stack),
         hold those for the first ``fraction`` of it (a delayed command, switched at the
-        nearest substep). The driver's current limit (``motor.driver_current_limit``)
-        regulates the motor voltage within a substep, in either direction and within
-        +-supply, so that |i| stays at the limit (a current-regulated H-bridge)."""
+        nearest substep).
+
+        The motor command is a voltage [V] (``current_mode`` False, the paper's eq. 2), or
+        with ``current_mode`` a current [A] that the driver's current loop regulates: within
+        each substep it sets the voltage that brings ``i`` to the command at the substep's
+        end, within the supply (``before_current_mode``: the mode of ``before``, default
+        ``current_mode``). A voltage command is clipped to the supply too. The supply is
+        ``motor.supply_voltage``, or ``motor.sag_voltage`` during a sag
+        (:meth:`~twostage.params.MotorParams.bus_voltage`). The driver's current limit
+        (``motor.driver_current_limit``) regulates the voltage of a voltage command within a
+        substep, in either direction, so that |i| stays at the limit (a current-regulated
+        H-bridge; the regulated voltage holds for the rest of the sample), and caps a current
+        command. :attr:`applied_voltage` is the mean voltage the driver applied over the
+        sample and :attr:`bus_voltage` its supply at the sample's end: what a driver reports."""
         switch = 0 if before is None else int(round(fraction * self.substeps))
         if switch:
             assert before is not None
@@ -161,38 +178,63 @@ class TwoStagePlant:
         h, travel = self.h, self.screw.travel_per_rad
         x_free, gap = self.x_free, self.load.gap
         a = self._stuck_a
-        limit, supply = self.current_limit, self.rig.motor.supply_voltage
-        U = float(motor_voltage)
-        idle = not switch and self.stuck and U == 0.0 and abs(self.current) < 1e-9
+        limit, motor = self.current_limit, self.rig.motor
+        sagging = motor.sag_voltage > 0.0
+        supply = motor.bus_voltage(self.time)
+        command, mode = float(motor_voltage), bool(current_mode)
+        if switch:
+            assert before is not None
+            command, mode = float(before[0]), (mode if before_current_mode is None
+                                               else bool(before_current_mode))
+        if mode and limit > 0.0:
+            command = min(max(command, -limit), limit)
+        U = command if mode else _within(command, supply)
+        u_sum = 0.0
+        idle = not switch and self.stuck and command == 0.0 and abs(self.current) < 1e-9
         for j in range(0 if idle else self.substeps):
-            if switch:
-                U = float(before[0] if j < switch else motor_voltage)  # type: ignore[index]
+            if switch and j == switch:
+                command, mode = float(motor_voltage), bool(current_mode)
+                if mode and limit > 0.0:
+                    command = min(max(command, -limit), limit)
+                U = command
+            if sagging:
+                supply = motor.bus_voltage(self.time + j * h)
+            if not mode:
+                U = _within(U, supply)
             i0, w0, th0 = self.current, self.speed, self.angle
-            if self.stuck and U == 0.0 and abs(i0) < 1e-9:
+            if self.stuck and command == 0.0 and abs(i0) < 1e-9:
                 self.current = 0.0  # held and de-energised: nothing moves
+                if mode:
+                    U = 0.0
                 continue
             f_ax = self._force + self.load.spring(th0 * travel)
             t_fwd, t_bwd = self.screw.motor_torques(f_ax)
             if self.stuck:
                 # Held if the motor torque stays within the friction band over the substep.
+                if mode:  # the current loop: i1 = command, within the supply
+                    U = _within((command - a * i0) * R / (1.0 - a), supply)
                 i1 = a * i0 + (1.0 - a) * U / R
-                if limit > 0.0 and abs(i1) > limit:  # the driver holds |i| at its limit
+                if not mode and limit > 0.0 and abs(i1) > limit:  # |i| held at the limit
                     U = _within((math.copysign(limit, i1) - a * i0) * R / (1.0 - a), supply)
                     i1 = a * i0 + (1.0 - a) * U / R
-                if t_bwd <= K * i0 <= t_fwd and t_bwd <= K * i1 <= t_fwd:
+                if self._seized or (t_bwd <= K * i0 <= t_fwd and t_bwd <= K * i1 <= t_fwd):
                     self.energy["supply"] += h * U * 0.5 * (i0 + i1)
                     self.energy["copper"] += h * R * 0.5 * (i0 * i0 + i1 * i1)
                     self.current = i1
+                    u_sum += U
                     continue
                 self.stuck = False
                 forward = K * i1 > t_fwd
             else:
                 forward = w0 > 0.0
             t_l = t_fwd if forward else t_bwd
-            i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
-            if limit > 0.0 and abs(i1) > limit:  # the driver holds |i| at its limit
-                U = _within((math.copysign(limit, i1) - (i1 - gu0 * U)) / gu0, supply)
-                i1 = p00 * i0 + p01 * w0 + p02 * th0 + gu0 * U + gt0 * t_l
+            i_free = p00 * i0 + p01 * w0 + p02 * th0 + gt0 * t_l
+            if mode:
+                U = _within((command - i_free) / gu0, supply)
+            i1 = i_free + gu0 * U
+            if not mode and limit > 0.0 and abs(i1) > limit:  # |i| held at the limit
+                U = _within((math.copysign(limit, i1) - i_free) / gu0, supply)
+                i1 = i_free + gu0 * U
             w1 = p10 * i0 + p11 * w0 + p12 * th0 + gu1 * U + gt1 * t_l
             th1 = p20 * i0 + p21 * w0 + p22 * th0 + gu2 * U + gt2 * t_l
             if (w1 < 0.0) if forward else (w1 > 0.0):
@@ -205,6 +247,7 @@ class TwoStagePlant:
             self.energy["copper"] += h * R * 0.5 * (i0 * i0 + i1 * i1)
             self.energy["viscous"] += h * f_r * 0.5 * (w0 * w0 + w1 * w1)
             self.energy["screw"] += t_l * (th1 - th0)
+            u_sum += U
             if self.touch_time is None:
                 e0 = th0 * travel + x_free - gap
                 e1 = th1 * travel + x_free - gap
@@ -213,6 +256,8 @@ class TwoStagePlant:
                     self.touch_time = self.time + (j + min(max(frac, 0.0), 1.0)) * h
             self.current, self.speed, self.angle = i1, w1, th1
             self._update_force()
+        self.applied_voltage = u_sum / self.substeps
+        self.bus_voltage = motor.bus_voltage(self.time + self.dt)
         if idle:  # held and de-energised all sample long: nothing moves (as substep by substep)
             self.current = 0.0
         self.time += self.dt

@@ -57,7 +57,7 @@ class LoadCell:
 
     ``y_k = a y_{k-1} + (1 - a) F_k`` with the matched pole ``a = exp(-2 pi f_c T)`` (a
     first-order low-pass of cut-off ``f_c``, ``bandwidth = 0``: none), then the reading
-    ``y_k + n_k + drift t_k``, quantised to ``2 adc_range / 2^adc_bits`` and clipped to
+    ``y_k + n_k + offset + drift t_k``, quantised to ``2 adc_range / 2^adc_bits`` and clipped to
     ``[-adc_range, adc_range]`` (``adc_bits = 0``: no ADC). The noise ``n_k`` is the
     electronics' at the ADC, so its level does not depend on the filter. The filter starts
     settled at the first force.
@@ -72,15 +72,20 @@ class LoadCell:
         resolution (0: none) and range [N]
     offset_drift
         zero drift [N/s]
+    offset
+        zero offset [N]
     """
 
     def __init__(self, *, bandwidth: float, dt: float, adc_bits: int = 0,
-                 adc_range: float = 20e3, offset_drift: float = 0.0) -> None:
+                 adc_range: float = 20e3, offset_drift: float = 0.0,
+                 offset: float = 0.0) -> None:
         self.pole = math.exp(-2.0 * math.pi * bandwidth * dt) if bandwidth > 0 else 0.0
         self.lsb = 2.0 * adc_range / 2**adc_bits if adc_bits > 0 else 0.0
         self.adc_range = float(adc_range)
         self.drift_per_sample = float(offset_drift) * dt
-        self.ideal = self.pole == 0.0 and self.lsb == 0.0 and self.drift_per_sample == 0.0
+        self.offset = float(offset)
+        self.ideal = self.pole == 0.0 and self.lsb == 0.0 and self.drift_per_sample == 0.0 \
+            and self.offset == 0.0
         self.reset()
 
     @classmethod
@@ -88,7 +93,7 @@ class LoadCell:
         """The chain of ``rig.sensor``."""
         s = rig.sensor
         return cls(bandwidth=s.bandwidth, dt=rig.controller.dt, adc_bits=s.adc_bits,
-                   adc_range=s.adc_range, offset_drift=s.offset_drift)
+                   adc_range=s.adc_range, offset_drift=s.offset_drift, offset=s.offset)
 
     def reset(self) -> None:
         """Before the first sample: the filter settles on the first force it reads."""
@@ -101,7 +106,7 @@ class LoadCell:
             return force + noise
         y = force if self._y is None else self.pole * self._y + (1.0 - self.pole) * force
         self._y = y
-        reading = y + noise + self.drift_per_sample * self._k
+        reading = y + noise + self.offset + self.drift_per_sample * self._k
         self._k += 1
         if self.lsb > 0.0:
             reading = min(max(round(reading / self.lsb) * self.lsb, -self.adc_range),

@@ -366,6 +366,7 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     cell = LoadCell.from_rig(truth)
     delay = IODelay(truth.timing.io_delay, rig.supervisor.piezo_rest_voltage)
     motor_delay = IODelay(truth.timing.io_delay)
+    mode_delay = IODelay(truth.timing.io_delay)  # 1.0: the motor command is a current
     full_state = rig.sensor.state_estimate == "full"
     sup = Supervisor(rig, controller_factory)
     n_max = int(round(max_duration / dt))
@@ -397,7 +398,10 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
                 else:
                     f_meas = fault.value
         u_motor, u_piezo = sup.step(t, i_meas, f_meas,           # supervise and control
-                                    plant.piezo.state if full_state else (0.0, 0.0))
+                                    plant.piezo.state if full_state else (0.0, 0.0),
+                                    bus_voltage=plant.bus_voltage,
+                                    applied_voltage=plant.applied_voltage)
+        current_mode = sup.motor_mode == "current"
         entered.setdefault(sup.phase.value, t)  # keyed by name: SensorFault.phase is one
         row: tuple[tuple[str, Any], ...] = (                     # log
             ("t", t), ("phase", sup.phase.value), ("step", sup.step_name),
@@ -412,10 +416,14 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
             break
         if delay.delay > 0.0:                                    # apply over one sample
             m_before, m_after, fraction = motor_delay.push(u_motor)
+            c_before, c_after, _ = mode_delay.push(1.0 if current_mode else 0.0)
             p_before, p_after, _ = delay.push(u_piezo)
-            plant.advance(m_after, p_after, (m_before, p_before), fraction)
+            plant.advance(m_after, p_after, (m_before, p_before), fraction,
+                          current_mode=c_after == 1.0, before_current_mode=c_before == 1.0)
         else:
-            plant.advance(u_motor, u_piezo)
+            plant.advance(u_motor, u_piezo, current_mode=current_mode)
+        if current_mode:  # the log shows the voltage the current loop applied
+            cols["motor_voltage"][-1] = plant.applied_voltage
         if application is not None:
             if application.sample(t, sup, plant, f_meas):
                 stop_at = min(stop_at, t + tail)
@@ -442,4 +450,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
                     "stroke_end_time": sup.stroke_end_time, "preload": sup.preload,
                     "preload_target": rig.load.preload,
                     "trip_current": sup.trip_current, "squeeze_voltage": sup.squeeze_voltage,
+                    "winding_resistance": sup.winding_resistance,
+                    "winding_temperature": sup.winding_temperature,
+                    "force_per_amp": sup.force_per_amp, "squeezes": sup.squeezes,
+                    "trip_kind": sup.trip_kind, "tare": sup.tare,
+                    "supply_limited_time": sup.supply_limited_time,
                     "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage})
