@@ -153,16 +153,26 @@ def test_the_shipped_set_covers_the_issue_ranges() -> None:
     uset = load_set()
     b = {p.key: p.bounds for p in uset.parameters}
     nom = uset.nominal()
-    for key, base in (("piezo.wn", nom.piezo.wn), ("piezo.zeta", nom.piezo.zeta),
-                      ("load.pad_stiffness", nom.load.pad_stiffness)):
+    for key, base in (("piezo.wn", nom.piezo.wn), ("piezo.zeta", nom.piezo.zeta)):
         assert b[key] == pytest.approx((0.8 * base, 1.2 * base), rel=1e-12)
+    # the production envelope (issue 28): pad stiffness +-30 %, K +-5 %, R +-7 %, gear +-5 %
+    for key, base, r in (("load.pad_stiffness", nom.load.pad_stiffness, 0.3),
+                         ("load.contact_k1", nom.load.contact_k1, 0.3),
+                         ("motor.torque_constant", nom.motor.torque_constant, 0.05),
+                         ("motor.resistance", nom.motor.resistance, 0.07),
+                         ("screw.gear_efficiency", nom.screw.gear_efficiency, 0.05)):
+        assert b[key] == pytest.approx(((1 - r) * base, (1 + r) * base), rel=1e-12)
+    assert b["screw.friction_coefficient"] == (0.08, 0.20)
+    assert b["motor.supply_voltage"] == pytest.approx((18.0, 25.92))  # 0.75-1.08 of 24 V
+    assert b["sensor.offset"] == (-100.0, 100.0) and b["piezo.temperature"] == (-40.0, 85.0)
+    assert uset.specs["preload_tolerance_pct"] == 5.0
     assert b["load.preload"] == pytest.approx((0.9 * nom.load.preload, 1.1 * nom.load.preload))
     slews = [nom.replace_dotted({"amplifier.current_limit": i}).slew_rate
              for i in b["amplifier.current_limit"]]
     assert slews == pytest.approx([2e4, 6e4], rel=1e-9)
     assert b["timing.io_delay"] == (0.0, 1.0) and b["sensor.bandwidth"] == (150.0, 1000.0)
     assert b["hysteresis.creep.gamma"] == (0.0, 0.015)
-    assert b["thermal.winding_temperature"] == (-20.0, 120.0)
+    assert b["thermal.winding_temperature"] == (-40.0, 125.0)
     assert b["load.gap"] == (2e-3, 3e-3) and "load.wear" in b
     n = uset.samples * len(uset.scenarios) * len(uset.controllers)
     assert n >= 2000

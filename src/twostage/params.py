@@ -504,9 +504,10 @@ class SupervisorParams(_Section):
     learn_bounds: float = _spec(2.0, "", 1.0, 100.0,
                                 "the learned force per ampere stays within [1/b, b] times the "
                                 "nominal rig's")
-    supply_timeout: float = _spec(0.3, "s", 1e-3, 100.0,
-                                  "force squeeze: the supply limit may hold the current below "
-                                  "its command this long before the supply fault")
+    supply_timeout: float = _spec(0.05, "s", 1e-3, 100.0,
+                                  "force squeeze: while the supply limit holds the current "
+                                  "below its command the ramp waits, at most this long; then "
+                                  "the force reached is latched (the stack makes up the rest)")
     winding_limit: float = _spec(155.0, "degC", -60.0, 400.0,
                                  "winding temperature (from the measured resistance) beyond "
                                  "which the winding is a fault: its insulation class (F)")

@@ -52,14 +52,15 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "motor.torque_constant": 0.0603,
         "motor.inertia": 1.6e-5,           # rotor 14.2 g cm^2 + two-stage planetary + screw
         "motor.friction": 5.2e-6,          # no-load torque 4.2 mN m at 794 rad/s
-        "motor.driver_current_limit": 30.0,  # a 48 V H-bridge of 10 A continuous, 30 A peak
+        "motor.driver_current_limit": 40.0,  # a 48 V H-bridge of 15 A continuous, 40 A peak
         "thermal.thermal_resistance": 6.6,   # winding-housing 1.9 + housing-ambient 4.7 K/W
         "thermal.time_constant": 41.6,
-        # 10:1 two-stage planetary, Tr16x4 trapezoidal screw (self-locking down to mu 0.09)
+        # 10:1 two-stage planetary, Tr20x4 trapezoidal screw: lead angle 4.05 deg, the
+        # clutch's, self-locking down to mu 0.068 (the envelope's lubricated thread: 0.08)
         "screw.gear_ratio": 10.0,
         "screw.gear_efficiency": 0.81,
         "screw.lead": 4e-3,
-        "screw.mean_diameter": 14e-3,
+        "screw.mean_diameter": 18e-3,
         # the clutch's stack twice over (twice the area): twice the blocked force and the
         # capacitance, the same stroke; twice the amplifier current keeps the slew rate
         "piezo.blocked_force": 25e3,
@@ -77,7 +78,7 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "supervisor.fast_voltage": 48.0,
         "supervisor.release_voltage": 48.0,
         "supervisor.fast_travel": 1.4e-3,
-        "supervisor.approach_voltage": 30.0,
+        "supervisor.approach_voltage": 24.0,  # a hot winding brakes less: 30 V over-clamped
         "supervisor.force_rate": 400e3,
         "supervisor.settle_time": 0.01,
         "supervisor.contact_current": 4.0,

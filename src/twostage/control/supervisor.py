@@ -284,6 +284,7 @@ class Supervisor:
         self.winding_temperature: float | None = None
         #: the force squeeze's facts: squeezes, supply-limited time [s], how it tripped
         self.squeezes = 0
+        self._false_contacts = 0
         self.supply_limited_time = 0.0
         self.trip_kind: str | None = None
         self._squeeze: dict[str, float] = {}
@@ -547,10 +548,17 @@ class Supervisor:
             f_meas -= self.tare
         if self._over_temperature():
             return
+        supply = self.rig.motor.supply_voltage
+        if self._bus is not None and self._bus < 0.5 * supply:
+            self._trip_fault("supply", (
+                f"the motor supply reads {self._bus:.3g} V, below half its nominal "
+                f"{supply:g} V (motor.supply_voltage): no engagement"))
+            return
         if self._unreachable(self.rig.load.preload, "planned preload"):
             return
         self.travel_estimate.reset()
         self.filter.reset()
+        self._false_contacts = 0
         if not self._update_current(i_meas):
             return
         self._stroke_start = self._t
@@ -602,6 +610,21 @@ class Supervisor:
             if elapsed >= sp.brake_time - _T_EPS:
                 if sp.squeeze == "force":
                     if f_meas < sp.contact_force:  # the load cell sees no contact
+                        self._false_contacts += 1
+                        if self._false_contacts >= 2:  # twice: a fault, which one by travel
+                            if self.travel < 0.1 * sp.fast_travel:
+                                self._trip_fault("stall", (
+                                    f"the current saw contact twice with "
+                                    f"{self.travel * 1e3:.3g} mm of estimated travel and "
+                                    f"{f_meas:.3g} N on the load cell: seized screw or "
+                                    "jammed rotor"))
+                            else:
+                                self._trip_fault("force_sensor", (
+                                    f"the current saw contact twice after "
+                                    f"{self.travel * 1e3:.3g} mm of travel but the load cell "
+                                    f"reads {f_meas:.3g} N (below {sp.contact_force:g} N): "
+                                    "load cell failed"))
+                            return
                         self.contact_time = None
                         self._approach(f"false contact: load cell {f_meas:.3g} N after the "
                                        f"brake (below {sp.contact_force:g} N)")
@@ -715,10 +738,11 @@ class Supervisor:
                           f"{sq['command']:.3g} A commanded; the ramp waits"))
             self.supply_limited_time += self.dt
             if self._t - sq["limited_since"] >= sp.supply_timeout - _T_EPS:
-                self._trip_fault("supply", (
-                    f"the supply ({self._bus:.3g} V) drove {i_filt:.3g} A of the "
-                    f"{sq['command']:.3g} A the squeeze needs for {sp.supply_timeout:g} s; "
-                    f"load cell {f_meas / 1e3:.4g} kN of {self.planned_preload / 1e3:.4g} kN"))
+                # the stack makes up what the preload lacks, if it can (the hand-over checks)
+                self._latch("supply", (
+                    f"supply limit for {sp.supply_timeout:g} s: {self._bus:.3g} V drove "
+                    f"{i_filt:.3g} A of the {sq['command']:.3g} A commanded; "
+                    f"{f_meas / 1e3:.4g} kN of {self.planned_preload / 1e3:.4g} kN latched"))
             return
         sq["limited_since"] = -1.0
         if sq["command"] >= self.backstop_current:

@@ -44,8 +44,11 @@ def panels_of(data: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 
 def summary(uset: UncertaintySet, job: StudyJob, rows: Sequence[Mapping[str, Any]],
-            worst: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The ``summary.json`` of a finished study."""
+            worst: Mapping[str, Any] | None, out: str = "DIR") -> dict[str, Any]:
+    """The ``summary.json`` of a finished study (``out``: its folder, for the replay
+    commands of ``attribution``)."""
+    from .attribution import attribute
+
     metrics = metric_table(uset, rows)
     claims = claim_table(uset, rows)
     slew = [v for v in slew_rates(uset, job.samples) if v == v]
@@ -57,6 +60,7 @@ def summary(uset: UncertaintySet, job: StudyJob, rows: Sequence[Mapping[str, Any
                        for p in uset.parameters},
         "slew_rate_V_per_s": {"min": min(slew), "max": max(slew)} if slew else None,
         "notes": uset.notes(), "metrics": metrics, "claims": claims,
+        "attribution": attribute(uset, rows, job.samples, out),
         "best_controller": best_controller(claims, metrics),
         "worst_case": dict(worst) if worst is not None else None,
     }
@@ -83,6 +87,24 @@ def _claims_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
     return (f"<table><tr><th class='l'>claim</th>{head}</tr>{''.join(body)}</table>"
             "<p>Fraction of the samples on which the claim holds, with its Wilson 95 % "
             "interval.</p>")
+
+
+def _attribution_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
+    """One line per failing claim: its driving parameter, and the worst sample's replay."""
+    from ..report._html import esc
+
+    items = []
+    for c in data["controllers"]:
+        for claim, a in data.get("attribution", {}).get(c, {}).items():
+            items.append(f"<li><b>{esc(labels.get(c, c))}</b>: {esc(a['line'])} "
+                         f"({a['fails']}/{a['of']} fail; worst: <code>"
+                         f"{esc(a['worst']['replay'])}</code>)</li>")
+    if not items:
+        return "<p>Every claim holds on every sample, or on none (nothing to attribute).</p>"
+    return ("<ul>" + "".join(items) + "</ul><p>The parameter whose rank correlation with "
+            "failing is the strongest (Spearman's rho), and the cut on it that best separates "
+            "the failing samples (<code>summary.json</code>, <code>attribution</code>: the "
+            "next drivers and p-values).</p>")
 
 
 def _percentile_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
@@ -145,6 +167,7 @@ def report_files(data: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> 
         "<h2>Distributions</h2>" + img(png, "box plots per controller")
         + "<p>Boxes: quartiles and median; whiskers: 5th and 95th percentiles.</p>"
         "<h2>Claims</h2>" + _claims_html(data, labels)
+        + "<h2>Why claims fail</h2>" + _attribution_html(data, labels)
         + "<h2>Worst cases</h2>" + _worst_html(data, labels)
         + "<h2>Percentiles</h2>" + _percentile_html(data, labels)
         + "<h2>The set</h2><table><tr><th class='l'>parameter</th><th class='l'>distribution"
@@ -219,7 +242,7 @@ def run_study(uset: UncertaintySet, out: str | Path, *, backend: str = "local",
                                     workers=workers if backend == "local" else 1,
                                     progress=say)
                 write_json(path, {"fingerprint": key, "cases": found})
-        data = summary(uset, job, rows, found)
+        data = summary(uset, job, rows, found, str(out))
         for name, blob in report_files(data, rows).items():
             atomic_write_bytes(out / name, blob)
         atomic_write_bytes(out / "summary.json", json_text(data).encode("utf-8"))

@@ -28,10 +28,11 @@ A set is a TOML file (``twostage robustness --set SET.toml``; the shipped defaul
     [specs]                # the user's specification, judged per sample (see claims.py)
     settling_time_s = 0.2
     rms_10hz_pct = 5.0
-    preload_tolerance_pct = 10.0
+    preload_tolerance_pct = 5.0
     engagement_time_s = 0.5
 
-Distributions: ``uniform`` (``low``/``high``, or ``relative`` r: nominal (1 +- r)),
+Distributions: ``uniform`` (``low``/``high``, ``relative`` r: nominal (1 +- r), or
+``factor = [a, b]``: nominal a .. nominal b, for a range that is not symmetric),
 ``normal`` (``mean``/``std``, or ``relative_std`` of the nominal; always truncated, at
 ``low``/``high`` or at nominal (1 +- ``relative``)), ``log-uniform`` (``low``/``high`` > 0)
 and ``choice`` (``values``, optional ``weights``). Every value is checked against the
@@ -97,7 +98,7 @@ _SCENARIO_KEYS = {"kind", "duration", "freq", "initial_kN", "final_kN", "mean_kN
                   "amplitude_kN", "low_kN", "high_kN", "target_kN", "hold_s", "road", "speed_kmh"}
 #: The specification judged per sample, with its default (docs/robustness.md).
 SPEC_DEFAULTS = {"settling_time_s": 0.2, "offset_free_kN": 0.01, "rms_10hz_pct": 5.0,
-                 "preload_tolerance_pct": 10.0, "engagement_time_s": 0.5}
+                 "preload_tolerance_pct": 5.0, "engagement_time_s": 0.5}
 #: Keys that act on the stroke phase only: a force-phase scenario cannot see them.
 STROKE_ONLY = ("load.gap", "thermal.", "motor.", "screw.", "supervisor.", "stroke.")
 
@@ -240,8 +241,8 @@ def _distribution(key: str, data: Any, nominal: RigParams) -> Distribution:
     dist = data.get("dist", "uniform")
     if dist not in DISTRIBUTIONS:
         raise ParameterError(f"{where}.dist = {dist!r}: accepted " + ", ".join(DISTRIBUTIONS))
-    allowed = {"uniform": {"low", "high", "relative"},
-               "log-uniform": {"low", "high", "relative"},
+    allowed = {"uniform": {"low", "high", "relative", "factor"},
+               "log-uniform": {"low", "high", "relative", "factor"},
                "normal": {"mean", "std", "relative_std", "low", "high", "relative"},
                "choice": {"values", "weights"}}[dist] | {"dist"}
     unknown = set(data) - allowed
@@ -275,11 +276,22 @@ def _distribution(key: str, data: Any, nominal: RigParams) -> Distribution:
             if nom == 0:
                 raise ParameterError(f"{where}.relative: the nominal {key} is 0; give low/high")
             low, high = min(low, high), max(low, high)
+        elif "factor" in data:
+            if "low" in data or "high" in data:
+                raise ParameterError(f"{where}: give factor or low/high, not both")
+            f = data["factor"]
+            if not isinstance(f, list) or len(f) != 2:
+                raise ParameterError(f"{where}.factor = {f!r}: expected [low, high], the "
+                                     "range as multiples of the nominal value")
+            f_lo, f_hi = (_number(f"{where}.factor", v) for v in f)
+            if nom == 0:
+                raise ParameterError(f"{where}.factor: the nominal {key} is 0; give low/high")
+            low, high = min(nom * f_lo, nom * f_hi), max(nom * f_lo, nom * f_hi)
         elif "low" in data and "high" in data:
             low, high = _number(f"{where}.low", data["low"]), _number(f"{where}.high",
                                                                       data["high"])
         else:
-            raise ParameterError(f"{where}: give low and high, or relative")
+            raise ParameterError(f"{where}: give low and high, relative, or factor")
         if not low < high:
             raise ParameterError(f"{where}: low = {low!r} must be below high = {high!r}")
         if dist == "log-uniform" and low <= 0:

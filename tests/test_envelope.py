@@ -1,0 +1,194 @@
+"""The engagement across the production envelope (issue 28): the force squeeze's parts
+against closed forms, the engagement from a cold start to a hot winding and over the
+screw's friction on both presets, the real faults and their safe states, supply sag, and
+the robustness report's attribution of a failing claim to the parameter that decides it."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import twostage as ts
+from twostage.control.monitors import ForceTrip, ResistanceMeter, StartBlanking
+from twostage.control.supervisor import PAPER_STRATEGY
+from twostage.presets import rig_from_preset
+from twostage.robust.attribution import attribute
+from twostage.robust.uncertainty import draw, parse_set
+from twostage.sim.engage import SensorFault
+
+PRESETS = ("clutch", "brake")
+
+
+def _engage(preset: str, truth: dict, nominal: dict | None = None,  # type: ignore[type-arg]
+            **kw: object) -> ts.sim.engage.EngagementResult:
+    nom = rig_from_preset(preset).replace_dotted(nominal or {})
+    return ts.simulate_engagement(nom, nom.experiments.engage_target,
+                                  plant_rig=nom.replace_dotted(truth), hold_time=0.2, **kw)
+
+
+# --- the parts, against closed forms ---------------------------------------------------
+def test_force_trip_slope_is_the_ramps_and_it_trips_one_latency_early() -> None:
+    # A noise-free ramp F = 100 + 20e3 t [N]: the least-squares slope is the ramp's to
+    # rounding, and the trip fires at the first sample whose prediction reaches 1000 N.
+    dt, latency = 1e-3, 2e-3
+    trip = ForceTrip(target=1000.0, latency=latency, samples=1, dt=dt)
+    k = 0
+    while not trip.update(100.0 + 20e3 * k * dt):
+        k += 1
+    assert trip.slope == pytest.approx(20e3, rel=1e-9)
+    # closed form: 100 + 20e3 (k dt + latency) >= 1000 first at k = 43
+    assert k == math.ceil((900.0 / 20e3 - latency) / dt - 1e-9)
+
+
+def test_resistance_meter_drops_the_transient() -> None:
+    meter = ResistanceMeter(drop=2)
+    for u, i in ((9.0, 0.0), (5.0, 1.0), (2.4, 2.0), (2.4, 2.0), (2.4, 2.0)):
+        meter.update(u, i)
+    assert meter.value == pytest.approx(1.2, rel=1e-12) and meter.samples == 3
+
+
+def test_blanking_ends_when_an_exponential_inrush_settles() -> None:
+    # i = 20 exp(-t / tau): its change over a sample falls below rate dt when
+    # 20 (1 - exp(-dt / tau)) exp(-t / tau) < rate dt, t > tau ln(20 (1 - e^-dt/tau) / (rate dt))
+    dt, rate, tau = 1e-3, 100.0, 7e-3
+    blank = StartBlanking(rate=rate, samples=3, longest=0.1, dt=dt)
+    blank.start(0.0)
+    k = 0
+    while blank.update(k * dt, 20.0 * math.exp(-k * dt / tau)):
+        k += 1
+    t_settle = tau * math.log(20.0 * (1.0 - math.exp(-dt / tau)) / (rate * dt))
+    # the difference ending at sample k starts at (k - 1) dt: settled first at
+    # k = floor(t_settle / dt) + 2; the third in a row ends the blanking
+    assert k == math.floor(t_settle / dt) + 2 + 2
+    # longer for a hot winding's slower decay, as a fixed time cannot be
+    hot = StartBlanking(rate=rate, samples=3, longest=0.1, dt=dt)
+    hot.start(0.0)
+    j = 0
+    while hot.update(j * dt, 14.0 * math.exp(-j * dt / 12e-3)):
+        j += 1
+    assert j > k
+
+
+# --- the engagement across the envelope --------------------------------------------------
+ENVELOPE = [{"thermal.winding_temperature": t} for t in (-40.0, 25.0, 80.0, 125.0)] + \
+    [{"screw.friction_coefficient": mu} for mu in (0.08, 0.20)]
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("truth", ENVELOPE, ids=lambda d: "-".join(f"{v:g}" for v in d.values()))
+def test_no_fault_and_the_preload_within_5_percent_across_the_envelope(
+        preset: str, truth: dict) -> None:  # type: ignore[type-arg]
+    m = _engage(preset, truth).metrics()
+    assert m["fault"] is None, m["fault_message"]
+    assert abs(m["preload_error_pct"]) <= 5.0  # the issue's +-5 %
+    assert m["apply_time_s"] is not None and m["apply_time_s"] <= 0.5
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_the_apply_time_at_25_c_is_within_10_percent_of_the_paper_strategy(preset: str) -> None:
+    new = _engage(preset, {}).metrics()["apply_time_s"]
+    paper = _engage(preset, {}, PAPER_STRATEGY).metrics()["apply_time_s"]
+    assert new <= 1.1 * paper
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_the_paper_strategy_fails_where_the_force_squeeze_holds(preset: str) -> None:
+    # The baseline's defect, measured in the same run: a hot winding stalls the voltage
+    # squeeze (its stall current cannot reach the nominal trip current).
+    hot = {"thermal.winding_temperature": 80.0}
+    assert _engage(preset, hot, PAPER_STRATEGY).metrics()["fault"] == "stall"
+    assert _engage(preset, hot).metrics()["fault"] is None
+
+
+@pytest.mark.parametrize("temperature", [-40.0, 25.0, 125.0])
+def test_the_winding_temperature_is_measured_with_the_rotor_held(temperature: float) -> None:
+    eng = _engage("clutch", {"thermal.winding_temperature": temperature})
+    # copper's coefficient turns 1 % of R into 2.5 K; 5 K is a 2 % resistance error
+    assert eng.supervisor["winding_temperature"] == pytest.approx(temperature, abs=5.0)
+
+
+def test_a_load_cell_offset_is_tared() -> None:
+    eng = _engage("clutch", {"sensor.offset": 100.0})
+    assert eng.supervisor["tare"] == pytest.approx(100.0, abs=5.0)  # 10 samples of 5 N noise
+    assert abs(eng.metrics()["preload_error_pct"]) <= 5.0
+
+
+# --- supply --------------------------------------------------------------------------------
+def test_a_sag_during_the_squeeze_waits_and_the_preload_still_holds() -> None:
+    base = _engage("clutch", {})
+    squeeze = [tr.time for tr in base.transitions if tr.target == "STROKE/squeeze"][0]
+    sag = {"motor.sag_voltage": 6.0, "motor.sag_start": squeeze + 0.01,
+           "motor.sag_duration": 0.03}
+    eng = _engage("clutch", sag)
+    m = eng.metrics()
+    assert m["fault"] is None and abs(m["preload_error_pct"]) <= 5.0
+    assert eng.supervisor["supply_limited_time"] > 0.0
+    assert any("supply limit" in tr.cause for tr in eng.transitions)
+
+
+def test_a_dead_supply_is_the_supply_fault() -> None:
+    eng = _engage("clutch", {"motor.supply_voltage": 10.0})
+    assert eng.metrics()["fault"] == "supply" and eng.safe_state()
+
+
+# --- the real faults reach their safe states -------------------------------------------------
+@pytest.mark.parametrize(("truth", "faults", "name"), [
+    ({"motor.resistance": 1000.0}, (), "open_winding"),
+    ({"screw.seized": True}, (), "stall"),
+    ({"load.gap": 20e-3}, (), "no_contact"),
+    ({"thermal.winding_temperature": 175.0}, (), "overtemperature"),
+    ({}, (SensorFault(sensor="force", phase="STROKE", delay=0.12, value=0.0),),
+     "force_sensor"),
+    ({}, (SensorFault(sensor="force", phase="HOLD", delay=0.05),), "force_sensor"),
+], ids=["open-winding", "seized-screw", "pad-missing", "beyond-class-F", "load-cell-dead",
+        "load-cell-nan"])
+def test_the_faults_reach_their_safe_states(truth: dict, faults: tuple, name: str) -> None:  # type: ignore[type-arg]
+    eng = _engage("clutch", truth, faults=faults)
+    assert eng.metrics()["fault"] == name, eng.metrics()["fault_message"]
+    assert eng.safe_state()
+
+
+# --- the robustness report explains its failures ----------------------------------------------
+SET = """
+[set]
+name = "attr"
+samples = 40
+seed = 1
+controllers = ["mpc"]
+scenarios = ["engage"]
+
+[parameters]
+"thermal.winding_temperature" = { dist = "uniform", low = -40.0, high = 125.0 }
+"load.gap" = { dist = "uniform", low = 2.0e-3, high = 3.0e-3 }
+"timing.io_delay" = { dist = "uniform", low = 0.0, high = 1.0 }
+"""
+
+
+def test_attribution_names_the_one_parameter_that_decides_a_claim() -> None:
+    # Rows built by hand: the preload fails exactly where the winding is above 60 C; the
+    # other parameters are drawn but decide nothing.
+    uset = parse_set(tomllib.loads(SET))
+    samples = draw(uset)
+    rows = []
+    for k, s in enumerate(samples):
+        hot = s["thermal.winding_temperature"] > 60.0
+        rows.append({"id": k, "controller": "mpc", "scenario": "engage", "sample": k,
+                     "role": "scored", "fault": "", "stable": True,
+                     "preload_error_pct": 12.0 if hot else 1.0, "engagement_time_s": 0.3})
+    a = attribute(uset, rows, samples, "OUT")["mpc"]["preload"]
+    assert a["drivers"][0]["parameter"] == "thermal.winding_temperature"
+    assert a["drivers"][0]["rho"] > 0.7
+    assert a["threshold"]["side"] == "above" and a["threshold"]["explains"] == 1.0
+    temps = sorted(s["thermal.winding_temperature"] for s in samples)
+    below = max(t for t in temps if t <= 60.0)
+    above = min(t for t in temps if t > 60.0)
+    assert below < a["threshold"]["value"] < above
+    assert a["worst"]["replay"] == f"twostage robustness --out OUT --replay {a['worst']['row']}"
+    assert a["line"].startswith("preload: thermal.winding_temperature, rho = ")
+    assert "no_fault" not in attribute(uset, rows, samples)["mpc"]  # it holds everywhere
+    hot_ids = [r["id"] for r in rows if r["preload_error_pct"] > 5]
+    assert a["worst"]["row"] in hot_ids and a["fails"] == len(hot_ids)
+    assert np.isfinite(a["drivers"][0]["p"])
