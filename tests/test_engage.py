@@ -14,7 +14,7 @@ import pytest
 
 import twostage as ts
 from twostage.cli import main
-from twostage.control.supervisor import FAULTS, Supervisor
+from twostage.control.supervisor import FAULTS, PAPER_STRATEGY, Supervisor
 from twostage.experiments import engage
 from twostage.sim.engage import SensorFault, simulate_engagement
 
@@ -50,8 +50,9 @@ def test_full_engagement_runs_released_to_released(full) -> None:  # type: ignor
     assert m["release_time_s"] is not None and m["release_time_s"] < 0.3
 
 
-@pytest.mark.parametrize("overrides", [
-    {}, {"supervisor.fast_voltage": 12.0, "supervisor.fast_travel": 3.4e-3}])  # 1.27, 1.96 kN
+@pytest.mark.parametrize("overrides", [  # 1.27, 1.96 kN: the voltage squeeze's preloads
+    PAPER_STRATEGY, {**PAPER_STRATEGY, "supervisor.fast_voltage": 12.0,
+                     "supervisor.fast_travel": 3.4e-3}])
 def test_the_measured_preload_is_the_force_phase_operating_point(overrides) -> None:  # type: ignore[no-untyped-def]
     # The MPC's output map F = preload + K_F x must use the measured preload: with the
     # nominal one instead, the force would settle off target by (measured - nominal).
@@ -235,7 +236,10 @@ def test_cli_engage_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str])
 
 
 @pytest.mark.parametrize("inject, fault", [("pad-missing", "no_contact"),
-                                           ("hot-winding", "stall"),
+                                           ("hot-winding", "overtemperature"),
+                                           ("seized-screw", "stall"),
+                                           ("open-winding", "open_winding"),
+                                           ("supply-low", "supply"),
                                            ("current-sensor", "current_sensor"),
                                            ("force-sensor", "force_sensor")])
 def test_cli_fault_exits_nonzero_with_one_line(inject: str, fault: str,

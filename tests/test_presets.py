@@ -42,15 +42,18 @@ def test_unknown_preset_names_the_accepted_ones() -> None:
 
 
 def test_brake_screw_self_locks_by_hand() -> None:
-    """Tr16x4: lead angle atan(4 / (pi 14)) = 5.197 deg below the friction angle
-    atan(0.15 / cos 15 deg) = 8.827 deg; self-locking down to mu = tan(5.197 deg) cos 15 deg
-    = 0.0879 (hand values, 1e-3 deg: the rounding of the figures quoted)."""
+    """Tr20x4: lead angle atan(4 / (pi 18)) = 4.046 deg below the friction angle
+    atan(0.15 / cos 15 deg) = 8.827 deg; self-locking down to mu = tan(4.046 deg) cos 15 deg
+    = 0.0683, below the envelope's lowest thread friction 0.08 (hand values, 1e-3 deg: the
+    rounding of the figures quoted)."""
     screw = ScrewModel.from_rig(BRAKE)
-    assert math.degrees(screw.lead_angle) == pytest.approx(5.197, abs=1e-3)
+    assert math.degrees(screw.lead_angle) == pytest.approx(4.046, abs=1e-3)
     assert math.degrees(screw.friction_angle) == pytest.approx(8.827, abs=1e-3)
     assert screw.self_locking
-    mu_limit = math.tan(math.atan(4.0 / (math.pi * 14.0))) * math.cos(math.radians(15.0))
-    assert mu_limit == pytest.approx(0.0879, abs=1e-4)
+    mu_limit = math.tan(math.atan(4.0 / (math.pi * 18.0))) * math.cos(math.radians(15.0))
+    assert mu_limit == pytest.approx(0.0683, abs=1e-4) and mu_limit < 0.08
+    low = ScrewModel.from_rig(BRAKE.replace_dotted({"screw.friction_coefficient": 0.08}))
+    assert low.self_locking
 
 
 def test_brake_reaches_10_kN_with_margin_by_hand() -> None:
@@ -66,8 +69,8 @@ def test_brake_reaches_10_kN_with_margin_by_hand() -> None:
 def test_brake_trip_current_and_squeeze_fit_the_48_V_supply_by_hand() -> None:
     """I_lim = F lead / (2 pi eta_s eta_g n K) with eta_s = tan(lambda) / tan(lambda + phi),
     F = preload + return spring at the gap; the squeeze voltage 1.05 R I_lim < 48 V and the
-    trip current below the driver's 30 A limit."""
-    lam = math.atan(4e-3 / (math.pi * 14e-3))
+    trip current below the driver's 40 A limit, which caps the backstop (1.6 I_lim)."""
+    lam = math.atan(4e-3 / (math.pi * 18e-3))
     phi = math.atan(0.15 / math.cos(math.radians(15.0)))
     eta_s = math.tan(lam) / math.tan(lam + phi)
     force = 6000.0 + 50.0 + 2e3 * 2.5e-3
@@ -75,7 +78,8 @@ def test_brake_trip_current_and_squeeze_fit_the_48_V_supply_by_hand() -> None:
     sup = Supervisor(BRAKE)
     assert sup.trip_current == pytest.approx(i_lim, rel=1e-12)
     assert 1.05 * 1.16 * i_lim == pytest.approx(sup.squeeze_voltage, rel=1e-12)
-    assert sup.squeeze_voltage < 48.0 and i_lim < 30.0
+    assert sup.squeeze_voltage < 48.0 and i_lim < 40.0
+    assert sup.backstop_current == pytest.approx(min(1.6 * i_lim, 40.0), rel=1e-12)
 
 
 def test_the_clutch_cannot_clamp_10_kN_the_brake_can() -> None:
@@ -91,7 +95,7 @@ def test_done_when_brake_engages_to_10_kN_holds_and_releases(
         gap: str, tmp_path: Path) -> None:
     """``twostage simulate --scenario engage --preset brake --target-force-kN 10 --gap-mm G``:
     10 kN +-2 % reached and held (the apply time is when the force enters the band for good
-    before the release), no fault, RELEASED at the end, preload within +-10 % of 6 kN."""
+    before the release), no fault, RELEASED at the end, preload within +-5 % of 6 kN."""
     out = tmp_path / "run.json"
     assert main(["simulate", "--scenario", "engage", "--preset", "brake",
                  "--target-force-kN", "10", "--gap-mm", gap, "--json", str(out)]) == 0
@@ -99,7 +103,7 @@ def test_done_when_brake_engages_to_10_kN_holds_and_releases(
     m = data["metrics"]
     assert m["fault"] is None and m["final_phase"] == "RELEASED"
     assert m["apply_time_s"] is not None and m["apply_time_s"] < 0.2
-    assert abs(m["preload_kN"] - 6.0) <= 0.6
+    assert abs(m["preload_kN"] - 6.0) <= 0.3
     assert m["force_overshoot_pct"] <= 2.0
     assert data["scenario"]["release"] is True and data["rig"]["motor"]["supply_voltage"] == 48
     # docs/parameters.md quotes these runs: its table must be what the command gives.

@@ -11,6 +11,7 @@ import scipy.integrate
 import scipy.signal
 
 import twostage as ts
+from twostage.control.supervisor import PAPER_STRATEGY
 from twostage.hysteresis import Creep, PrandtlIshlinskii, Preisach, make_creep
 from twostage.plant import LoadCell
 from twostage.plant.stroke import MotorModel
@@ -271,14 +272,15 @@ def test_winding_temperature_scales_r_and_k_by_their_coefficients() -> None:
 
 def test_thermal_model_heats_by_the_copper_losses() -> None:
     # Without cooling to speak of (R_th C_th large, R_th large), C dT = dE_copper: the
-    # temperature rise equals the plant's own integral of R i^2 over C = tau / R_th, to 2 %
-    # (the model heats with the sample-end current, the energy is integrated per substep).
+    # temperature rise equals the plant's own integral of R i^2 over C = tau / R_th, to 0.5 %
+    # (the model heats with each sample's copper loss; the cooling term, T - ambient over a
+    # 200 s time constant, takes about 0.1 % of the rise over this 0.5 s run).
     rig = ts.RigParams().replace_dotted({"thermal.model": True, "thermal.thermal_resistance": 1e3,
                                          "thermal.time_constant": 200.0})
     res = ts.simulate_engagement(rig, 3000.0, hold_time=0.1)
     rise = res.truth["winding_temperature"] - 25.0
     copper = res.truth["energy"]["copper"]
-    assert rise == pytest.approx(copper / (200.0 / 1e3), rel=0.02)
+    assert rise == pytest.approx(copper / (200.0 / 1e3), rel=0.005)
     assert rise > 0.5
 
 
@@ -290,11 +292,17 @@ def test_driver_current_limit_caps_the_inrush() -> None:
     assert free["peak_current_A"] > 15.0  # the ideal source's inrush
     assert limited["peak_current_A"] <= 10.0 + 1e-9
     assert limited["fault"] is None and free["fault"] is None
-    # A limit below the preload's trip current (8.12 A) cannot squeeze: the supervisor's
-    # stall monitor says so instead of waiting.
-    low = ts.simulate_engagement(rig.replace_dotted({"motor.driver_current_limit": 8.0}),
-                                 3000.0, hold_time=0.05).metrics()
-    assert low["fault"] == "stall" and "trip current 8.12 A not reached" in low["fault_message"]
+    # A limit below the preload's trip current (8.12 A) cannot squeeze: the paper's voltage
+    # squeeze stalls; the force squeeze latches at its backstop, the driver's limit, with the
+    # preload short by about (8.12 - 8) / 8.12 = 1.5 % (force per ampere times 8 A).
+    low_rig = rig.replace_dotted({"motor.driver_current_limit": 8.0})
+    paper = ts.simulate_engagement(low_rig.replace_dotted(PAPER_STRATEGY), 3000.0,
+                                   hold_time=0.05).metrics()
+    assert paper["fault"] == "stall" and "trip current 8.12 A not reached" in \
+        paper["fault_message"]
+    low = ts.simulate_engagement(low_rig, 3000.0, hold_time=0.05)
+    assert low.fault is None and low.supervisor["trip_kind"] == "backstop"
+    assert low.metrics()["preload_error_pct"] == pytest.approx(-1.5, abs=1.5)
 
 
 def test_wear_widens_the_gap_and_stiffens_the_pad() -> None:
@@ -545,11 +553,16 @@ def test_a_hot_winding_and_a_worn_lining_end_in_named_faults() -> None:
     # By hand: at 120 degC, R is 1.373 R_nom, above the squeeze margin 1.05 the supervisor
     # designed at 25 degC: the stall current R_nom * 1.05 * I_lim / R_hot < I_lim. A 1 mm
     # wear makes the gap 3.5 mm, the supervisor's travel limit (max_travel).
-    rig = ts.RigParams()
+    # That is the paper's voltage squeeze; the force squeeze engages the same hot winding.
+    rig = ts.RigParams().replace_dotted(PAPER_STRATEGY)
     hot = rig.replace_dotted({"thermal.winding_temperature": 120.0})
     assert 1 + 0.00393 * 95 > 1 + rig.supervisor.squeeze_margin
     m = ts.simulate_engagement(rig, 4000.0, plant_rig=hot, hold_time=0.05).metrics()
     assert m["fault"] == "stall"
+    force = ts.RigParams()
+    m = ts.simulate_engagement(force, 4000.0, plant_rig=force.replace_dotted(
+        {"thermal.winding_temperature": 120.0}), hold_time=0.05).metrics()
+    assert m["fault"] is None
     worn = rig.replace_dotted({"load.wear": 1e-3})
     assert worn.load.effective_gap >= rig.supervisor.max_travel
     m = ts.simulate_engagement(rig, 4000.0, plant_rig=worn, hold_time=0.05).metrics()

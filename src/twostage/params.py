@@ -489,6 +489,10 @@ class SupervisorParams(_Section):
                                    "driver's voltage (a pure current loop leaves the rotor "
                                    "undamped on the pad: stick-slip overshoot; 1 emulates "
                                    "the back-EMF damping of a voltage drive)")
+    squeeze_aim: float = _spec(0.02, "", 0.0, 0.5,
+                               "force squeeze: the load-cell trip aims this fraction below "
+                               "the preload (a latency the nominal rig does not know makes "
+                               "it overshoot, and only a short preload can be squeezed again)")
     resistance_samples: int = _spec(5, "", 3, 100,
                                     "force squeeze: samples at half the breakaway current "
                                     "(rotor held by the screw) that measure the winding "
@@ -498,8 +502,8 @@ class SupervisorParams(_Section):
                             "force squeeze: the current backstop, this times the planned trip "
                             "current (the envelope's weakest screw and motor need 1.52)")
     preload_tolerance: float = _spec(0.05, "", 1e-3, 1.0,
-                                     "force squeeze: a latched preload further than this "
-                                     "fraction below its target is squeezed again")
+                                     "force squeeze: the preload's tolerance; one latched more "
+                                     "than half of it below the target is squeezed again")
     resqueezes: int = _spec(2, "", 0, 10, "force squeeze: the most squeezes again")
     learn_bounds: float = _spec(2.0, "", 1.0, 100.0,
                                 "the learned force per ampere stays within [1/b, b] times the "

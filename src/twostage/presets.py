@@ -45,19 +45,23 @@ TRUE_PRESETS: dict[str, dict[str, Any]] = {
 RIG_PRESETS: dict[str, dict[str, Any]] = {
     "clutch": {},
     "brake": {
-        # 48 V board net; a maxon RE 40 class 150 W graphite-brush motor, 48 V winding
+        # 48 V board net; a maxon RE 40 class 150 W graphite-brush motor, a 36 V-class
+        # winding (the frame's motor constant K / sqrt(R) = 0.056 N m / sqrt(W)): the squeeze
+        # needs 1.4^2 less voltage than the 48 V winding's, so a hot winding on LV 148's
+        # 36 V still drives the envelope's weakest screw (docs/parameters.md)
         "motor.supply_voltage": 48.0,
-        "motor.resistance": 1.16,
-        "motor.inductance": 0.33e-3,
-        "motor.torque_constant": 0.0603,
+        "motor.resistance": 0.5925,
+        "motor.inductance": 0.168e-3,
+        "motor.torque_constant": 0.0431,
         "motor.inertia": 1.6e-5,           # rotor 14.2 g cm^2 + two-stage planetary + screw
         "motor.friction": 5.2e-6,          # no-load torque 4.2 mN m at 794 rad/s
         "motor.driver_current_limit": 40.0,  # a 48 V H-bridge of 15 A continuous, 40 A peak
         "thermal.thermal_resistance": 6.6,   # winding-housing 1.9 + housing-ambient 4.7 K/W
         "thermal.time_constant": 41.6,
-        # 10:1 two-stage planetary, Tr20x4 trapezoidal screw: lead angle 4.05 deg, the
-        # clutch's, self-locking down to mu 0.068 (the envelope's lubricated thread: 0.08)
-        "screw.gear_ratio": 10.0,
+        # 14:1 two-stage planetary (the nut as fast as with 10:1 on the 48 V winding), a
+        # Tr20x4 trapezoidal screw: lead angle 4.05 deg, the clutch's, self-locking down to
+        # mu 0.068 (the envelope's lubricated thread: 0.08)
+        "screw.gear_ratio": 14.0,
         "screw.gear_efficiency": 0.81,
         "screw.lead": 4e-3,
         "screw.mean_diameter": 18e-3,

@@ -175,10 +175,12 @@ class ContactDetector:
         """The running current the rise is measured from [A] (None before it is learned)."""
         return None if self.baseline is None else max(self.running_current, self.baseline)
 
-    def update(self, current: float) -> bool:
-        """One filtered current sample [A] (outside the blanking); True at contact."""
+    def update(self, current: float, *, rise: bool = True) -> bool:
+        """One filtered current sample [A] (outside the blanking); True at contact.
+        ``rise`` False: the backstop alone (the running current is not yet learned: the
+        approach's speed change is still settling)."""
         spike = current > self.contact_current
-        if self.slow:
+        if self.slow and rise:
             if self.baseline is None:
                 self.baseline = current
             spike = spike or current - max(self.running_current, self.baseline) \

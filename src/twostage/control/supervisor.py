@@ -193,8 +193,12 @@ class Supervisor:
             running_current=self.running_current, trip_samples=sp.trip_samples,
             baseline_time=sp.baseline_time, baseline_freeze=sp.baseline_freeze, dt=dt)
         self.engaged = Consecutive(sp.engaged_samples)
+        self.force_contact = Consecutive(sp.trip_samples)
         self.blanking = StartBlanking(rate=sp.blanking_rate, samples=sp.trip_samples + 1,
                                       longest=sp.blanking, dt=dt)
+        self.approach_settling = StartBlanking(rate=sp.blanking_rate,
+                                               samples=sp.trip_samples + 1,
+                                               longest=sp.blanking, dt=dt)
         self.resistance_meter = ResistanceMeter(drop=2)
         bw = rig.sensor.bandwidth
         #: what passes between a load-cell reading and the force ceasing to rise: the
@@ -273,6 +277,7 @@ class Supervisor:
         self._bus: float | None = None
         self._applied: float | None = None
         self._blank_now = False
+        self._settling_now = False
         self._start_peak: float | None = None
         self._tare_sum, self._tare_n = 0.0, 0
         #: the load cell's zero, measured while released [N]
@@ -393,6 +398,7 @@ class Supervisor:
         self._step_start = self._t
         # every count of consecutive samples starts again with the new step
         self.contact.count.reset()
+        self.force_contact.reset()
         self.trip.reset()
         self.engaged.reset()
 
@@ -400,6 +406,7 @@ class Supervisor:
         self.fault = Fault(name=name, time=self._t, message=message)
         self._go(Phase.FAULT, "", f"{name}: {message}")
         self._u_motor = 0.0
+        self.motor_mode = "voltage"  # the motor off
         self._u_piezo = self.sp.piezo_rest_voltage
 
     def _start_motor(self, voltage: float, *, inrush: bool = True) -> None:
@@ -444,6 +451,7 @@ class Supervisor:
                 min(max(self._u_motor, -self._bus), self._bus)
         self.travel_estimate.update(i_meas, applied)
         self._blank_now = self.blanking.update(self._t, self.filter.value)
+        self._settling_now = self.approach_settling.update(self._t, self.filter.value)
         if self._start_peak is not None:
             self._start_peak = max(self._start_peak, abs(self.filter.value))
             if self._t - self._motor_start >= 5 * self.dt - _T_EPS:
@@ -479,7 +487,8 @@ class Supervisor:
         return False
 
     def _check_force(self, f_meas: float) -> bool:
-        message = force_out_of_range(f_meas, self.sp.force_min, self.sp.force_max)
+        """The load cell's range check, on its raw reading (the tare added back)."""
+        message = force_out_of_range(f_meas + self.tare, self.sp.force_min, self.sp.force_max)
         if message is not None:
             self._trip_fault("force_sensor", message)
             return False
@@ -566,14 +575,16 @@ class Supervisor:
         self.contact.start(slow=False)
         self._start_motor(self.sp.fast_voltage)
 
-    def _approach(self, cause: str) -> None:
+    def _approach(self, cause: str, *, standstill: bool = False) -> None:
         """The slow approach: its voltage, and contact detection from a fresh baseline."""
         self._go(Phase.STROKE, "approach", cause)
-        self._u_motor = self.sp.approach_voltage
         self.contact.start(slow=True)
-        if self.sp.blanking_rate > 0.0:  # the speed change's transient settles first
-            self.blanking.start(self._t)
-            self._blank_now = True
+        if standstill:  # a motor start: its inrush is blanked
+            self._start_motor(self.sp.approach_voltage)
+        else:  # the speed change's transient: the backstop only until it settles
+            self._u_motor = self.sp.approach_voltage
+            self.approach_settling.start(self._t, inrush=self.sp.blanking_rate > 0.0)
+            self._settling_now = self.sp.blanking_rate > 0.0
 
     def _stroke(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
@@ -586,13 +597,20 @@ class Supervisor:
             return
         stroke_time = self._t - self._stroke_start
         if self.step_name in ("fast", "approach"):
-            if not self._blanked and self.contact.update(self.filter.value):
+            by_current = not self._blanked and self.contact.update(
+                self.filter.value, rise=not self._settling_now)
+            # the load cell sees the pad first (the force squeeze's rig reads it)
+            by_force = sp.squeeze == "force" and self.force_contact.update(
+                f_meas >= sp.contact_force)
+            if by_current or by_force:
                 self.contact_time = self._t
                 self._back_off_to = self.travel - sp.home_gap
                 level = self.contact.level
                 text = "" if level is None else f", running current {level:.3g} A"
                 self._go(Phase.STROKE, "brake",
                          f"contact: filtered current {self.filter.value:.3g} A{text} for "
+                         f"{sp.trip_samples} samples" if by_current else
+                         f"contact: load cell {f_meas:.4g} N >= {sp.contact_force:g} N for "
                          f"{sp.trip_samples} samples")
                 self._u_motor = 0.0
                 return
@@ -626,7 +644,8 @@ class Supervisor:
                                     "load cell failed"))
                             return
                         self.contact_time = None
-                        self._approach(f"false contact: load cell {f_meas:.3g} N after the "
+                        self._approach(standstill=True, cause=f"false contact: load cell "
+                                       f"{f_meas:.3g} N after the "
                                        f"brake (below {sp.contact_force:g} N)")
                         return
                     self._begin_force_squeeze(f_meas, first=True)
@@ -682,13 +701,16 @@ class Supervisor:
         breakaway = max(0.0, f_meas + spring) / self.force_per_amp
         self.squeezes += 1
         self.trip_kind = None
-        self.force_trip = ForceTrip(target=self.planned_preload, latency=self.force_latency,
+        aim = (1.0 - self.sp.squeeze_aim) * self.planned_preload
+        self.force_trip = ForceTrip(target=aim, latency=self.force_latency,
                                     samples=self.sp.trip_samples, dt=self.dt)
         rate = max(self.trip_current - 0.8 * breakaway, 0.0) / self.sp.squeeze_ramp
         self._squeeze = {"measure": float(self.sp.resistance_samples if first else 0),
                          "command": 0.5 * breakaway if first else 0.8 * breakaway,
                          "ramp_from": 0.8 * breakaway, "rate": max(rate, 1e-9),
-                         "peak": 0.0, "limited_since": -1.0, "backstop_count": 0.0}
+                         "peak": 0.0, "limited_since": -1.0, "backstop_count": 0.0,
+                         "force_rate": max(self.planned_preload - f_meas, 0.05 *
+                                           self.planned_preload) / self.sp.squeeze_ramp}
         self.resistance_meter.reset()
         what = (f"measure the winding at {0.5 * breakaway:.3g} A, then " if first else "")
         self._go(Phase.STROKE, "squeeze",
@@ -757,7 +779,12 @@ class Supervisor:
                 self._latch("backstop", f"trip: current backstop {self.backstop_current:.3g} A "
                             f"with {f_meas / 1e3:.4g} kN on the load cell")
             return
-        sq["command"] = min(sq["command"] + sq["rate"] * self.dt, self.backstop_current)
+        # the force may rise at most 1.25 x its planned rate: a screw more efficient than
+        # the learned one (cold, fresh grease) slows the current ramp instead of overshooting
+        slope, planned = self.force_trip.slope, sq["force_rate"]
+        scale = 1.0 if slope <= 1.25 * planned else max(0.3, 1.25 * planned / slope)
+        sq["command"] = min(sq["command"] + scale * sq["rate"] * self.dt,
+                            self.backstop_current)
         # damping: the speed from eq. (2) with the measured R, omega = (U - R i) / K
         r = self.travel_estimate.motor.R
         speed = 0.0 if self._applied is None else (self._applied - r * i_meas) / self.motor.K
@@ -797,7 +824,7 @@ class Supervisor:
             self.force_per_amp = min(max(k, self.nominal_force_per_amp / b),
                                      self.nominal_force_per_amp * b)
             self._plan(self.planned_preload)
-        short = preload < (1.0 - sp.preload_tolerance) * self.planned_preload
+        short = preload < (1.0 - 0.5 * sp.preload_tolerance) * self.planned_preload
         if short and self.trip_kind == "force" and self.squeezes <= sp.resqueezes:
             self._begin_force_squeeze(preload, first=False)
             return True

@@ -36,10 +36,13 @@ DELAY_MAX = 5e-3  #: the issue's bound on the contact-detection delay [s]
 #: The fault cases: name -> (injection or None, target [N]).
 FAULT_CASES: dict[str, tuple[str | None, float]] = {
     "no_contact": ("pad-missing", TARGET),
-    "stall": ("hot-winding", TARGET),
+    "stall": ("seized-screw", TARGET),
     "current_sensor": ("current-sensor", TARGET),
     "force_sensor": ("force-sensor", TARGET),
     "unreachable_reference": (None, 5000.0),
+    "open_winding": ("open-winding", TARGET),
+    "overtemperature": ("hot-winding", TARGET),
+    "supply": ("supply-low", TARGET),
 }
 REPORT_FAULT = "stall"  #: the fault case drawn in the report
 

@@ -190,6 +190,7 @@ class TwoStagePlant:
             command = min(max(command, -limit), limit)
         U = command if mode else _within(command, supply)
         u_sum = 0.0
+        copper_before = self.energy["copper"]
         idle = not switch and self.stuck and command == 0.0 and abs(self.current) < 1e-9
         for j in range(0 if idle else self.substeps):
             if switch and j == switch:
@@ -266,7 +267,8 @@ class TwoStagePlant:
         self._update_force()
         th = self.rig.thermal
         if th.model:  # C dT/dt = R(T) i^2 - (T - ambient) / R_th, explicit over one sample
-            heat = self.motor.R * self.current**2 * th.thermal_resistance
+            # the sample's copper loss as integrated substep by substep (its mean R i^2)
+            heat = (self.energy["copper"] - copper_before) / self.dt * th.thermal_resistance
             self.temperature += self.dt / th.time_constant * (
                 heat - (self.temperature - th.ambient_temperature))
             if abs(self.temperature - self._motor_temperature) > TEMPERATURE_STEP:

@@ -265,8 +265,12 @@ class EngagementResult:
 #: Faults :func:`inject` can simulate, and what each changes.
 INJECTIONS = {
     "pad-missing": "the true gap is 20 mm (no pad): no contact within the travel limit",
-    "hot-winding": "the true winding resistance is 60 % above nominal: the squeeze stalls "
-                   "below the trip current",
+    "hot-winding": "the winding at 175 degC, beyond its class F insulation (155 degC): the "
+                   "measured resistance ends the squeeze in the overtemperature fault",
+    "seized-screw": "the thread seized: the rotor cannot turn; the current sees contact, the "
+                    "load cell no force, twice: the stall fault",
+    "open-winding": "the winding open (1 kOhm): the motor draws no current at its start",
+    "supply-low": "the motor supply at 40 % of its nominal (below half): no engagement",
     "current-sensor": "the motor-current sensor reads NaN from 60 ms into the stroke",
     "force-sensor": "the load cell reads NaN from 50 ms into the hold",
 }
@@ -284,7 +288,13 @@ def inject(name: str, rig: RigParams) -> tuple[RigParams, tuple[SensorFault, ...
     if name == "pad-missing":
         return rig.replace_dotted({"load.gap": 20e-3}), ()
     if name == "hot-winding":
-        return rig.replace_dotted({"motor.resistance": rig.motor.resistance * 1.6}), ()
+        return rig.replace_dotted({"thermal.winding_temperature": 175.0}), ()
+    if name == "seized-screw":
+        return rig.replace_dotted({"screw.seized": True}), ()
+    if name == "open-winding":
+        return rig.replace_dotted({"motor.resistance": 1000.0}), ()
+    if name == "supply-low":
+        return rig.replace_dotted({"motor.supply_voltage": 0.4 * rig.motor.supply_voltage}), ()
     if name == "current-sensor":
         return rig, (SensorFault(sensor="current", phase="STROKE", delay=0.06),)
     if name == "force-sensor":
