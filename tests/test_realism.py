@@ -551,8 +551,8 @@ def test_a_swept_io_delay_acts_on_both_sweep_engines() -> None:
 
 def test_a_hot_winding_and_a_worn_lining_end_in_named_faults() -> None:
     # By hand: at 120 degC, R is 1.373 R_nom, above the squeeze margin 1.05 the supervisor
-    # designed at 25 degC: the stall current R_nom * 1.05 * I_lim / R_hot < I_lim. A 1 mm
-    # wear makes the gap 3.5 mm, the supervisor's travel limit (max_travel).
+    # designed at 25 degC: the stall current R_nom * 1.05 * I_lim / R_hot < I_lim. A 1.5 mm
+    # wear makes the gap 4.0 mm, the supervisor's travel limit (max_travel).
     # That is the paper's voltage squeeze; the force squeeze engages the same hot winding.
     rig = ts.RigParams().replace_dotted(PAPER_STRATEGY)
     hot = rig.replace_dotted({"thermal.winding_temperature": 120.0})
@@ -563,7 +563,7 @@ def test_a_hot_winding_and_a_worn_lining_end_in_named_faults() -> None:
     m = ts.simulate_engagement(force, 4000.0, plant_rig=force.replace_dotted(
         {"thermal.winding_temperature": 120.0}), hold_time=0.05).metrics()
     assert m["fault"] is None
-    worn = rig.replace_dotted({"load.wear": 1e-3})
+    worn = rig.replace_dotted({"load.wear": 1.5e-3})
     assert worn.load.effective_gap >= rig.supervisor.max_travel
     m = ts.simulate_engagement(rig, 4000.0, plant_rig=worn, hold_time=0.05).metrics()
     assert m["fault"] == "no_contact"

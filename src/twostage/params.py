@@ -536,8 +536,10 @@ class SupervisorParams(_Section):
     preload_samples: int = _spec(5, "", 1, 10000,
                                  "load-cell samples averaged at the end of the settle: the "
                                  "measured preload")
-    max_travel: float = _spec(3.5e-3, "m", 1e-5, 0.1,
-                              "estimated travel without contact that is a fault")
+    max_travel: float = _spec(4.0e-3, "m", 1e-5, 0.1,
+                              "estimated travel without contact that is a fault (the "
+                              "largest gap with a worn lining, 3.5 mm, and 0.5 mm for the "
+                              "estimate)")
     stroke_timeout: float = _spec(1.0, "s", 1e-3, 100.0,
                                   "stroke phase longer than this is a fault")
     stall_fraction: float = _spec(0.5, "", 1e-3, 10.0,

@@ -82,7 +82,12 @@ def _predictive(**options: Any) -> Callable[[RigParams, float | None, int | None
     def build(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
         from .predictive import PredictiveMPC
 
-        return PredictiveMPC.from_rig(rig, lam=lam, horizon=horizon, **options)
+        from .delay import DelayCompensated
+
+        inner = PredictiveMPC.from_rig(rig, lam=lam, horizon=horizon, **options)
+        if options or not round(rig.timing.io_delay):
+            return inner
+        return DelayCompensated.from_rig(rig, inner)
     return build
 
 

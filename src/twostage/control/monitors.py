@@ -249,8 +249,10 @@ class StartBlanking:
 
     Settled: the filtered current changed by less than ``rate * dt`` for ``samples``
     samples in a row (the inrush decays with the mechanical time constant, longer for a hot
-    winding, so a fixed time would be wrong at one end of the envelope or the other); at
-    most ``longest`` after the start. ``rate = 0`` blanks for ``longest``.
+    winding, so a fixed time would be wrong at one end of the envelope or the other), and
+    has fallen below half its peak since the start (a current held flat by the driver's
+    limit or by a stalled rotor has not settled); at most ``longest`` after the start.
+    ``rate = 0`` blanks for ``longest``.
 
     Parameters
     ----------
@@ -275,6 +277,7 @@ class StartBlanking:
         self._start = t if inrush else -math.inf
         self._settled = not inrush
         self._last: float | None = None
+        self._peak = 0.0
         self.count.reset()
 
     def update(self, t: float, current: float) -> bool:
@@ -285,8 +288,10 @@ class StartBlanking:
             self._settled = True
             return False
         last, self._last = self._last, current
-        if self.step_limit > 0.0 and last is not None and \
-                self.count.update(abs(current - last) < self.step_limit):
+        self._peak = max(self._peak, abs(current))
+        flat = last is not None and abs(current - last) < self.step_limit and \
+            abs(current) < 0.5 * self._peak
+        if self.step_limit > 0.0 and self.count.update(flat):
             self._settled = True
             return False
         return True
