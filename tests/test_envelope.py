@@ -192,3 +192,18 @@ def test_attribution_names_the_one_parameter_that_decides_a_claim() -> None:
     hot_ids = [r["id"] for r in rows if r["preload_error_pct"] > 5]
     assert a["worst"]["row"] in hot_ids and a["fails"] == len(hot_ids)
     assert np.isfinite(a["drivers"][0]["p"])
+
+
+def test_the_docs_envelope_block_is_what_the_script_prints() -> None:
+    # docs/engagement.md quotes scripts/envelope.py: regenerated, never hand-copied.
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "envelope.py"
+    spec = importlib.util.spec_from_file_location("envelope_script", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    doc = mod.DOC.read_text(encoding="utf-8")
+    block = doc[doc.index(mod.BEGIN) + len(mod.BEGIN):doc.index(mod.END)]
+    assert block == "\n" + mod.tables()

@@ -19,6 +19,7 @@ import pytest
 import twostage as ts
 from twostage.cli import main
 from twostage.control.predictive import PredictiveMPC
+from twostage.control.supervisor import PAPER_STRATEGY
 from twostage.errors import ParameterError
 from twostage.export.fmu import build_fmu, fmu_files
 from twostage.plant import LoadCell, StateSensor
@@ -32,7 +33,9 @@ pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc
 #: the Python plant [N]. Measured: 2.3e-13 V and 7e-12 N (the order of the sums differs).
 U_TOL, F_TOL = 1e-9, 1e-6
 #: The actuator FMU's sensors are ideal: the Python engagement it is checked against too.
-QUIET = ts.RigParams().replace_dotted({"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0})
+#: It implements the paper's voltage squeeze (PAPER_STRATEGY), the force squeeze is refused.
+QUIET = ts.RigParams().replace_dotted({"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0,
+                                       **PAPER_STRATEGY})
 RUNS = ((Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3),
         (Sine(mean=3000.0, amplitude=1000.0, freq=1.0), 1.0),
         (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 0.5))
@@ -201,7 +204,7 @@ def test_the_plant_fmu_refuses_a_step_that_is_not_whole_substeps(
 
 
 def test_the_same_options_give_the_same_sources() -> None:
-    rig = ts.RigParams()
+    rig = ts.RigParams().replace_dotted(PAPER_STRATEGY)
     for what in ("controller", "plant", "actuator"):
         assert fmu_files(what, rig) == fmu_files(what, rig)
     a, b = fmu_files("controller", rig), fmu_files("controller",
@@ -311,7 +314,8 @@ def test_the_actuator_fmu_on_other_rigs_and_its_faults(tmp_path: Path, case: str
     quiet = {"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0}
     rig, target = QUIET, 3000.0
     if case == "brake":
-        rig, target = rig_from_preset("brake").replace_dotted(quiet), 9000.0
+        rig = rig_from_preset("brake").replace_dotted({**quiet, **PAPER_STRATEGY})
+        target = 9000.0
     if case == "no-contact":  # the pad 6 mm away: beyond the stroke's travel limit
         rig = QUIET.replace_dotted({"load.gap": 6e-3})
     if case == "unreachable":
@@ -324,8 +328,15 @@ def test_the_actuator_fmu_on_other_rigs_and_its_faults(tmp_path: Path, case: str
 
 
 def test_what_the_actuator_fmu_does_not_model_is_refused() -> None:
+    paper = ts.RigParams().replace_dotted(PAPER_STRATEGY)
     for change, message in (({"thermal.model": True}, "thermal.model = true"),
                             ({"timing.io_delay": 0.5}, "timing.io_delay = 0.5"),
-                            ({"hysteresis.model": "preisach"}, "hysteresis.model = 'preisach'")):
+                            ({"hysteresis.model": "preisach"}, "hysteresis.model = 'preisach'"),
+                            ({"motor.sag_voltage": 9.0}, "motor.sag_voltage = 9.0"),
+                            ({"sensor.offset": 5.0}, "sensor.offset = 5.0"),
+                            ({"screw.seized": True}, "screw.seized = true")):
         with pytest.raises(ParameterError, match=re.escape(message)):
-            fmu_files("actuator", ts.RigParams().replace_dotted(change))
+            fmu_files("actuator", paper.replace_dotted(change))
+    # the default rig's force squeeze is refused, naming the keys that give the paper's
+    with pytest.raises(ParameterError, match=re.escape("supervisor.squeeze = 'force'")):
+        fmu_files("actuator", ts.RigParams())

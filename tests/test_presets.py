@@ -68,16 +68,17 @@ def test_brake_reaches_10_kN_with_margin_by_hand() -> None:
 
 def test_brake_trip_current_and_squeeze_fit_the_48_V_supply_by_hand() -> None:
     """I_lim = F lead / (2 pi eta_s eta_g n K) with eta_s = tan(lambda) / tan(lambda + phi),
-    F = preload + return spring at the gap; the squeeze voltage 1.05 R I_lim < 48 V and the
-    trip current below the driver's 40 A limit, which caps the backstop (1.6 I_lim)."""
+    F = preload + return spring at the gap, for the Tr20x4, 14:1 and K = 0.0431 N m/A; the
+    squeeze voltage 1.05 R I_lim < 48 V and the trip current below the driver's 40 A limit,
+    which caps the backstop (1.6 I_lim)."""
     lam = math.atan(4e-3 / (math.pi * 18e-3))
     phi = math.atan(0.15 / math.cos(math.radians(15.0)))
     eta_s = math.tan(lam) / math.tan(lam + phi)
     force = 6000.0 + 50.0 + 2e3 * 2.5e-3
-    i_lim = force * 4e-3 / (2 * math.pi * eta_s * 0.81 * 10.0 * 0.0603)
+    i_lim = force * 4e-3 / (2 * math.pi * eta_s * 0.81 * 14.0 * 0.0431)
     sup = Supervisor(BRAKE)
     assert sup.trip_current == pytest.approx(i_lim, rel=1e-12)
-    assert 1.05 * 1.16 * i_lim == pytest.approx(sup.squeeze_voltage, rel=1e-12)
+    assert 1.05 * 0.5925 * i_lim == pytest.approx(sup.squeeze_voltage, rel=1e-12)
     assert sup.squeeze_voltage < 48.0 and i_lim < 40.0
     assert sup.backstop_current == pytest.approx(min(1.6 * i_lim, 40.0), rel=1e-12)
 

@@ -65,24 +65,47 @@ def test_catalogue_motor_friction_from_the_no_load_point_by_hand() -> None:
 
 
 def test_static_rules_against_hand_geometry() -> None:
-    """Self-locking at mu = 0.1: lead angle atan(lead / (pi d2)) below
-    atan(0.1 / cos 15 deg) = 5.911 deg -- true for every single-start screw of the
-    catalogue, false for the two-start ones (10.3 deg). Screw stress: the largest clamp
-    over the core area pi d3^2 / 4."""
+    """Self-locking at the envelope's lowest friction, mu = 0.08: lead angle
+    atan(lead / (pi d2)) below atan(0.08 / cos 15 deg) = 4.735 deg -- true for Tr10x2
+    (4.05 deg), Tr14x3 (4.37), Tr20x4 (4.05) and Tr24x5 (4.23); false for Tr12x3 and Tr16x4
+    (5.20) and the two-start ones (10.3). Screw stress: the largest clamp over the core
+    area pi d3^2 / 4."""
     phi = math.degrees(math.atan(MU_MIN / math.cos(math.radians(15.0))))
-    assert phi == pytest.approx(5.911, abs=1e-3)
+    assert phi == pytest.approx(4.735, abs=1e-3)
+    locking = {s.name: math.degrees(math.atan(s.lead / (math.pi * s.mean_diameter))) < phi
+               for s in SCREWS}
+    assert locking == {"Tr10x2": True, "Tr12x3": False, "Tr14x3": True, "Tr16x4": False,
+                       "Tr20x4": True, "Tr24x5": True, "Tr12x6(P3)": False,
+                       "Tr16x8(P4)": False}
     designs = candidates(rig_from_preset("brake"), SPEC)
     assert len(designs) > 1000
     for d in designs[::97]:
-        lam = math.degrees(math.atan(d.screw.lead / (math.pi * d.screw.mean_diameter)))
-        assert ("self_locking" in d.failed) == (lam >= phi)
-        assert ("two-start" if "(P" in d.screw.name else "single") and \
-            (("(P" in d.screw.name) == (lam >= phi))
+        assert ("self_locking" in d.failed) == (not locking[d.screw.name])
         f_max = d.rig.load.preload + d.rig.force_per_volt * d.rig.piezo.u_max
         stress = f_max / (math.pi * d.screw.core_diameter**2 / 4.0)
         assert d.statics["screw_stress"] == pytest.approx(stress, rel=1e-12)
         assert ("screw_stress" in d.failed) == (stress > SCREW_STRESS_MAX)
-    assert {s.name for s in SCREWS} >= {"Tr16x4", "Tr16x8(P4)"} and len(STACKS) == 10
+    assert len(STACKS) == 10
+
+
+def test_the_supply_rule_is_the_hot_corners_stall_voltage_by_hand() -> None:
+    """The squeeze's stall voltage at the hot corner: R (1 + 0.00393 x 100) times
+    I_lim = F lead / (2 pi eta_s(mu 0.20) eta_g n K (1 - 0.001 x 100)), at most 0.75 x the
+    supply."""
+    d = next(d for d in candidates(rig_from_preset("brake"), SPEC) if not d.failed)
+    rig = d.rig
+    lam = math.atan(rig.screw.lead / (math.pi * rig.screw.mean_diameter))
+    phi = math.atan(0.20 / math.cos(math.radians(15.0)))
+    eta_s = math.tan(lam) / math.tan(lam + phi)
+    force = rig.load.preload + rig.load.return_spring_force + rig.load.return_spring_rate \
+        * rig.load.gap
+    k_hot = rig.motor.torque_constant * (1.0 - 0.001 * 100.0)
+    i_lim = force * rig.screw.lead / (2 * math.pi * eta_s * rig.screw.gear_efficiency
+                                      * rig.screw.gear_ratio * k_hot)
+    volts = rig.motor.resistance * (1.0 + 0.00393 * 100.0) * i_lim
+    assert d.statics["supply_voltage"] == pytest.approx(volts, rel=1e-9)
+    assert volts <= 0.75 * rig.motor.supply_voltage
+    assert d.statics["peak_current"] == pytest.approx(i_lim, rel=1e-9)
 
 
 def test_apply_time_estimate_against_the_simulated_engagement() -> None:
@@ -119,9 +142,15 @@ def test_size_returns_designs_that_engage_through_simulate_config(tmp_path: Path
     assert sorted(p.name for p in out.glob("design-*.toml")) == sorted(
         r["config"] for r in doc["designs"])
     assert (out / "report.html").read_text().count("<img") == 1
-    for r in doc["designs"]:
-        assert r["apply_time_s"] <= 0.2 and len(r["runs"]) == 3
+    corners = {c["name"] for c in doc["corners"]}
+    for r in doc["designs"]:  # three gaps at 25 degC and every corner of the envelope
+        assert r["apply_time_s"] <= 0.2 and len(r["runs"]) == 3 + len(corners)
+        assert {run["corner"] for run in r["runs"]} == corners | {"25 degC"}
         assert all(run["fault"] is None for run in r["runs"])
+        assert all(abs(run["preload_error_pct"]) <= 5.0 for run in r["runs"])
+    for v in doc["verified"]:  # a rejected design names the corner that rejects it
+        assert v["ok"] == (v["rejected_by"] is None)
+        assert v["ok"] or v["rejected_by"].split(",")[0] in corners | {"25 degC"}
     for gap in ("2.0", "3.0"):
         run = tmp_path / f"run{gap}.json"
         assert main(["simulate", "--config", str(out / "design-1.toml"), "--scenario",
@@ -129,7 +158,7 @@ def test_size_returns_designs_that_engage_through_simulate_config(tmp_path: Path
                      "--json", str(run)]) == 0
         m = json.loads(run.read_text())["metrics"]
         assert m["fault"] is None and m["final_phase"] == "RELEASED"
-        assert m["apply_time_s"] <= 0.2 and abs(m["preload_error_pct"]) <= 10.0
+        assert m["apply_time_s"] <= 0.2 and abs(m["preload_error_pct"]) <= 5.0
 
 
 def test_impossible_target_names_its_binding_constraints(tmp_path: Path) -> None:

@@ -442,8 +442,8 @@ class Supervisor:
             self._trip_fault("current_sensor", message)
             return False
         self.filter.update(i_meas)
-        if self._applied is not None:
-            applied = self._applied
+        if self._applied is not None and self.sp.squeeze == "force":
+            applied = self._applied  # the driver's report (the voltage squeeze: the command)
         elif self.motor_mode == "current":
             applied = self.travel_estimate.motor.R * i_meas
         else:
@@ -625,7 +625,11 @@ class Supervisor:
                 self._approach(f"estimated travel {self.travel * 1e3:.3g} mm >= "
                                f"{sp.fast_travel * 1e3:g} mm")
         elif self.step_name == "brake":
-            if elapsed >= sp.brake_time - _T_EPS:
+            # the force squeeze measures the winding with the rotor held: the shorted
+            # motor's current (-K omega / R) must have died out first (at most 5 brakes)
+            turning = sp.squeeze == "force" and abs(self.filter.value) > 2.0 * sp.contact_rise \
+                and elapsed < 5.0 * sp.brake_time - _T_EPS
+            if elapsed >= sp.brake_time - _T_EPS and not turning:
                 if sp.squeeze == "force":
                     if f_meas < sp.contact_force:  # the load cell sees no contact
                         self._false_contacts += 1
@@ -731,6 +735,8 @@ class Supervisor:
             if self._applied is not None and abs(i_meas - sq["command"]) <= \
                     0.1 * sq["command"] + 3.0 * self.rig.sensor.current_noise_std:
                 self.resistance_meter.update(self._applied, i_meas)
+            sq.setdefault("f_first", f_meas)
+            sq["f_last"] = f_meas
             sq["measure"] -= 1
             if sq["measure"] <= 0:
                 self._measured_winding()
@@ -792,9 +798,13 @@ class Supervisor:
         self._u_motor = max(0.0, sq["command"] - damp)
 
     def _measured_winding(self) -> None:
-        """The winding resistance and temperature from the held samples."""
+        """The winding resistance and temperature from the held samples; none when the load
+        cell saw the force move (the rotor was not held: back-EMF in the voltage)."""
         r = self.resistance_meter.value
-        if r is None:
+        sq = self._squeeze
+        moved = abs(sq.get("f_last", 0.0) - sq.get("f_first", 0.0)) > max(
+            5.0 * self.rig.sensor.noise_std, 0.02 * abs(sq.get("f_first", 0.0)))
+        if r is None or moved:
             return
         th = self.rig.thermal
         r_ref = self.rig.motor.resistance

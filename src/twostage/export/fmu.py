@@ -240,6 +240,21 @@ def plant_data(rig: RigParams, guid: str) -> str:
 def actuator_support(rig: RigParams) -> None:
     """Refuse what the actuator FMU does not model, naming the key."""
     plant_support(rig, output_map=False)
+    sp = rig.supervisor
+    if (sp.squeeze, sp.tare, sp.blanking_rate) != ("voltage", False, 0.0):
+        raise ParameterError(
+            f"supervisor.squeeze = {sp.squeeze!r}, supervisor.tare = {str(sp.tare).lower()}, "
+            f"supervisor.blanking_rate = {sp.blanking_rate!r}: the actuator FMU implements the "
+            "paper's voltage squeeze with a fixed blanking and no tare (accepted: 'voltage', "
+            "false, 0 -- twostage.control.supervisor.PAPER_STRATEGY)")
+    for key, value, ok in (("motor.sag_voltage", rig.motor.sag_voltage, 0.0),
+                           ("sensor.offset", rig.sensor.offset, 0.0)):
+        if value != ok:
+            raise ParameterError(f"{key} = {value!r}: the actuator FMU does not model it "
+                                 f"(accepted: {ok:g})")
+    if rig.screw.seized:
+        raise ParameterError("screw.seized = true: the actuator FMU does not model a seized "
+                             "screw (accepted: false)")
     if rig.thermal.model:
         raise ParameterError("thermal.model = true: the actuator FMU has no thermal model "
                              "(accepted: false)")

@@ -7,7 +7,7 @@ from typing import Any
 from .. import __version__
 from ..io import json_text
 from ..params import dumps_toml
-from .search import CONSTRAINTS, Design, SizingResult
+from .search import CONSTRAINTS, CORNERS, Design, SizingResult
 
 
 def _design_row(k: int, d: Design, v: dict[str, Any]) -> dict[str, Any]:
@@ -31,11 +31,15 @@ def summary(res: SizingResult) -> dict[str, Any]:
         "searched": res.searched,
         "constraints": dict(CONSTRAINTS),
         "passes": res.passes,
-        "objectives": {"apply_time_s": "worst over the gaps, simulated", "mass_kg":
+        "corners": [{"name": name, "gap": where, "true_rig": over}
+                    for name, where, over in CORNERS],
+        "objectives": {"apply_time_s": "worst over the gaps and the envelope's corners, "
+                                       "simulated", "mass_kg":
                        "motor + gear + screw and nut + stack + amplifier (a proxy)",
                        "energy_J": "motor supply energy (middle gap) + 1/2 C U^2 of the stack"},
         "designs": [_design_row(k, d, v) for k, (d, v) in enumerate(res.designs, start=1)],
         "verified": [{"name": d.name, "ok": v["ok"], "problems": v["problems"],
+                      "rejected_by": v["rejected_by"],
                       "apply_time_s": v["apply_time_s"], "mass_kg": d.mass,
                       "energy_J": v["energy_J"]} for d, v in res.verified],
     }

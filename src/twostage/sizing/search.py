@@ -16,9 +16,13 @@ The search, in four steps (``docs/sizing.md`` derives every rule):
 3. **Verification.** The designs that pass are ranked by the estimated objectives;
    the Pareto set of those estimates (and the next best, up to ``max_verify``) is
    simulated: one full engagement (stroke phase, supervisor, MPC, release) per gap
-   of ``gaps``. A design passes when every engagement ends RELEASED without a fault,
-   reaches the target +-2 % within the apply time, latches its preload within +-10 %
-   and heats its winding by at most :data:`HEAT_RISE_MAX` (the I^2 t limit).
+   of ``gaps`` at 25 degC, and one at each corner of the production envelope
+   (:data:`CORNERS`: a cold winding on a fresh screw at the smallest gap, a hot winding on
+   a stiff screw at the largest, and the same on a low supply). A design passes when every
+   engagement ends RELEASED without a fault, reaches the target +-2 % within the apply
+   time, latches its preload within the supervisor's tolerance (+-5 %) and heats its
+   winding by at most :data:`HEAT_RISE_MAX` (the I^2 t limit); the first engagement that
+   rejects it is named, with its corner.
 4. **Pareto set.** Of the verified designs, those no other beats on all three
    objectives -- apply time (worst over the gaps), mass (a proxy: motor, gear,
    screw, stack, amplifier) and energy per engagement (motor supply energy plus the
@@ -52,9 +56,26 @@ from .catalogue import (
     Stack,
 )
 
-#: Lowest thread friction coefficient the self-locking check assumes (lubricated steel
-#: on bronze: 0.1-0.2; the preset's nominal is 0.15).
-MU_MIN = 0.10
+#: The production envelope the designs must work across (``../shared/RIG.md``, "Production
+#: envelope"; the default uncertainty set, ``docs/robustness.md``): the winding's
+#: temperature [degC], the thread's friction (lubricated steel on bronze, fresh and warm to
+#: cold and aged) and the supply's low end (LV 148's 36 V on 48 V, a 12 V system's 9 V).
+T_COLD, T_HOT = -40.0, 125.0
+MU_MIN, MU_MAX = 0.08, 0.20
+SUPPLY_LOW = 0.75
+#: The corners each verified design is simulated at, besides the gaps at 25 degC: name,
+#: the gap (``"lo"`` or ``"hi"`` of the range) and the true rig's overrides.
+CORNERS: tuple[tuple[str, str, dict[str, float]], ...] = (
+    ("cold winding (-40 degC), fresh screw (mu 0.08)", "lo",
+     {"thermal.winding_temperature": T_COLD, "thermal.ambient_temperature": T_COLD,
+      "screw.friction_coefficient": MU_MIN}),
+    ("hot winding (125 degC), stiff screw (mu 0.20)", "hi",
+     {"thermal.winding_temperature": T_HOT, "thermal.ambient_temperature": T_HOT,
+      "screw.friction_coefficient": MU_MAX}),
+    ("hot winding, stiff screw, low supply (x 0.75)", "hi",
+     {"thermal.winding_temperature": T_HOT, "thermal.ambient_temperature": T_HOT,
+      "screw.friction_coefficient": MU_MAX, "supply": SUPPLY_LOW}),
+)
 #: Allowed axial stress on the screw's core at the largest clamp force [Pa].
 SCREW_STRESS_MAX = 150e6
 #: The target sits at this share of the stack's range above the preload.
@@ -103,12 +124,15 @@ CONSTRAINTS: tuple[tuple[str, str], ...] = (
     ("stack_load", f"largest clamp force <= {STACK_LOAD:g} x the stack's blocked force (its "
                    "compressive load)"),
     ("amplifier_slew", f"amplifier slew rate >= a full-range {SLEW_FREQ:g} Hz sine's"),
-    ("supply_voltage", "squeeze voltage (1 + margin) R I_trip <= supply"),
-    ("peak_current", f"trip current <= {PEAK_SHARE:g} x the motor's peak current"),
+    ("supply_voltage", f"the squeeze's stall voltage R I_trip at the hot corner ({T_HOT:g} "
+                       f"degC, mu {MU_MAX:g}) <= {SUPPLY_LOW:g} x supply"),
+    ("peak_current", f"trip current at the hot corner <= {PEAK_SHARE:g} x the motor's peak "
+                     "current"),
     ("motor_speed", "no-load speed at the supply <= the motor's top speed"),
     ("apply_time", "estimated apply time (lower bound) <= the target"),
-    ("verified", "full simulated engagement at every gap: no fault, target +-2 % within "
-                 f"the apply time, preload +-10 %, winding rise <= {HEAT_RISE_MAX:g} K"),
+    ("verified", "full simulated engagement at every gap and every corner of the envelope: "
+                 "no fault, target +-2 % within the apply time, preload within the "
+                 f"supervisor's tolerance, winding rise <= {HEAT_RISE_MAX:g} K"),
 )
 
 
@@ -274,8 +298,10 @@ def apply_time_estimate(rig: RigParams, spec: SizingSpec) -> float:
 
     The fast approach at the no-load speed of the supply (plus one mechanical time
     constant to reach it), the slow approach at the approach voltage's no-load speed,
-    the brake, the squeeze (ln 21 squeeze-time constants: the ramp to 1/1.05 of the
-    squeeze voltage), the settle, and the force reference's ramp plus 10 ms to settle.
+    the brake, the squeeze (the force squeeze: the winding's measurement and half the
+    current ramp, the impact having left part of the preload; the voltage squeeze: ln 21
+    squeeze-time constants, the ramp to 1/1.05 of the squeeze voltage), the settle, and the
+    force reference's ramp plus 10 ms to settle.
     """
     motor = MotorModel.from_rig(rig)
     screw = ScrewModel.from_rig(rig)
@@ -285,8 +311,11 @@ def apply_time_estimate(rig: RigParams, spec: SizingSpec) -> float:
     lo, hi = spec.gaps
     fast = min(sp.fast_travel, hi)
     t = fast / v_fast + motor.mechanical_time_constant + (hi - fast) / v_slow
-    t += sp.brake_time + math.log(1.0 / (1.0 - 1.0 / (1.0 + sp.squeeze_margin))) \
-        * sp.squeeze_time + sp.settle_time
+    if sp.squeeze == "force":
+        squeeze = sp.resistance_samples * rig.controller.dt + 0.5 * sp.squeeze_ramp
+    else:
+        squeeze = math.log(1.0 / (1.0 - 1.0 / (1.0 + sp.squeeze_margin))) * sp.squeeze_time
+    t += sp.brake_time + squeeze + sp.settle_time
     t += (spec.clamp - rig.load.preload) / sp.force_rate + 0.01
     return t
 
@@ -303,8 +332,12 @@ def check_statics(d: Design, spec: SizingSpec) -> Design:
     low_mu = ScrewModel(gear_ratio=screw.gear_ratio, gear_efficiency=screw.gear_efficiency,
                         lead=screw.lead, mean_diameter=screw.mean_diameter, mu=MU_MIN,
                         thread_angle=screw.thread_angle)
-    trip = _trip(rig, rig.load.preload)
-    squeeze = (1.0 + rig.supervisor.squeeze_margin) * rig.motor.resistance * trip
+    hot = rig.replace_dotted({"thermal.winding_temperature": T_HOT,
+                              "screw.friction_coefficient": MU_MAX})
+    hot_motor = MotorModel.from_rig(hot)
+    trip = ScrewModel.from_rig(hot).trip_current(
+        rig.load.preload + ContactLoad.from_rig(rig).spring(rig.load.gap), hot_motor.K)
+    squeeze = hot_motor.R * trip  # the stall voltage of the trip current, hot
     motor = MotorModel.from_rig(rig)
     est = apply_time_estimate(rig, spec)
     figures = {
@@ -326,7 +359,7 @@ def check_statics(d: Design, spec: SizingSpec) -> Design:
         "stack_blocked_force": figures["stack_blocked_force"] >= 1.0,
         "stack_load": figures["stack_load"] <= STACK_LOAD,
         "amplifier_slew": figures["amplifier_slew"] >= 1.0,
-        "supply_voltage": squeeze <= rig.motor.supply_voltage,
+        "supply_voltage": squeeze <= SUPPLY_LOW * rig.motor.supply_voltage,
         "peak_current": trip <= PEAK_SHARE * d.motor.peak_current,
         "motor_speed": figures["motor_speed"] <= d.motor.max_speed,
         "apply_time": est <= spec.apply_time,
@@ -372,42 +405,52 @@ def stack_energy(rig: RigParams, clamp: float) -> float:
 
 
 def verify(d: Design, spec: SizingSpec) -> dict[str, Any]:
-    """Full engagements of ``d`` at the smallest, middle and largest gap: the verdict and
-    the figures (:data:`CONSTRAINTS` ``verified``)."""
+    """Full engagements of ``d`` at the smallest, middle and largest gap (25 degC) and at each
+    corner of :data:`CORNERS`: the verdict and the figures (:data:`CONSTRAINTS`
+    ``verified``); a problem names its gap and corner."""
     from ..sim.engage import simulate_engagement
 
     lo, hi = spec.gaps
-    gaps = sorted({lo, 0.5 * (lo + hi), hi})
+    cases: list[tuple[str, float, dict[str, float]]] = [
+        ("25 degC", gap, {}) for gap in sorted({lo, 0.5 * (lo + hi), hi})]
+    cases += [(name, lo if where == "lo" else hi, over) for name, where, over in CORNERS]
+    tolerance = 100.0 * d.rig.supervisor.preload_tolerance
     runs, problems = [], []
-    for gap in gaps:
-        true = d.rig.replace_dotted({"load.gap": gap})
+    for corner, gap, over in cases:
+        over = dict(over)
+        if "supply" in over:
+            over["motor.supply_voltage"] = over.pop("supply") * d.rig.motor.supply_voltage
+        true = d.rig.replace_dotted({"load.gap": gap, **over})
         res = simulate_engagement(d.rig, spec.clamp, plant_rig=true, hold_time=0.1,
                                   release=True)
         m = res.metrics()
-        rise = res.truth["winding_temperature"] - d.rig.thermal.winding_temperature
-        run = {"gap_mm": gap * 1e3, "apply_time_s": m["apply_time_s"],
+        rise = res.truth["winding_temperature"] - true.thermal.winding_temperature
+        run = {"corner": corner, "gap_mm": gap * 1e3, "apply_time_s": m["apply_time_s"],
                "preload_error_pct": m["preload_error_pct"], "fault": m["fault"],
                "final_phase": m["final_phase"], "peak_current_A": m["peak_current_A"],
                "winding_rise_K": rise, "motor_energy_J": m["motor_energy_J"],
                "release_time_s": m["release_time_s"]}
         runs.append(run)
-        where = f"gap {gap * 1e3:g} mm"
+        where = f"{corner}, gap {gap * 1e3:g} mm"
         if m["fault"] is not None:
             problems.append(f"{where}: fault {m['fault']}: {m['fault_message']}")
         elif m["apply_time_s"] is None or m["apply_time_s"] > spec.apply_time:
             problems.append(f"{where}: apply time {m['apply_time_s']} s > "
                             f"{spec.apply_time:g} s")
-        elif m["preload_error_pct"] is None or abs(m["preload_error_pct"]) > 10.0:
-            problems.append(f"{where}: preload error {m['preload_error_pct']} %")
+        elif m["preload_error_pct"] is None or abs(m["preload_error_pct"]) > tolerance:
+            problems.append(f"{where}: preload error {m['preload_error_pct']} % (tolerance "
+                            f"+-{tolerance:g} %)")
         elif m["final_phase"] != "RELEASED":
             problems.append(f"{where}: ended in {m['final_phase']}, not RELEASED")
         elif rise > HEAT_RISE_MAX:
             problems.append(f"{where}: winding rise {rise:.3g} K > {HEAT_RISE_MAX:g} K "
                             "(I^2 t)")
-    mid = runs[len(runs) // 2]
+    nominal = [r for r in runs if r["corner"] == "25 degC"]
+    mid = nominal[len(nominal) // 2]
     apply = [r["apply_time_s"] for r in runs]
     return {
         "ok": not problems, "problems": problems, "runs": runs,
+        "rejected_by": problems[0].split(":")[0] if problems else None,
         "apply_time_s": max(apply) if all(a is not None for a in apply) else None,
         "energy_J": (mid["motor_energy_J"] or 0.0) + stack_energy(d.rig, spec.clamp),
     }
@@ -471,7 +514,8 @@ def _binding(spec: SizingSpec, designs: list[Design], passes: dict[str, int]
         bound = {"self_locking": "> 0 deg", "screw_stress": f"<= {SCREW_STRESS_MAX:g} Pa",
                  "stack_stroke": "<= 1", "stack_blocked_force": ">= 1",
                  "stack_load": f"<= {STACK_LOAD:g}",
-                 "amplifier_slew": ">= 1", "supply_voltage": f"<= {spec.supply:g} V",
+                 "amplifier_slew": ">= 1",
+                 "supply_voltage": f"<= {SUPPLY_LOW * spec.supply:g} V",
                  "peak_current": f"<= {PEAK_SHARE:g} x the motor's peak",
                  "motor_speed": "<= the motor's top speed",
                  "apply_time": f"<= {spec.apply_time:g} s"}[key]
