@@ -132,11 +132,17 @@ def test_contact_detected_quickly_and_preload_on_target(gap: float, scale: float
 def test_fast_approach_alone_would_let_kinetic_energy_decide_the_preload() -> None:
     # The pitfall the slow approach and the squeeze avoid: at 24 V all the way (no slow
     # approach), the preload is set by the rotor's kinetic energy, not by the trip current.
+    # The load cell's contact (the force squeeze) brakes earlier, yet the impact still
+    # latches far above the preload: the slow approach is what keeps it down.
     rig = ts.RigParams().replace_dotted({"supervisor.fast_travel": 3.4e-3})
     res = simulate_engagement(rig, 4000.0, hold_time=0.05, release=False)
     preload = res.metrics()["preload_kN"]
     assert preload is not None and preload > 1.5 * 1.25
-    # ... so high that the stack cannot come down to 4 kN: the supervisor says so.
+    # With the paper's voltage squeeze the current alone finds the pad, later: so high that
+    # the stack cannot come down to 4 kN, and the supervisor says so.
+    res = simulate_engagement(rig.replace_dotted(PAPER_STRATEGY), 4000.0, hold_time=0.05,
+                              release=False)
+    assert res.metrics()["preload_kN"] > 2.0 * 1.25
     assert res.fault is not None and res.fault.name == "unreachable_reference"
 
 

@@ -207,3 +207,60 @@ def test_the_docs_envelope_block_is_what_the_script_prints() -> None:
     doc = mod.DOC.read_text(encoding="utf-8")
     block = doc[doc.index(mod.BEGIN) + len(mod.BEGIN):doc.index(mod.END)]
     assert block == "\n" + mod.tables()
+
+
+def _cycles(sup: object, plant: object, n: int, target: float) -> list[float]:
+    """``n`` engage-hold-release cycles of one supervisor on one plant (ideal sensors):
+    the learned force per ampere after each."""
+    from twostage.control.monitors import Phase
+
+    learned, t, dt = [], 0.0, 1e-3
+    for _ in range(n):
+        sup.engage(target)  # type: ignore[attr-defined]
+        held = None
+        for _k in range(3000):
+            u_m, u_p = sup.step(t, plant.current, plant.force,  # type: ignore[attr-defined]
+                                bus_voltage=plant.bus_voltage,  # type: ignore[attr-defined]
+                                applied_voltage=plant.applied_voltage)  # type: ignore[attr-defined]
+            plant.advance(u_m, u_p,  # type: ignore[attr-defined]
+                          current_mode=sup.motor_mode == "current")  # type: ignore[attr-defined]
+            t = round(t + dt, 12)
+            if sup.phase is Phase.HOLD and held is None:  # type: ignore[attr-defined]
+                held = t
+                sup.release()  # type: ignore[attr-defined]
+            if held is not None and sup.phase is Phase.RELEASED:  # type: ignore[attr-defined]
+                for _j in range(100):  # 0.1 s at rest: the rotor coasts to a stop
+                    sup.step(t, plant.current, plant.force)  # type: ignore[attr-defined]
+                    plant.advance(0.0, 0.0)  # type: ignore[attr-defined]
+                    t = round(t + dt, 12)
+                break
+        assert sup.fault is None  # type: ignore[attr-defined]
+        learned.append(sup.force_per_amp)  # type: ignore[attr-defined]
+    return learned
+
+
+def test_the_force_per_ampere_is_learned_engagement_by_engagement_and_reset() -> None:
+    # A stiff screw (mu 0.20) on the nominal clutch: the learned force per ampere moves from
+    # the nominal rig's 2 pi eta_s(0.15) eta_g n K / lead (160 N/A) to the true one, the
+    # closed form at mu 0.20 (130 N/A), within 10 %: the latched force also holds what the
+    # trip's latency and the rotor's coast add after the peak current (a bias upwards of a
+    # few %); reset() returns it to the nominal rig's.
+    from twostage.control.supervisor import Supervisor
+    from twostage.plant.actuator import TwoStagePlant
+    from twostage.plant.stroke import ScrewModel
+
+    nominal = ts.RigParams()
+    true = nominal.replace_dotted({"screw.friction_coefficient": 0.20})
+    k_true = 1.0 / ScrewModel.from_rig(true).trip_current(1.0, true.motor.torque_constant)
+    sup = Supervisor(nominal)
+    k_nominal = sup.nominal_force_per_amp
+    assert k_true < 0.85 * k_nominal  # the screw is far from the nominal one
+    learned = _cycles(sup, TwoStagePlant(true), 2, 4000.0)
+    for k in learned:
+        assert k == pytest.approx(k_true, rel=0.10)
+        assert abs(k - k_true) < 0.5 * abs(k_nominal - k_true)  # most of the way there
+    spring = 50.0 + 2e3 * 2.5e-3
+    assert sup.trip_current == pytest.approx((1250.0 + spring) / learned[1], rel=1e-12)
+    sup.reset()
+    assert sup.force_per_amp == k_nominal
+    assert sup.trip_current == pytest.approx((1250.0 + spring) / k_nominal, rel=1e-12)

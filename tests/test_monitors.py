@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import twostage as ts
+from twostage.control.supervisor import PAPER_STRATEGY
 from twostage.control.monitors import (
     Consecutive,
     ContactDetector,
@@ -152,7 +153,7 @@ def test_the_supervisor_records_the_end_of_the_stroke_it_makes() -> None:
     k = int(np.searchsorted(res.t, into_force[0]))
     assert res.metrics()["preload_kN"] == pytest.approx(res.force[k] / 1e3)
     # A preload the stack cannot work from ends the stroke too: measured, then refused.
-    rig = ts.RigParams().replace_dotted({"supervisor.fast_travel": 3.4e-3})
+    rig = ts.RigParams().replace_dotted({"supervisor.fast_travel": 3.4e-3, **PAPER_STRATEGY})
     res = ts.simulate_engagement(rig, 4000.0, hold_time=0.0, release=False)
     assert res.fault is not None and res.fault.name == "unreachable_reference"
     assert res.supervisor["stroke_end_time"] == res.fault.time

@@ -194,6 +194,8 @@ class Supervisor:
             baseline_time=sp.baseline_time, baseline_freeze=sp.baseline_freeze, dt=dt)
         self.engaged = Consecutive(sp.engaged_samples)
         self.force_contact = Consecutive(sp.trip_samples)
+        #: the load cell's contact threshold: contact_force, at least 5 sigma of its noise
+        self.contact_force = max(sp.contact_force, 5.0 * rig.sensor.noise_std)
         self.blanking = StartBlanking(rate=sp.blanking_rate, samples=sp.trip_samples + 1,
                                       longest=sp.blanking, dt=dt)
         self.approach_settling = StartBlanking(rate=sp.blanking_rate,
@@ -290,6 +292,10 @@ class Supervisor:
         #: the force squeeze's facts: squeezes, supply-limited time [s], how it tripped
         self.squeezes = 0
         self._false_contacts = 0
+        self._contact_by_force = False
+        self._approach_voltage = self.sp.approach_voltage
+        self._f_floor: float | None = None
+        self._f_smooth = 0.0
         self.supply_limited_time = 0.0
         self.trip_kind: str | None = None
         self._squeeze: dict[str, float] = {}
@@ -396,6 +402,7 @@ class Supervisor:
         self.transitions.append(Transition(time=self._t, source=src, target=dst, cause=cause))
         self.phase, self.step_name = phase, step_name
         self._step_start = self._t
+        self._f_floor = None
         # every count of consecutive samples starts again with the new step
         self.contact.count.reset()
         self.force_contact.reset()
@@ -579,10 +586,10 @@ class Supervisor:
         """The slow approach: its voltage, and contact detection from a fresh baseline."""
         self._go(Phase.STROKE, "approach", cause)
         self.contact.start(slow=True)
-        if standstill:  # a motor start: its inrush is blanked
-            self._start_motor(self.sp.approach_voltage)
+        if standstill:  # a motor start at this approach's voltage: its inrush is blanked
+            self._start_motor(self._approach_voltage)
         else:  # the speed change's transient: the backstop only until it settles
-            self._u_motor = self.sp.approach_voltage
+            self._approach_voltage = self._u_motor = self.sp.approach_voltage
             self.approach_settling.start(self._t, inrush=self.sp.blanking_rate > 0.0)
             self._settling_now = self.sp.blanking_rate > 0.0
 
@@ -599,10 +606,18 @@ class Supervisor:
         if self.step_name in ("fast", "approach"):
             by_current = not self._blanked and self.contact.update(
                 self.filter.value, rise=not self._settling_now)
-            # the load cell sees the pad first (the force squeeze's rig reads it)
+            # the load cell sees the pad first (the force squeeze's rig reads it): a rise of
+            # contact_force above the least force since the step began (a relatch starts
+            # with the pad's last force still decaying)
+            if self._f_floor is None:
+                self._f_floor = self._f_smooth = f_meas
+            self._f_smooth += 0.3 * (f_meas - self._f_smooth)  # the floor: of the smoothed
+            self._f_floor = min(self._f_floor, self._f_smooth)
+            thr = self.contact_force
             by_force = sp.squeeze == "force" and self.force_contact.update(
-                f_meas >= sp.contact_force)
+                f_meas >= thr and f_meas - self._f_floor >= thr)
             if by_current or by_force:
+                self._contact_by_force = by_force and not by_current
                 self.contact_time = self._t
                 self._back_off_to = self.travel - sp.home_gap
                 level = self.contact.level
@@ -610,7 +625,7 @@ class Supervisor:
                 self._go(Phase.STROKE, "brake",
                          f"contact: filtered current {self.filter.value:.3g} A{text} for "
                          f"{sp.trip_samples} samples" if by_current else
-                         f"contact: load cell {f_meas:.4g} N >= {sp.contact_force:g} N for "
+                         f"contact: load cell {f_meas:.4g} N >= {self.contact_force:g} N for "
                          f"{sp.trip_samples} samples")
                 self._u_motor = 0.0
                 return
@@ -631,7 +646,8 @@ class Supervisor:
                 and elapsed < 5.0 * sp.brake_time - _T_EPS
             if elapsed >= sp.brake_time - _T_EPS and not turning:
                 if sp.squeeze == "force":
-                    if f_meas < sp.contact_force:  # the load cell sees no contact
+                    if f_meas < self.contact_force and not self._contact_by_force:
+                        # the current's contact, which the load cell does not see
                         self._false_contacts += 1
                         if self._false_contacts >= 2:  # twice: a fault, which one by travel
                             if self.travel < 0.1 * sp.fast_travel:
@@ -644,13 +660,13 @@ class Supervisor:
                                 self._trip_fault("force_sensor", (
                                     f"the current saw contact twice after "
                                     f"{self.travel * 1e3:.3g} mm of travel but the load cell "
-                                    f"reads {f_meas:.3g} N (below {sp.contact_force:g} N): "
+                                    f"reads {f_meas:.3g} N (below {self.contact_force:g} N): "
                                     "load cell failed"))
                             return
                         self.contact_time = None
                         self._approach(standstill=True, cause=f"false contact: load cell "
                                        f"{f_meas:.3g} N after the "
-                                       f"brake (below {sp.contact_force:g} N)")
+                                       f"brake (below {self.contact_force:g} N)")
                         return
                     self._begin_force_squeeze(f_meas, first=True)
                     return
@@ -802,9 +818,10 @@ class Supervisor:
         cell saw the force move (the rotor was not held: back-EMF in the voltage)."""
         r = self.resistance_meter.value
         sq = self._squeeze
-        moved = abs(sq.get("f_last", 0.0) - sq.get("f_first", 0.0)) > max(
-            5.0 * self.rig.sensor.noise_std, 0.02 * abs(sq.get("f_first", 0.0)))
-        if r is None or moved:
+        f_first = sq.get("f_first", 0.0)
+        moved = abs(sq.get("f_last", 0.0) - f_first) > max(
+            5.0 * self.rig.sensor.noise_std, 0.02 * abs(f_first))
+        if r is None or moved or f_first < self.contact_force:  # not held by the pad
             return
         th = self.rig.thermal
         r_ref = self.rig.motor.resistance
@@ -848,6 +865,18 @@ class Supervisor:
                 f"load-cell reading {preload:.4g} N after the preload was latched "
                 f"(expected about {self.rig.load.preload:g} N): no clamp force measured"))
             return
+        clipped = ""
+        if self.sp.squeeze == "force" and self.target is not None:
+            # A target the planned preload reaches, missed by a preload within its
+            # tolerance, is clipped to the stack's edge rather than refused.
+            lo, hi = self.force_range(preload)
+            slack = self.sp.preload_tolerance * self.planned_preload
+            edge = hi if hi < self.target <= hi + slack else \
+                lo if lo - slack <= self.target < lo else None
+            if edge is not None:
+                clipped = (f" (the target {self.target / 1e3:.4g} kN clipped to the "
+                           f"{edge / 1e3:.4g} kN the stack reaches from it)")
+                self.target = edge
         if self._unreachable(preload, "measured preload"):
             return
         # The measured preload is the new operating point of the force-phase model.
@@ -861,7 +890,7 @@ class Supervisor:
         self.controller.reset(u_prev=self.sp.piezo_rest_voltage)
         self._reference = preload
         self._go(Phase.FORCE, "", f"preload {preload / 1e3:.4g} kN measured; force control "
-                                  f"to {self.target / 1e3:.4g} kN")  # type: ignore[operator]
+                                  f"to {self.target / 1e3:.4g} kN{clipped}")  # type: ignore[operator]
 
     def _force_step(self, f_meas: float) -> None:
         """One force-phase sample: the reference moves towards the target at
@@ -970,6 +999,7 @@ class Supervisor:
                          f"approach at {self.sp.relatch_voltage:g} V for a "
                          f"{preload / 1e3:.4g} kN preload")
                 self.contact.start(slow=True)
+                self._approach_voltage = self.sp.relatch_voltage
                 self._start_motor(self.sp.relatch_voltage)
                 return
             self._go(Phase.RELEASED, "", f"home gap reached (estimated travel "

@@ -86,7 +86,9 @@ def attribute(uset: UncertaintySet, rows: Sequence[Mapping[str, Any]],
     samples
         the drawn samples: parameter key -> true value, one mapping per sample
     out
-        the study's folder, for the replay command
+        what the replay command names as the study's folder: ``DIR`` by default, so that
+        ``summary.json`` does not depend on where the study ran (add ``--set SET.toml`` for
+        a set of your own)
     """
     from scipy.stats import spearmanr
 

@@ -45,8 +45,8 @@ def panels_of(data: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 def summary(uset: UncertaintySet, job: StudyJob, rows: Sequence[Mapping[str, Any]],
             worst: Mapping[str, Any] | None, out: str = "DIR") -> dict[str, Any]:
-    """The ``summary.json`` of a finished study (``out``: its folder, for the replay
-    commands of ``attribution``)."""
+    """The ``summary.json`` of a finished study (``out``: the folder the replay commands of
+    ``attribution`` name; ``DIR`` keeps the file independent of where the study ran)."""
     from .attribution import attribute
 
     metrics = metric_table(uset, rows)
@@ -242,7 +242,7 @@ def run_study(uset: UncertaintySet, out: str | Path, *, backend: str = "local",
                                     workers=workers if backend == "local" else 1,
                                     progress=say)
                 write_json(path, {"fingerprint": key, "cases": found})
-        data = summary(uset, job, rows, found, str(out))
+        data = summary(uset, job, rows, found)
         for name, blob in report_files(data, rows).items():
             atomic_write_bytes(out / name, blob)
         atomic_write_bytes(out / "summary.json", json_text(data).encode("utf-8"))
