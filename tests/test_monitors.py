@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import twostage as ts
-from twostage.control.supervisor import PAPER_STRATEGY
 from twostage.control.monitors import (
     Consecutive,
     ContactDetector,
@@ -20,7 +19,7 @@ from twostage.control.monitors import (
     current_out_of_range,
     force_out_of_range,
 )
-from twostage.control.supervisor import PHASES, Supervisor
+from twostage.control.supervisor import PAPER_STRATEGY, PHASES, Supervisor
 from twostage.plant.stroke import MotorModel, ScrewModel
 
 DT = 1e-3

@@ -80,9 +80,8 @@ def _pi_inner(rig: RigParams, lam: float | None, horizon: int | None, pi_model: 
 
 def _predictive(**options: Any) -> Callable[[RigParams, float | None, int | None, Any], Any]:
     def build(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
-        from .predictive import PredictiveMPC
-
         from .delay import DelayCompensated
+        from .predictive import PredictiveMPC
 
         inner = PredictiveMPC.from_rig(rig, lam=lam, horizon=horizon, **options)
         if options or not round(rig.timing.io_delay):

@@ -174,8 +174,7 @@ class Supervisor:
                 raise ScenarioError(
                     f"supervisor.{key} = {value:g} V is out of range: accepted (0, "
                     f"{supply:g}] V (motor.supply_voltage)")
-        #: the nominal rig's force per ampere of a quasi-static forward squeeze,
-        #: 2 pi eta_s eta_g n K / lead [N/A] (the learned value starts here)
+        #: The nominal rig's force per ampere, 2 pi eta_s eta_g n K / lead [N/A].
         self.nominal_force_per_amp = 1.0 / self.screw.trip_current(1.0, self.motor.K)
         self.force_per_amp = self.nominal_force_per_amp
         self._plan(rig.load.preload, check_supply=True)
@@ -194,7 +193,7 @@ class Supervisor:
             baseline_time=sp.baseline_time, baseline_freeze=sp.baseline_freeze, dt=dt)
         self.engaged = Consecutive(sp.engaged_samples)
         self.force_contact = Consecutive(sp.trip_samples)
-        #: the load cell's contact threshold: contact_force, at least 5 sigma of its noise
+        #: The load cell's contact threshold, contact_force or 5 sigma of its noise [N].
         self.contact_force = max(sp.contact_force, 5.0 * rig.sensor.noise_std)
         self.blanking = StartBlanking(rate=sp.blanking_rate, samples=sp.trip_samples + 1,
                                       longest=sp.blanking, dt=dt)
@@ -203,8 +202,7 @@ class Supervisor:
                                                longest=sp.blanking, dt=dt)
         self.resistance_meter = ResistanceMeter(drop=2)
         bw = rig.sensor.bandwidth
-        #: what passes between a load-cell reading and the force ceasing to rise: the
-        #: cell's first-order lag, the I/O delay and the trip's confirmation [s]
+        #: The trip's latency: cell lag, I/O delay, confirmation and half a sample [s].
         self.force_latency = (1.0 / (2.0 * math.pi * bw) if bw > 0 else 0.0) \
             + rig.timing.io_delay * dt + (sp.trip_samples - 0.5) * dt
         self.reset()

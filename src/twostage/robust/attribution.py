@@ -113,7 +113,7 @@ def attribute(uset: UncertaintySet, rows: Sequence[Mapping[str, Any]],
             n_fail = int(fails.sum())
             if n_fail == 0 or n_fail == len(fails):
                 continue
-            drivers = []
+            drivers: list[dict[str, Any]] = []
             for key in keys:
                 x = np.asarray([float(samples[k][key]) for k in ks])
                 if np.ptp(x) == 0.0:
@@ -124,7 +124,7 @@ def attribute(uset: UncertaintySet, rows: Sequence[Mapping[str, Any]],
             drivers.sort(key=lambda d: -abs(d["rho"]))
             threshold = None
             if drivers:
-                first = drivers[0]["parameter"]
+                first = str(drivers[0]["parameter"])
                 x = np.asarray([float(samples[k][first]) for k in ks])
                 threshold = _threshold(x, fails)
                 if threshold is not None:

@@ -95,7 +95,7 @@ def _attribution_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str
 
     items = []
     for c in data["controllers"]:
-        for claim, a in data.get("attribution", {}).get(c, {}).items():
+        for a in data.get("attribution", {}).get(c, {}).values():
             items.append(f"<li><b>{esc(labels.get(c, c))}</b>: {esc(a['line'])} "
                          f"({a['fails']}/{a['of']} fail; worst: <code>"
                          f"{esc(a['worst']['replay'])}</code>)</li>")
