@@ -6,6 +6,14 @@
 Prints the claim table (each claim's fraction of the samples with its Wilson 95 %
 interval, per controller), the percentiles of the headline metrics, and the worst cases
 (the search's value and the re-simulated one).
+
+    python scripts/robustness_tables.py --compare BEFORE AFTER [--controller NAME ...]
+        [--preload-tolerance-pct P]
+
+compares two finished studies claim by claim (each cell: holds/of and its Wilson 95 %
+interval), every claim judged again from the rows of ``robustness.parquet`` with the
+specs of the AFTER study (or the preload tolerance given): a study made at another spec is
+scored at the same one.
 """
 
 from __future__ import annotations
@@ -19,7 +27,62 @@ PANELS = (("step", "settling_time_s", 1e3, "ms"), ("step", "overshoot_pct", 1.0,
           ("engage", "preload_error_pct", 1.0, "%"))
 
 
+def rejudged(folder: Path, specs: dict, controllers: list[str]) -> dict:  # type: ignore[type-arg]
+    """controller -> claim -> {holds, of, wilson95}: the study's rows judged at ``specs``."""
+    from types import SimpleNamespace
+
+    import pyarrow.parquet as pq
+
+    from twostage.robust.claims import claim_table
+
+    rows = pq.read_table(folder / "robustness.parquet").to_pylist()
+    for r in rows:  # NaN is a metric that does not apply (None), as the study writes it
+        for k, v in r.items():
+            if isinstance(v, float) and v != v:
+                r[k] = None
+    uset = SimpleNamespace(controllers=controllers, specs=specs)
+    return claim_table(uset, rows)  # type: ignore[arg-type]
+
+
+def compare(before: Path, after: Path, controllers: list[str] | None,
+            preload_tolerance: float | None) -> None:
+    """The claim table of two studies side by side, judged at the same specs."""
+    a = json.loads((after / "summary.json").read_text())
+    specs = dict(a["specs"])
+    if preload_tolerance is not None:
+        specs["preload_tolerance_pct"] = preload_tolerance
+    ctl = controllers or a["controllers"]
+    tables = {name: rejudged(folder, specs, ctl) for name, folder in (("before", before),
+                                                                      ("after", after))}
+    print(f"specs: {specs}\n")
+    print("| claim | " + " | ".join(f"{w}: {c}" for w in tables for c in ctl) + " |")
+    print("| --- |" + " --- |" * (2 * len(ctl)))
+    claims = list(next(iter(tables["after"].values())))
+    for claim in claims:
+        cells = []
+        for w, table in tables.items():
+            for c in ctl:
+                v = table.get(c, {}).get(claim)
+                if v is None:
+                    cells.append("-")
+                    continue
+                lo, hi = v["wilson95"]
+                cells.append(f"{v['holds']}/{v['of']} ({100 * lo:.0f}-{100 * hi:.0f} %)")
+        print(f"| `{claim}` | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--compare":
+        import argparse
+
+        parser = argparse.ArgumentParser(prog="robustness_tables.py --compare")
+        parser.add_argument("before", type=Path)
+        parser.add_argument("after", type=Path)
+        parser.add_argument("--controller", nargs="+")
+        parser.add_argument("--preload-tolerance-pct", type=float)
+        args = parser.parse_args(sys.argv[2:])
+        compare(args.before, args.after, args.controller, args.preload_tolerance_pct)
+        return
     folder = Path(sys.argv[1] if len(sys.argv) > 1 else "twostage-robustness")
     data = json.loads((folder / "summary.json").read_text())
     ctl = data["controllers"]

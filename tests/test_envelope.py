@@ -264,3 +264,21 @@ def test_the_force_per_ampere_is_learned_engagement_by_engagement_and_reset() ->
     sup.reset()
     assert sup.force_per_amp == k_nominal
     assert sup.trip_current == pytest.approx((1250.0 + spring) / k_nominal, rel=1e-12)
+
+
+def test_with_the_thermal_model_on_the_measured_temperature_is_carried_on() -> None:
+    # A winding at 100 degC cooling towards the 25 degC ambient (40 s time constant) and
+    # heated by the engagement: the supervisor's temperature, measured at the squeeze and
+    # carried on by the rig's one-node model on the measured current, ends within 1 K of
+    # the simulated winding's (the model's own sample-end current against the plant's
+    # substep integral, and the 2 % resistance measurement: about 0.3 K here).
+    nominal = ts.RigParams().replace_dotted({"thermal.model": True})
+    true = nominal.replace_dotted({"thermal.winding_temperature": 100.0})
+    eng = ts.simulate_engagement(nominal, 4000.0, plant_rig=true, hold_time=0.3)
+    assert eng.fault is None
+    assert eng.supervisor["winding_temperature"] == pytest.approx(
+        eng.truth["winding_temperature"], abs=1.0)
+    # without the model the supervisor keeps its last measurement
+    fixed = ts.simulate_engagement(ts.RigParams(), 4000.0, plant_rig=true.replace_dotted(
+        {"thermal.model": False}), hold_time=0.3)
+    assert fixed.supervisor["winding_temperature"] == pytest.approx(100.0, abs=5.0)

@@ -377,8 +377,9 @@ class SensorParams(_Section):
     offset_drift: float = _spec(0.0, "N/s", -1e5, 1e5,
                                 "load-cell zero drift, added to the reading times the time")
     offset: float = _spec(0.0, "N", -1e5, 1e5,
-                          "load-cell zero offset, added to every reading (the supervisor "
-                          "tares it while released)")
+                          "load-cell zero offset, added to every reading of an engagement "
+                          "(the supervisor tares it while released; a force-phase run starts "
+                          "from a cell tared before it: no effect there)")
 
 
 @dataclass(frozen=True, kw_only=True)

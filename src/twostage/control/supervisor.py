@@ -287,6 +287,7 @@ class Supervisor:
         #: [degC] (None before the first)
         self.winding_resistance: float | None = None
         self.winding_temperature: float | None = None
+        self._r_temperature = math.nan
         #: the force squeeze's facts: squeezes, supply-limited time [s], how it tripped
         self.squeezes = 0
         self._false_contacts = 0
@@ -440,6 +441,22 @@ class Supervisor:
             f"{least} {need / 1e3:.4g} kN would be needed"))
         return True
 
+    def _thermal_step(self, current: float) -> None:
+        """With ``thermal.model`` on, the last measured winding temperature carried on by the
+        rig's one-node model, ``C dT/dt = R(T) i^2 - (T - ambient) / R_th``, on the measured
+        current; the travel estimate's R follows it (every 0.5 K)."""
+        th, temp = self.rig.thermal, self.winding_temperature
+        if not th.model or temp is None:
+            return
+        r = self.rig.motor.resistance * (1.0 + th.resistance_tc * (temp - th.reference_temperature))
+        temp += self.dt / th.time_constant * (r * current * current * th.thermal_resistance
+                                              - (temp - th.ambient_temperature))
+        self.winding_temperature = temp
+        if abs(temp - self._r_temperature) > 0.5:
+            self._r_temperature = temp
+            self.winding_resistance = r
+            self.travel_estimate.motor = dataclasses.replace(self.travel_estimate.motor, R=r)
+
     def _update_current(self, i_meas: float) -> bool:
         """Filter the current and integrate the travel estimate; False on a sensor fault."""
         message = current_out_of_range(i_meas, self.sp.current_range)
@@ -447,6 +464,7 @@ class Supervisor:
             self._trip_fault("current_sensor", message)
             return False
         self.filter.update(i_meas)
+        self._thermal_step(i_meas)
         if self._applied is not None and self.sp.squeeze == "force":
             applied = self._applied  # the driver's report (the voltage squeeze: the command)
         elif self.motor_mode == "current":
@@ -539,6 +557,7 @@ class Supervisor:
             if self.sp.tare and math.isfinite(force_meas):  # the zero of an unloaded cell
                 self._tare_sum += force_meas
                 self._tare_n += 1
+            self._thermal_step(0.0)
         else:
             force_meas -= self.tare
             if not self._update_current(current_meas):
@@ -825,6 +844,7 @@ class Supervisor:
         r_ref = self.rig.motor.resistance
         self.winding_resistance = r
         self.winding_temperature = th.reference_temperature + (r / r_ref - 1.0) / th.resistance_tc
+        self._r_temperature = self.winding_temperature
         self.travel_estimate.motor = dataclasses.replace(self.travel_estimate.motor, R=r)
         self._over_temperature()
 

@@ -144,7 +144,10 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     sensor = StateSensor(mode="full" if exact else rig.sensor.state_estimate,
                          force_per_displacement=rig.force_per_displacement,
                          preload=rig.load.preload, dt=dt)
-    cell = LoadCell(bandwidth=0.0, dt=dt) if exact else LoadCell.from_rig(truth)
+    # The force phase starts preloaded from a cell tared at zero force before the run (as
+    # the supervisor tares it while released): sensor.offset acts in engagements only.
+    cell = LoadCell(bandwidth=0.0, dt=dt) if exact else LoadCell.from_rig(
+        truth.replace_dotted({"sensor.offset": 0.0}) if truth.sensor.offset else truth)
     sigma = 0.0 if exact else truth.sensor.noise_std
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
     noise = (rng.standard_normal(n) * sigma).tolist()
