@@ -60,7 +60,7 @@ def compare(before: Path, after: Path, controllers: list[str] | None,
     claims = list(next(iter(tables["after"].values())))
     for claim in claims:
         cells = []
-        for w, table in tables.items():
+        for table in tables.values():
             for c in ctl:
                 v = table.get(c, {}).get(claim)
                 if v is None:
