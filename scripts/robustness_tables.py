@@ -27,6 +27,14 @@ PANELS = (("step", "settling_time_s", 1e3, "ms"), ("step", "overshoot_pct", 1.0,
           ("engage", "preload_error_pct", 1.0, "%"))
 
 
+def cell(v: dict | None) -> str:  # type: ignore[type-arg]
+    """``holds/of (lo-hi %)``: a claim's count and its Wilson 95 % interval, or "-"."""
+    if v is None:
+        return "-"
+    lo, hi = v["wilson95"]
+    return f"{v['holds']}/{v['of']} ({100 * lo:.0f}-{100 * hi:.0f} %)"
+
+
 def rejudged(folder: Path, specs: dict, controllers: list[str]) -> dict:  # type: ignore[type-arg]
     """controller -> claim -> {holds, of, wilson95}: the study's rows judged at ``specs``."""
     from types import SimpleNamespace
@@ -59,15 +67,7 @@ def compare(before: Path, after: Path, controllers: list[str] | None,
     print("| --- |" + " --- |" * (2 * len(ctl)))
     claims = list(next(iter(tables["after"].values())))
     for claim in claims:
-        cells = []
-        for table in tables.values():
-            for c in ctl:
-                v = table.get(c, {}).get(claim)
-                if v is None:
-                    cells.append("-")
-                    continue
-                lo, hi = v["wilson95"]
-                cells.append(f"{v['holds']}/{v['of']} ({100 * lo:.0f}-{100 * hi:.0f} %)")
+        cells = [cell(table.get(c, {}).get(claim)) for table in tables.values() for c in ctl]
         print(f"| `{claim}` | " + " | ".join(cells) + " |")
 
 
@@ -91,14 +91,7 @@ def main() -> None:
     print("| claim | " + " | ".join(ctl) + " |")
     print("| --- |" + " --- |" * len(ctl))
     for claim in claims:
-        cells = []
-        for c in ctl:
-            v = data["claims"][c].get(claim)
-            if v is None:
-                cells.append("-")
-                continue
-            lo, hi = v["wilson95"]
-            cells.append(f"{v['holds']}/{v['of']} ({100 * lo:.0f}-{100 * hi:.0f} %)")
+        cells = [cell(data["claims"][c].get(claim)) for c in ctl]
         print(f"| `{claim}` | " + " | ".join(cells) + " |")
     print("\n| metric | " + " | ".join(ctl) + " |")
     print("| --- |" + " --- |" * len(ctl))

@@ -29,8 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .claims import CLAIMS, _judge
-from .study import REFERENCE_CONTROLLER, REFERENCE_SCENARIO
+from .claims import CLAIMS, _judge, by_sample, references
 from .uncertainty import UncertaintySet
 
 #: Below this |rho| the first driver is reported as no single parameter.
@@ -93,14 +92,10 @@ def attribute(uset: UncertaintySet, rows: Sequence[Mapping[str, Any]],
     from scipy.stats import spearmanr
 
     keys = [p.key for p in uset.parameters]
-    refs = {r["sample"]: r for r in rows if r.get("role") == "reference"
-            and r["controller"] == REFERENCE_CONTROLLER and r["scenario"] == REFERENCE_SCENARIO}
+    refs = references(rows)
     result: dict[str, Any] = {}
     for c in uset.controllers:
-        per: dict[int, dict[str, Mapping[str, Any]]] = {}
-        for r in rows:
-            if r["controller"] == c and r.get("role", "scored") == "scored":
-                per.setdefault(int(r["sample"]), {})[r["scenario"]] = r
+        per = by_sample(rows, c)
         result[c] = {}
         for claim in CLAIMS:
             ks, verdicts = [], []

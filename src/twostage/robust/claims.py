@@ -160,17 +160,29 @@ def _judge(claim: str, by: Mapping[str, Mapping[str, Any]], ref: Mapping[str, An
     return all(not r.get("fault") and bool(r.get("stable")) for r in by.values())
 
 
+def references(rows: Sequence[Mapping[str, Any]]) -> dict[int, Mapping[str, Any]]:
+    """sample -> its open-loop reference row (Fig. 16's comparison)."""
+    return {r["sample"]: r for r in rows if r.get("role") == "reference"
+            and r["controller"] == REFERENCE_CONTROLLER and r["scenario"] == REFERENCE_SCENARIO}
+
+
+def by_sample(rows: Sequence[Mapping[str, Any]], controller: str
+              ) -> dict[int, dict[str, Mapping[str, Any]]]:
+    """sample -> scenario -> the scored row of ``controller``."""
+    per: dict[int, dict[str, Mapping[str, Any]]] = {}
+    for r in rows:
+        if r["controller"] == controller and r.get("role", "scored") == "scored":
+            per.setdefault(int(r["sample"]), {})[r["scenario"]] = r
+    return per
+
+
 def claim_table(uset: UncertaintySet, rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """controller -> claim -> {kind, claim, holds, of, fraction, wilson95}; claims whose
     scenarios the set lacks are left out."""
-    refs = {r["sample"]: r for r in rows if r.get("role") == "reference"
-            and r["controller"] == REFERENCE_CONTROLLER and r["scenario"] == REFERENCE_SCENARIO}
+    refs = references(rows)
     out: dict[str, Any] = {}
     for c in uset.controllers:
-        per: dict[int, dict[str, Mapping[str, Any]]] = {}
-        for r in rows:
-            if r["controller"] == c and r.get("role", "scored") == "scored":
-                per.setdefault(int(r["sample"]), {})[r["scenario"]] = r
+        per = by_sample(rows, c)
         out[c] = {}
         for claim, (kind, text, _) in CLAIMS.items():
             verdicts = [_judge(claim, by, refs.get(k), uset.specs) for k, by in sorted(per.items())]
