@@ -504,5 +504,10 @@ def _make_true_rig(uset: UncertaintySet, values: Mapping[str, float], seed: int)
 
 
 def force_phase_keys(uset: UncertaintySet) -> tuple[str, ...]:
-    """The uncertain keys a force-phase scenario can see (not :data:`STROKE_ONLY`)."""
-    return tuple(k for k in uset.keys if not k.startswith(STROKE_ONLY))
+    """The uncertain keys a force-phase scenario can see: not :data:`STROKE_ONLY`, not the
+    load cell's zero offset (a force-phase run starts from a tared cell), and not the contact
+    law's k1, k3 while the nominal force phase uses the linear pad."""
+    skip = STROKE_ONLY + ("sensor.offset",)
+    if uset.nominal().load.force_law == "linear":
+        skip += ("load.contact_k1", "load.contact_k3")
+    return tuple(k for k in uset.keys if not k.startswith(skip))
