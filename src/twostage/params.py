@@ -504,7 +504,8 @@ class SupervisorParams(_Section):
                             "current (the envelope's weakest screw and motor need 1.52)")
     preload_tolerance: float = _spec(0.05, "", 1e-3, 1.0,
                                      "force squeeze: the preload's tolerance; one latched more "
-                                     "than half of it below the target is squeezed again")
+                                     "than 80 % of it short is squeezed again, one above it is "
+                                     "backed off and approached again")
     resqueezes: int = _spec(2, "", 0, 10, "force squeeze: the most squeezes again")
     learn_bounds: float = _spec(2.0, "", 1.0, 100.0,
                                 "the learned force per ampere stays within [1/b, b] times the "

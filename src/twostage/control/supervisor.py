@@ -202,9 +202,9 @@ class Supervisor:
                                                longest=sp.blanking, dt=dt)
         self.resistance_meter = ResistanceMeter(drop=2)
         bw = rig.sensor.bandwidth
-        #: The trip's latency: cell lag, I/O delay, confirmation and half a sample [s].
+        #: The trip's latency: the cell's lag, the I/O delay and its confirmation [s].
         self.force_latency = (1.0 / (2.0 * math.pi * bw) if bw > 0 else 0.0) \
-            + rig.timing.io_delay * dt + (sp.trip_samples - 0.5) * dt
+            + rig.timing.io_delay * dt + (sp.trip_samples - 1.0) * dt
         self.reset()
 
     def _plan(self, preload: float, *, check_supply: bool = False) -> None:
@@ -290,6 +290,7 @@ class Supervisor:
         self._r_temperature = math.nan
         #: the force squeeze's facts: squeezes, supply-limited time [s], how it tripped
         self.squeezes = 0
+        self._backed_off = False
         self._false_contacts = 0
         self._contact_by_force = False
         self._approach_voltage = self.sp.approach_voltage
@@ -592,6 +593,7 @@ class Supervisor:
         self.travel_estimate.reset()
         self.filter.reset()
         self._false_contacts = 0
+        self._backed_off = False
         if not self._update_current(i_meas):
             return
         self._stroke_start = self._t
@@ -693,6 +695,16 @@ class Supervisor:
                 self._start_motor(0.0, inrush=False)  # a ramp from 0 V: no inrush
         elif self.step_name == "squeeze" and sp.squeeze == "force":
             self._force_squeeze(i_meas, f_meas)
+        elif self.step_name == "back_off":
+            coast = self.travel_estimate.speed * self.motor.mechanical_time_constant \
+                * self.screw.travel_per_rad
+            if self.travel + coast <= self._back_off_to:
+                self._u_motor = 0.0
+                self._approach_voltage = sp.relatch_voltage
+                self.contact_time = None
+                self._approach(standstill=True, cause=f"backed off "
+                               f"{sp.relatch_back_off * 1e3:g} mm; approach at "
+                               f"{sp.relatch_voltage:g} V")
         elif self.step_name == "squeeze":
             i_filt = self.filter.value
             if elapsed > sp.false_contact_ramps * sp.squeeze_time and i_filt < self.stall.level:
@@ -734,6 +746,11 @@ class Supervisor:
     def _begin_force_squeeze(self, f_meas: float, *, first: bool) -> None:
         """The current loop from the breakaway: half of it first (``first``: the rotor held,
         the winding resistance measured), then a ramp through the planned trip current."""
+        over = (1.0 + self.sp.preload_tolerance) * self.planned_preload
+        if first and f_meas > over and not self._backed_off:
+            self._stroke_back_off(f"the impact left {f_meas / 1e3:.4g} kN, above "
+                                  f"{over / 1e3:.4g} kN")
+            return
         spring = self._load.spring(self.rig.load.gap)
         breakaway = max(0.0, f_meas + spring) / self.force_per_amp
         self.squeezes += 1
@@ -741,13 +758,16 @@ class Supervisor:
         aim = (1.0 - self.sp.squeeze_aim) * self.planned_preload
         self.force_trip = ForceTrip(target=aim, latency=self.force_latency,
                                     samples=self.sp.trip_samples, dt=self.dt)
-        rate = max(self.trip_current - 0.8 * breakaway, 0.0) / self.sp.squeeze_ramp
+        # the ramp's time: squeeze_ramp for up to half the preload to cover, longer in
+        # proportion beyond (a squeeze from a light touch must not rise faster)
+        left = max(self.planned_preload - f_meas, 0.0)
+        ramp = self.sp.squeeze_ramp * max(1.0, left / (0.5 * self.planned_preload))
+        rate = max(self.trip_current - 0.8 * breakaway, 0.0) / ramp
         self._squeeze = {"measure": float(self.sp.resistance_samples if first else 0),
                          "command": 0.5 * breakaway if first else 0.8 * breakaway,
                          "ramp_from": 0.8 * breakaway, "rate": max(rate, 1e-9),
                          "peak": 0.0, "limited_since": -1.0, "backstop_count": 0.0,
-                         "force_rate": max(self.planned_preload - f_meas, 0.05 *
-                                           self.planned_preload) / self.sp.squeeze_ramp}
+                         "force_rate": max(left, 0.05 * self.planned_preload) / ramp}
         self.resistance_meter.reset()
         what = (f"measure the winding at {0.5 * breakaway:.3g} A, then " if first else "")
         self._go(Phase.STROKE, "squeeze",
@@ -869,11 +889,26 @@ class Supervisor:
             self.force_per_amp = min(max(k, self.nominal_force_per_amp / b),
                                      self.nominal_force_per_amp * b)
             self._plan(self.planned_preload)
-        short = preload < (1.0 - 0.5 * sp.preload_tolerance) * self.planned_preload
+        short = preload < (1.0 - 0.8 * sp.preload_tolerance) * self.planned_preload
         if short and self.trip_kind == "force" and self.squeezes <= sp.resqueezes:
             self._begin_force_squeeze(preload, first=False)
             return True
+        over = (1.0 + sp.preload_tolerance) * self.planned_preload
+        if preload > over and not self._backed_off:
+            self._stroke_back_off(f"preload {preload / 1e3:.4g} kN latched, above "
+                                  f"{over / 1e3:.4g} kN")
+            return True
         return False
+
+    def _stroke_back_off(self, cause: str) -> None:
+        """An over-clamp the screw cannot give back: back the nut off ``relatch_back_off`` and
+        approach again at ``relatch_voltage`` (once per engagement)."""
+        self._backed_off = True
+        self._back_off_to = self.travel - self.sp.relatch_back_off
+        self._go(Phase.STROKE, "back_off", cause + f"; backing off "
+                 f"{self.sp.relatch_back_off * 1e3:g} mm to approach again at "
+                 f"{self.sp.relatch_voltage:g} V")
+        self._start_motor(-self.sp.release_voltage)
 
     def _hand_over(self) -> None:
         preload = sum(self._preload_samples) / len(self._preload_samples)
