@@ -133,11 +133,13 @@ def test_fast_approach_alone_would_let_kinetic_energy_decide_the_preload() -> No
     # The pitfall the slow approach and the squeeze avoid: at 24 V all the way (no slow
     # approach), the preload is set by the rotor's kinetic energy, not by the trip current.
     # The load cell's contact (the force squeeze) brakes earlier, yet the impact still
-    # latches far above the preload: the slow approach is what keeps it down.
+    # clamps far above the preload; the force squeeze sees it on the load cell, backs the
+    # nut off and approaches again slowly: the latched preload is then within its +-5 %.
     rig = ts.RigParams().replace_dotted({"supervisor.fast_travel": 3.4e-3})
     res = simulate_engagement(rig, 4000.0, hold_time=0.05, release=False)
-    preload = res.metrics()["preload_kN"]
-    assert preload is not None and preload > 1.5 * 1.25
+    m = res.metrics()
+    assert m["stroke_peak_kN"] > 1.5 * 1.25 and abs(m["preload_error_pct"]) <= 5.0
+    assert [tr.target for tr in res.transitions].count("STROKE/back_off") == 1
     # With the paper's voltage squeeze the current alone finds the pad, later: so high that
     # the stack cannot come down to 4 kN, and the supervisor says so.
     res = simulate_engagement(rig.replace_dotted(PAPER_STRATEGY), 4000.0, hold_time=0.05,

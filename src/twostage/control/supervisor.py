@@ -637,7 +637,8 @@ class Supervisor:
                 f_meas >= thr and f_meas - self._f_floor >= thr)
             if by_current or by_force:
                 self._contact_by_force = by_force and not by_current
-                self.contact_time = self._t
+                if not (self._backed_off and self.contact_time is not None):
+                    self.contact_time = self._t  # (after a back-off: the first contact's)
                 self._back_off_to = self.travel - sp.home_gap
                 level = self.contact.level
                 text = "" if level is None else f", running current {level:.3g} A"
@@ -701,7 +702,6 @@ class Supervisor:
             if self.travel + coast <= self._back_off_to:
                 self._u_motor = 0.0
                 self._approach_voltage = sp.relatch_voltage
-                self.contact_time = None
                 self._approach(standstill=True, cause=f"backed off "
                                f"{sp.relatch_back_off * 1e3:g} mm; approach at "
                                f"{sp.relatch_voltage:g} V")
