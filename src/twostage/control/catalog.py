@@ -5,7 +5,7 @@ name                            controller                                     l
 ==============================  =============================================  ===============
 ``mpc``                         the paper's MPC, eq. (9)-(23), clipped         ``controller.lam``
 ``mpc-no-preview``              the same, knowing only the present reference   ``controller.lam``
-``constrained-mpc``             eq. (19) as a QP with voltage and slew bounds, :data:`FAST_LAM`
+``constrained-mpc``             eq. (19) as a QP with voltage and slew bounds  :data:`FAST_LAM`
                                 fed the state predicted over the nominal
                                 ``timing.io_delay`` (whole samples, >= 1)
 ``constrained-mpc-kalman``      the same with a Kalman disturbance estimate    :data:`VARIANT_LAM`
