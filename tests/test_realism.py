@@ -293,16 +293,18 @@ def test_driver_current_limit_caps_the_inrush() -> None:
     assert limited["peak_current_A"] <= 10.0 + 1e-9
     assert limited["fault"] is None and free["fault"] is None
     # A limit below the preload's trip current (8.12 A) cannot squeeze: the paper's voltage
-    # squeeze stalls; the force squeeze latches at its backstop, the driver's limit, with the
-    # preload short by about (8.12 - 8) / 8.12 = 1.5 % (force per ampere times 8 A).
+    # squeeze stalls; the force squeeze's backstop is the driver's limit, where the force is
+    # short by (8.12 - 8) / 8.12 x 1305 N / 1250 N = 1.5 %, above its 98 % aim: it trips on
+    # the load cell just before the limit (or at it), within its +-5 %.
     low_rig = rig.replace_dotted({"motor.driver_current_limit": 8.0})
     paper = ts.simulate_engagement(low_rig.replace_dotted(PAPER_STRATEGY), 3000.0,
                                    hold_time=0.05).metrics()
     assert paper["fault"] == "stall" and "trip current 8.12 A not reached" in \
         paper["fault_message"]
     low = ts.simulate_engagement(low_rig, 3000.0, hold_time=0.05)
-    assert low.fault is None and low.supervisor["trip_kind"] == "backstop"
+    assert low.fault is None and low.supervisor["trip_kind"] in ("force", "backstop")
     assert low.metrics()["preload_error_pct"] == pytest.approx(-1.5, abs=1.5)
+    assert low.metrics()["peak_current_A"] <= 8.0 + 1e-9
 
 
 def test_wear_widens_the_gap_and_stiffens_the_pad() -> None:
