@@ -507,7 +507,7 @@ def force_phase_keys(uset: UncertaintySet) -> tuple[str, ...]:
     """The uncertain keys a force-phase scenario can see: not :data:`STROKE_ONLY`, not the
     load cell's zero offset (a force-phase run starts from a tared cell), and not the contact
     law's k1, k3 while the nominal force phase uses the linear pad."""
-    skip = STROKE_ONLY + ("sensor.offset",)
+    skip: tuple[str, ...] = STROKE_ONLY + ("sensor.offset",)
     if uset.nominal().load.force_law == "linear":
         skip += ("load.contact_k1", "load.contact_k3")
     return tuple(k for k in uset.keys if not k.startswith(skip))
