@@ -282,7 +282,6 @@ class Supervisor:
         self._tare_sum, self._tare_n = 0.0, 0
         #: the load cell's zero, measured while released [N]
         self.tare = 0.0
-        self._f_last = 0.0
         #: the winding resistance measured in the last squeeze [Ohm], and its temperature
         #: [degC] (None before the first)
         self.winding_resistance: float | None = None
@@ -449,7 +448,7 @@ class Supervisor:
         th, temp = self.rig.thermal, self.winding_temperature
         if not th.model or temp is None:
             return
-        r = self.rig.motor.resistance * (1.0 + th.resistance_tc * (temp - th.reference_temperature))
+        r = self.rig.motor.resistance * th.factor(temp)[0]
         temp += self.dt / th.time_constant * (r * current * current * th.thermal_resistance
                                               - (temp - th.ambient_temperature))
         self.winding_temperature = temp
@@ -563,7 +562,6 @@ class Supervisor:
             force_meas -= self.tare
             if not self._update_current(current_meas):
                 return self._u_motor, self._u_piezo
-        self._f_last = force_meas
         _HANDLERS[self.phase](self, pending, current_meas, force_meas)
         return self._u_motor, self._u_piezo
 
@@ -697,9 +695,7 @@ class Supervisor:
         elif self.step_name == "squeeze" and sp.squeeze == "force":
             self._force_squeeze(i_meas, f_meas)
         elif self.step_name == "back_off":
-            coast = self.travel_estimate.speed * self.motor.mechanical_time_constant \
-                * self.screw.travel_per_rad
-            if self.travel + coast <= self._back_off_to:
+            if self.travel + self._coast() <= self._back_off_to:
                 self._u_motor = 0.0
                 self._approach_voltage = sp.relatch_voltage
                 self._approach(standstill=True, cause=f"backed off "
@@ -900,6 +896,12 @@ class Supervisor:
             return True
         return False
 
+    def _coast(self) -> float:
+        """The travel a shorted motor coasts from its present speed, omega tau_m [m]: a
+        back-off is cut that early so that the nut stops where it should."""
+        return self.travel_estimate.speed * self.motor.mechanical_time_constant \
+            * self.screw.travel_per_rad
+
     def _stroke_back_off(self, cause: str) -> None:
         """An over-clamp the screw cannot give back: back the nut off ``relatch_back_off`` and
         approach again at ``relatch_voltage`` (once per engagement)."""
@@ -1035,10 +1037,7 @@ class Supervisor:
             return
         if self._check_stall():
             return
-        # Cut early by the coast of a shorted motor, omega * tau_m, so the nut stops there.
-        coast = self.travel_estimate.speed * self.motor.mechanical_time_constant \
-            * self.screw.travel_per_rad
-        if self.travel + coast <= self._back_off_to:
+        if self.travel + self._coast() <= self._back_off_to:
             self._u_motor = 0.0
             if self._relatch is not None:  # approach again, slowly, for the new preload
                 preload, target = self._relatch

@@ -187,7 +187,7 @@ class TwoStagePlant:
             command, mode = float(before[0]), (mode if before_current_mode is None
                                                else bool(before_current_mode))
         if mode and limit > 0.0:
-            command = min(max(command, -limit), limit)
+            command = _within(command, limit)
         U = command if mode else _within(command, supply)
         u_sum = 0.0
         copper_before = self.energy["copper"]
@@ -196,7 +196,7 @@ class TwoStagePlant:
             if switch and j == switch:
                 command, mode = float(motor_voltage), bool(current_mode)
                 if mode and limit > 0.0:
-                    command = min(max(command, -limit), limit)
+                    command = _within(command, limit)
                 U = command
             if sagging:
                 supply = motor.bus_voltage(self.time + j * h)
@@ -290,6 +290,7 @@ def motor_maps(motor: MotorModel, h: float) -> tuple[np.ndarray, np.ndarray, flo
 TEMPERATURE_STEP = 0.5
 
 
-def _within(wanted: float, supply: float) -> float:
-    """The voltage a current-regulating driver applies: ``wanted``, within its supply."""
-    return min(max(wanted, -supply), supply)
+def _within(wanted: float, bound: float) -> float:
+    """``wanted`` within +-``bound``: the voltage a driver applies within its supply, or a
+    current command within its limit."""
+    return min(max(wanted, -bound), bound)
