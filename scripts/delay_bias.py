@@ -3,9 +3,11 @@ report's step on each preset, the nominal rig declaring one sample of I/O delay.
 
     python scripts/delay_bias.py
 
-A known defect, measured: on the brake the predicted constrained MPC settles with a
-steady-state error of tens of newtons (the plain one within 10 N), on the clutch within
-10 N. ``constrained-mpc`` predicts over the nominal delay because without it the
+It measured a defect, now fixed: the predictor's first form added the one-step residual
+``X_k - A X_{k-1} - B U`` to every predicted step; on the brake it limit-cycled against the
+QP's slew bound and settled 77 N low at one sample of true delay. The Smith-predictor form
+(``control/delay.py``) settles within a few newtons on both presets, as the plain constrained
+MPC does. ``constrained-mpc`` predicts over the nominal delay because without it the
 engagement's force phase limit-cycled on one sample of true delay (docs/robustness.md).
 """
 

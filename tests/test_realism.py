@@ -415,6 +415,59 @@ def test_the_delay_predictor_makes_the_delayed_linear_loop_the_undelayed_one_lat
     assert np.max(np.abs(late.force[1:] - plain.force[:-1])) > 10.0  # uncompensated differs
 
 
+def test_the_delay_predictor_at_rest_hands_over_the_measurement_whatever_the_model() -> None:
+    # Closed form: with a held command and a stable model, the model copy converges to its
+    # own equilibrium, where the commands in flight change nothing, so the predicted state
+    # is the measured one, however far the measurement is from the model's equilibrium
+    # (a prediction from the model alone would give A (A x + B u) + B u, not x).
+    # 1e-12: rounding after 400 samples of a contraction.
+    from twostage.control.delay import DelayCompensated
+    from twostage.linear import ForceModel
+
+    class Held:
+        horizon = 3
+        disturbance = None
+
+        def __init__(self) -> None:
+            self.seen: list[tuple[float, float]] = []
+
+        def reset(self, **_: object) -> None:
+            self.seen = []
+
+        def step(self, x: tuple[float, float], r: list[float]) -> float:
+            self.seen.append(x)
+            return 300.0
+
+    rig = ts.RigParams()
+    inner = Held()
+    comp = DelayCompensated(inner, ForceModel.from_rig(rig), 2)
+    comp.reset(u_prev=300.0)
+    x_far = (7.5e-6, 0.0)  # not the model's equilibrium at 300 V
+    for _ in range(400):
+        comp.step(x_far, [0.0] * comp.horizon)
+    assert inner.seen[-1] == pytest.approx(x_far, abs=1e-12)
+    assert abs(inner.seen[0][0] - x_far[0]) > 1e-7  # the first steps do predict a change
+
+
+@pytest.mark.parametrize("preset", ["clutch", "brake"])
+def test_the_predicted_constrained_mpc_is_offset_free_under_one_sample_of_delay(preset) -> None:  # type: ignore[no-untyped-def]
+    # The robustness study's offset_free spec (10 N, docs/robustness.md) on the report's
+    # step, the nominal and the true rig with one sample of delay: the predictor's earlier
+    # form settled the brake 77 N low (scripts/delay_bias.py); without the predictor the
+    # constrained MPC settles within the spec too, so the spec is reachable.
+    from twostage.control.catalog import make_controller
+    from twostage.control.delay import DelayCompensated
+    from twostage.presets import rig_from_preset
+
+    rig = rig_from_preset(preset).replace_dotted({"timing.io_delay": 1.0})
+    ex = rig.experiments
+    ref = Step(initial=ex.force(1250.0), final=ex.force(3500.0), t_step=0.05)
+    ctl = make_controller("constrained-mpc", rig)
+    assert isinstance(ctl, DelayCompensated)
+    m = ts.simulate(rig, ctl, ref, duration=0.5, seed=3).metrics()
+    assert abs(m["steady_state_error_kN"]) < 0.010
+
+
 def test_cli_true_config_moves_only_the_simulated_rig(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     # The figure: pad stiffness -15 % on the simulated rig only, the MPC designed
     # for the nominal one: 10 Hz RMS 20.7 % -> 24.6 %.

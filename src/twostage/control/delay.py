@@ -2,15 +2,30 @@
 
 With the nominal rig's ``timing.io_delay`` rounded to ``m`` whole samples, the command
 computed at sample k acts from ``k + m``; the commands ``U_{k-m} .. U_{k-1}`` are still in
-flight. :class:`DelayCompensated` predicts, with the nominal model of eq. (9),
+flight. :class:`DelayCompensated` is a Smith predictor on the state: a copy of the nominal
+model of eq. (9), ``M_{k+1} = A M_k + B U_{k-m}``, runs beside the plant on the commands the
+plant really holds, and the state handed to the inner controller is
 
-    X^_{k+m} = A (... (A X_k + B U_{k-m} + d) ...) + B U_{k-1} + d,
-    d = X_k - A X_{k-1} - B U_{k-1-m}   (eq. 23 with the command the plant really held),
+    X^_{k+m} = X_k + (M^_{k+m} - M_k),
+    M^_{k+m} = A (... (A M_k + B U_{k-m}) ...) + B U_{k-1}   (the model over the flight),
 
-and hands ``X^_{k+m}`` and the reference preview from ``k + m + 1`` on to the inner
-controller (a Smith-predictor-like compensation; the inner controller is unchanged). On
-the exact linear plant the compensated delayed loop is the undelayed loop, ``m`` samples
-later (tested). A fractional part of the delay is not predicted.
+with the reference preview from ``k + m + 1`` on (the inner controller is unchanged). The
+measured state enters with gain 1 and the model only through what the commands in flight
+will still change, so:
+
+- on the exact linear plant ``M_k = X_k`` and the compensated delayed loop is the undelayed
+  loop, ``m`` samples later (tested);
+- at rest the prediction is the measurement itself, whatever the model's error (no offset:
+  the inner controller's eq. (23) estimate removes the mismatch as without delay);
+- the one-step residual ``X_k - A X_{k-1} - B U`` (noisy: the velocity is a backward
+  difference of the load cell; and sensitive to a true delay other than ``m``) is not fed
+  back. An earlier form that added it to every predicted step limit-cycled against the
+  constrained MPC's slew bound and left a steady-state error (``python
+  scripts/delay_bias.py``: -77 N on the brake's step at one sample of delay; this form
+  within a few newtons, as without the predictor).
+
+The model is the piezo stack's, stable (Table 1: both poles inside the unit circle), as a
+Smith predictor needs. A fractional part of the delay is not predicted.
 """
 
 from __future__ import annotations
@@ -26,7 +41,7 @@ from ..params import RigParams
 
 
 class DelayCompensated:
-    """``inner`` fed with the state predicted ``delay`` samples ahead.
+    """``inner`` fed with the state predicted ``delay`` samples ahead (a Smith predictor).
 
     Parameters
     ----------
@@ -61,29 +76,30 @@ class DelayCompensated:
               x_prev: tuple[float, float] | None = None) -> None:
         """Reset the inner controller (at ``u_prev`` [V] and ``x_prev`` when given, for
         inner controllers that take them); the plant holds ``u_prev`` (default 0 V), and
-        every command in flight is that voltage."""
+        every command in flight is that voltage. The model copy starts at the first state
+        measured (``x_prev`` is the previous sample's, which the inner controller uses)."""
         if u_prev is None and x_prev is None:
             self.inner.reset()
         else:
             self.inner.reset(u_prev=u_prev, x_prev=x_prev)
         held = 0.0 if u_prev is None else float(u_prev)
         self._flight: deque[float] = deque([held] * self.delay)
-        self._x_prev: Any = None if x_prev is None else np.array([float(v) for v in x_prev])
-        self._held_prev = held
+        self._model: Any = None  # M_k, set from the first measurement
 
     def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
         """The inner controller's command for the predicted state [V]."""
         if self.delay == 0:
             return float(self.inner.step(x_meas, r_preview))
         x = np.array([float(x_meas[0]), float(x_meas[1])])
-        d = np.zeros(2) if self._x_prev is None else \
-            x - self.A @ self._x_prev - self.B * self._held_prev
-        predicted = x
+        if self._model is None:
+            self._model = x
+        ahead = self._model
         for u in self._flight:
-            predicted = self.A @ predicted + self.B * u + d
+            ahead = self.A @ ahead + self.B * u
+        predicted = x + (ahead - self._model)
         u_new = float(self.inner.step((float(predicted[0]), float(predicted[1])),
                                       list(r_preview)[self.delay:]))
-        self._held_prev = self._flight.popleft()  # what the plant holds over [k, k+1)
+        held = self._flight.popleft()  # what the plant holds over [k, k+1)
+        self._model = self.A @ self._model + self.B * held
         self._flight.append(u_new)
-        self._x_prev = x
         return u_new
