@@ -33,9 +33,10 @@ pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc
 #: the Python plant [N]. Measured: 2.3e-13 V and 7e-12 N (the order of the sums differs).
 U_TOL, F_TOL = 1e-9, 1e-6
 #: The actuator FMU's sensors are ideal: the Python engagement it is checked against too.
-#: It implements the paper's voltage squeeze (PAPER_STRATEGY), the force squeeze is refused.
-QUIET = ts.RigParams().replace_dotted({"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0,
-                                       **PAPER_STRATEGY})
+#: It implements both stroke strategies: the force squeeze (the default) and the paper's
+#: voltage squeeze (PAPER_STRATEGY).
+NO_NOISE = {"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0}
+QUIET = ts.RigParams().replace_dotted(NO_NOISE)
 RUNS = ((Step(initial=1250.0, final=3500.0, t_step=0.05), 0.3),
         (Sine(mean=3000.0, amplitude=1000.0, freq=1.0), 1.0),
         (Sine(mean=3000.0, amplitude=1000.0, freq=10.0), 0.5))
@@ -229,12 +230,25 @@ def test_cli_export_fmu(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     with zipfile.ZipFile(path) as z:
         text = z.read("modelDescription.xml").decode()
     assert "lambda = 0.001" in text
+    # the actuator with its plant apart: the plant's numbers from --true-config only
+    truth = tmp_path / "t.toml"
+    truth.write_text("[load]\ngap = 0.002\n")
+    assert main(["export-fmu", "--what", "actuator", "--true-config", str(truth), "--out",
+                 str(tmp_path / "a")]) == 0
+    with zipfile.ZipFile(tmp_path / "a" / "twostage_actuator.fmu") as z:
+        data = z.read("sources/fmu_actuator_data.h").decode()
+    nominal = fmu_files("actuator", ts.RigParams())["sources/fmu_actuator_data.h"]
+    assert "#define ACT_GAP 0.002\n" in data and "#define ACT_GAP 0.0025\n" in nominal
+    sup = [line for line in data.splitlines() if line.startswith("#define SUP_")]
+    assert sup == [line for line in nominal.splitlines() if line.startswith("#define SUP_")]
     capsys.readouterr()
     for args, message in (
             (["--what", "actuator", "--constrained"], "its force phase is the paper's MPC"),
             (["--what", "controller", "--fmi", "3"], "--fmi 3: FMI 3.0 is not built yet"),
             (["--what", "plant", "--lam", "1e-3"], "--lam configures the controller"),
-            (["--what", "plant", "--constrained"], "--constrained does not apply")):
+            (["--what", "plant", "--constrained"], "--constrained does not apply"),
+            (["--what", "plant", "--true-preset", "realistic"],
+             "--true-preset apply to --what actuator only")):
         assert main(["export-fmu", *args, "--out", str(tmp_path / "x")]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
@@ -271,14 +285,16 @@ def test_the_docs_closed_loop_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 PHASES = ("RELEASED", "STROKE", "FORCE", "HOLD", "RELEASE", "FAULT")
 STEPS = ("", "fast", "approach", "brake", "squeeze", "settle", "unload", "back_off")
-FAULTS = ("", "no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference")
+FAULTS = ("", "no_contact", "stall", "current_sensor", "force_sensor", "unreachable_reference",
+          "open_winding", "overtemperature", "supply")
 
 
-def _engagement(path: Path, rig: ts.RigParams, target: float, **options: Any) -> None:
-    """The actuator FMU against ``twostage.simulate_engagement`` on the same rig, sample by
-    sample: the same phase and step after every supervisor sample, the same force (to 1e-6
-    N), the same fault."""
-    res = ts.simulate_engagement(rig, target, **options)
+def _engagement(path: Path, rig: ts.RigParams, target: float, *,
+                plant_rig: ts.RigParams | None = None, **options: Any) -> None:
+    """The actuator FMU against ``twostage.simulate_engagement`` on the same rigs (the
+    nominal, and the simulated ``plant_rig``), sample by sample: the same phase and step after
+    every supervisor sample, the same force (to 1e-6 N), the same fault."""
+    res = ts.simulate_engagement(rig, target, plant_rig=plant_rig, **options)
     slave = Slave(path)
     dt = rig.controller.dt
     k_cmd = int(round(res.command_time / dt))
@@ -307,15 +323,33 @@ def test_the_actuator_fmu_reproduces_an_engagement_phase_by_phase(fmus: dict[str
     _engagement(fmus["actuator"], QUIET, 3000.0, hold_time=0.2, release=False)
 
 
-@pytest.mark.parametrize("case", ["brake", "no-contact", "unreachable", "prandtl-ishlinskii"])
+#: The simulated plant apart from the nominal rig (``plant_rig``), each case a path of the
+#: force squeeze: what ``simulate_engagement`` reports for it is asserted beside the FMU.
+PLANT_CASES = {
+    "cold-winding": ({"thermal.winding_temperature": -40.0}, None),
+    "hot-winding": ({"thermal.winding_temperature": 125.0}, None),
+    "screw-mu-0.08": ({"screw.friction_coefficient": 0.08}, None),
+    "screw-mu-0.20": ({"screw.friction_coefficient": 0.20}, None),
+    "impact-back-off": ({"load.gap": 0.3e-3}, "backing off"),  # contact in the fast stroke
+    "squeezed-again": ({"screw.friction_coefficient": 0.03}, "again"),  # far below the envelope
+    "backstop": ({"screw.gear_efficiency": 0.5}, "backstop"),
+    "supply-limited": ({"motor.supply_voltage": 14.0, "load.preload": 2500.0}, "supply limit"),
+    "open-winding": ({"motor.resistance": 500.0}, "open_winding"),
+    "overtemperature": ({"thermal.winding_temperature": 175.0}, "overtemperature"),
+    "supply-fault": ({"motor.supply_voltage": 10.0}, "supply"),
+}
+
+
+@pytest.mark.parametrize("case", ["brake", "paper-strategy", "paper-strategy-brake",
+                                  "no-contact", "unreachable", "prandtl-ishlinskii"])
 def test_the_actuator_fmu_on_other_rigs_and_its_faults(tmp_path: Path, case: str) -> None:
     from twostage.presets import rig_from_preset
 
-    quiet = {"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0}
     rig, target = QUIET, 3000.0
-    if case == "brake":
-        rig = rig_from_preset("brake").replace_dotted({**quiet, **PAPER_STRATEGY})
-        target = 9000.0
+    if case.endswith("brake"):
+        rig, target = rig_from_preset("brake").replace_dotted(NO_NOISE), 9000.0
+    if case.startswith("paper-strategy"):
+        rig = rig.replace_dotted(PAPER_STRATEGY)
     if case == "no-contact":  # the pad 6 mm away: beyond the stroke's travel limit
         rig = QUIET.replace_dotted({"load.gap": 6e-3})
     if case == "unreachable":
@@ -325,6 +359,30 @@ def test_the_actuator_fmu_on_other_rigs_and_its_faults(tmp_path: Path, case: str
     path = tmp_path / "a.fmu"
     path.write_bytes(build_fmu("actuator", rig))
     _engagement(path, rig, target, hold_time=0.1, release=True)
+
+
+@pytest.mark.parametrize("case", list(PLANT_CASES))
+def test_the_actuator_fmu_with_a_plant_apart_from_its_design(tmp_path: Path, case: str) -> None:
+    # The supervisor designed from the nominal rig, the plant simulated from another: the
+    # FMU against simulate_engagement(plant_rig=...) sample by sample, on each path of the
+    # force squeeze (the winding measured, the learned force per ampere, a squeeze again,
+    # the back-off after an over-clamp, the backstop, the supply limit, the faults).
+    change, path_mark = PLANT_CASES[case]
+    rig = QUIET.replace_dotted({k: v for k, v in change.items() if k == "load.preload"})
+    plant = rig.replace_dotted(change)
+    res = ts.simulate_engagement(rig, 3000.0 if rig.load.preload < 2000 else 4000.0,
+                                 plant_rig=plant, hold_time=0.1, release=True)
+    text = " ".join(tr.cause for tr in res.transitions)
+    fault = res.metrics()["fault"] or ""
+    if path_mark in ("open_winding", "overtemperature", "supply"):
+        assert fault == path_mark, fault
+    elif path_mark is not None:
+        assert path_mark in text and fault == "", (fault, text)
+    else:  # inside the envelope: no fault, the preload within its 5 % tolerance
+        assert fault == "" and abs(res.supervisor["preload"] / rig.load.preload - 1) < 0.05
+    fmu = tmp_path / "a.fmu"
+    fmu.write_bytes(build_fmu("actuator", rig, plant_rig=plant))
+    _engagement(fmu, rig, res.target, plant_rig=plant, hold_time=0.1, release=True)
 
 
 def test_what_the_actuator_fmu_does_not_model_is_refused() -> None:
@@ -337,6 +395,9 @@ def test_what_the_actuator_fmu_does_not_model_is_refused() -> None:
                             ({"screw.seized": True}, "screw.seized = true")):
         with pytest.raises(ParameterError, match=re.escape(message)):
             fmu_files("actuator", paper.replace_dotted(change))
-    # the default rig's force squeeze is refused, naming the keys that give the paper's
-    with pytest.raises(ParameterError, match=re.escape("supervisor.squeeze = 'force'")):
-        fmu_files("actuator", ts.RigParams())
+        with pytest.raises(ParameterError, match=re.escape(message)):  # in the plant too
+            fmu_files("actuator", paper, plant_rig=paper.replace_dotted(change))
+    with pytest.raises(ParameterError, match=r"plant_rig: only the actuator FMU"):
+        fmu_files("plant", paper, plant_rig=paper)
+    with pytest.raises(ts.TwostageError, match=r"controller.dt = 0.002 s differs"):
+        fmu_files("actuator", paper, plant_rig=paper.replace_dotted({"controller.dt": 2e-3}))

@@ -222,13 +222,21 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
         raise OptionError(f"--constrained does not apply to --what {args.what} (its force "
                           "phase is the paper's MPC)" if args.what == "actuator" else
                           f"--constrained does not apply to --what {args.what}")
+    given = [o for o, d in (("--true-config", "true_config"), ("--true-preset", "true_preset"))
+             if getattr(args, d, None)]
+    if given and args.what != "actuator":
+        raise OptionError(f"{' and '.join(given)} apply to --what actuator only (its plant "
+                          f"simulated apart from the rig its supervisor is designed from); "
+                          f"--what {args.what} exports --config's rig")
     rig = load_rig(args)
+    truth, _ = load_true_rig(args, rig)
     if args.what == "plant" and rig.timing.io_delay:
         print(f"twostage: note: timing.io_delay = {rig.timing.io_delay:g} does not act on the "
               "plant FMU: the delay is the master's (when it applies the command)",
               file=sys.stderr)
     name = f"twostage_{args.what}.fmu"
-    data = build_fmu(args.what, rig, constrained=args.constrained)
+    data = build_fmu(args.what, rig, constrained=args.constrained,
+                     plant_rig=None if truth is rig else truth)
     write_files(args.out, {name: data}, protect=input_paths(args))
     print(f"wrote {Path(args.out) / name}")
     return 0

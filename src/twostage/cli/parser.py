@@ -259,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                "config)")
     p.add_argument("--constrained", action="store_true",
                    help="the constrained MPC (voltage and slew bounds; controller)")
+    _true_options(p)
     p.set_defaults(func=cmd_export_fmu)
 
     p = sub.add_parser("identify", help="fit the model to bench logs and write a rig config")

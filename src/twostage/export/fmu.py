@@ -135,7 +135,8 @@ ACTUATOR_VARIABLES = [
           initial="exact", start=0.0),
     _real("motor_current_A", 101, "output", "A", "the motor current at the step's end",
           initial="exact", start=0.0),
-    _real("motor_voltage_V", 102, "output", "V", "the motor voltage applied over the step",
+    _real("motor_voltage_V", 102, "output", "V", "the motor voltage applied over the step "
+          "(in the force squeeze's current mode, the current loop's mean voltage)",
           variability="discrete", initial="exact", start=0.0),
     _real("voltage_V", 103, "output", "V", "the stack voltage command applied over the step",
           variability="discrete", initial="exact", start=0.0),
@@ -148,7 +149,8 @@ ACTUATOR_VARIABLES = [
     _integer("step", 201, "the step in STROKE or RELEASE: 0 none, 1 fast, 2 approach, "
              "3 brake, 4 squeeze, 5 settle, 6 unload, 7 back_off"),
     _integer("fault", 202, "0 none, 1 no_contact, 2 stall, 3 current_sensor, "
-             "4 force_sensor, 5 unreachable_reference"),
+             "4 force_sensor, 5 unreachable_reference, 6 open_winding, 7 overtemperature, "
+             "8 supply"),
 ]
 
 
@@ -240,13 +242,6 @@ def plant_data(rig: RigParams, guid: str) -> str:
 def actuator_support(rig: RigParams) -> None:
     """Refuse what the actuator FMU does not model, naming the key."""
     plant_support(rig, output_map=False)
-    sp = rig.supervisor
-    if (sp.squeeze, sp.tare, sp.blanking_rate) != ("voltage", False, 0.0):
-        raise ParameterError(
-            f"supervisor.squeeze = {sp.squeeze!r}, supervisor.tare = {str(sp.tare).lower()}, "
-            f"supervisor.blanking_rate = {sp.blanking_rate!r}: the actuator FMU implements the "
-            "paper's voltage squeeze with a fixed blanking and no tare (accepted: 'voltage', "
-            "false, 0 -- twostage.control.supervisor.PAPER_STRATEGY)")
     for key, value, ok in (("motor.sag_voltage", rig.motor.sag_voltage, 0.0),
                            ("sensor.offset", rig.sensor.offset, 0.0)):
         if value != ok:
@@ -268,20 +263,25 @@ def actuator_support(rig: RigParams) -> None:
                              "'difference')")
 
 
-def actuator_data(rig: RigParams, guid: str) -> str:
-    """``fmu_actuator_data.h``: the plant's (ACT_*, STACK_*) and the supervisor's (SUP_*)
-    numbers, from one rig (the actuator is both)."""
+def actuator_data(rig: RigParams, guid: str, plant_rig: RigParams | None = None) -> str:
+    """``fmu_actuator_data.h``: the plant's (ACT_*, STACK_*) numbers from ``plant_rig``
+    (default ``rig``) and the supervisor's (SUP_*) from the nominal ``rig``."""
     import math
 
     from ..control.supervisor import Supervisor
     from ..plant.actuator import motor_maps
     from ..plant.stroke import ContactLoad, MotorModel, ScrewModel
+    from ..sim.timing import check_sample_time
 
+    truth = rig if plant_rig is None else plant_rig
     actuator_support(rig)
+    if truth is not rig:
+        actuator_support(truth)
+        check_sample_time(rig, truth)
     sup = Supervisor(rig)  # its checks (supply, squeeze voltage) and its derived values
-    motor = MotorModel.from_rig(rig)
-    screw, load = ScrewModel.from_rig(rig), ContactLoad.from_rig(rig)
-    dt, n = rig.controller.dt, rig.simulation.motor_substeps
+    motor = MotorModel.from_rig(truth)
+    screw, load = ScrewModel.from_rig(truth), ContactLoad.from_rig(truth)
+    dt, n = rig.controller.dt, truth.simulation.motor_substeps
     phi, gam, stuck_a = motor_maps(motor, dt / n)  # as TwoStagePlant's
     sp = rig.supervisor
 
@@ -290,8 +290,9 @@ def actuator_data(rig: RigParams, guid: str) -> str:
 
     act = {
         "R": motor.R, "K": motor.K, "STUCK_A": stuck_a,
-        "CURRENT_LIMIT": rig.motor.driver_current_limit, "SUPPLY": rig.motor.supply_voltage,
-        "TRAVEL_PER_RAD": screw.travel_per_rad, "X_TO_FREE": rig.free_extension_per_state,
+        "CURRENT_LIMIT": truth.motor.driver_current_limit,
+        "SUPPLY": truth.motor.supply_voltage,
+        "TRAVEL_PER_RAD": screw.travel_per_rad, "X_TO_FREE": truth.free_extension_per_state,
         "GAP": load.gap, "K1": load.k1, "K3": load.k3, "KP": load.stack_stiffness,
         "SPRING_FORCE": load.spring_force, "SPRING_RATE": load.spring_rate,
         "MEAN_DIAMETER": screw.mean_diameter,
@@ -321,6 +322,22 @@ def actuator_data(rig: RigParams, guid: str) -> str:
         "HOME_GAP": sp.home_gap, "FORCE_PER_VOLT": rig.force_per_volt,
         "U_MIN": rig.piezo.u_min, "U_MAX": rig.piezo.u_max,
         "PLANNED_PRELOAD": rig.load.preload,
+        # the force squeeze (supervisor.squeeze = "force") and the blanking's settling
+        "TARE_LIMIT": sp.tare_limit, "BLANKING_RATE": sp.blanking_rate,
+        "BLANKING_STEP": sup.blanking.step_limit, "OPEN_FRACTION": sp.open_fraction,
+        "SUPPLY": rig.motor.supply_voltage, "DRIVER_LIMIT": rig.motor.driver_current_limit,
+        "NOMINAL_FORCE_PER_AMP": sup.nominal_force_per_amp,
+        "SPRING_AT_GAP": ContactLoad.from_rig(rig).spring(rig.load.gap),
+        "STALL_FRACTION": sp.stall_fraction,
+        "BACKSTOP": sp.backstop, "LEARN_BOUNDS": sp.learn_bounds,
+        "CONTACT_FORCE": sup.contact_force, "FORCE_LATENCY": sup.force_latency,
+        "SQUEEZE_AIM": sp.squeeze_aim, "SQUEEZE_RAMP": sp.squeeze_ramp,
+        "SQUEEZE_DAMPING": sp.squeeze_damping, "PRELOAD_TOLERANCE": sp.preload_tolerance,
+        "SUPPLY_TIMEOUT": sp.supply_timeout, "RELATCH_BACK_OFF": sp.relatch_back_off,
+        "RELATCH_VOLTAGE": sp.relatch_voltage, "WINDING_LIMIT": sp.winding_limit,
+        "NOISE_STD": rig.sensor.noise_std, "CURRENT_NOISE_STD": rig.sensor.current_noise_std,
+        "R_REF": rig.motor.resistance, "T_REF": rig.thermal.reference_temperature,
+        "R_TC": rig.thermal.resistance_tc,
     }
     lines = [
         "/* fmu_actuator_data.h -- generated by twostage " + __version__ + " (export-fmu "
@@ -331,10 +348,14 @@ def actuator_data(rig: RigParams, guid: str) -> str:
         *[f"#define ACT_{k} {_num(v)}" for k, v in act.items()],
         f"static const double ACT_PHI[3][3] = {{{', '.join(row(r) for r in phi)}}};",
         f"static const double ACT_GAM[3][2] = {{{', '.join(row(r) for r in gam)}}};",
-        *stack_lines(rig, output_map=False),
+        *stack_lines(truth, output_map=False),
         f"#define SUP_TRIP_SAMPLES {sp.trip_samples}",
         f"#define SUP_PRELOAD_SAMPLES {sp.preload_samples}",
         f"#define SUP_ENGAGED_SAMPLES {sp.engaged_samples}",
+        f"#define SUP_RESISTANCE_SAMPLES {sp.resistance_samples}",
+        f"#define SUP_RESQUEEZES {sp.resqueezes}",
+        f"#define SUP_FORCE_SQUEEZE {1 if sp.squeeze == 'force' else 0}",
+        f"#define SUP_TARE {1 if sp.tare else 0}",
         *[f"#define SUP_{k} {_num(v)}" for k, v in values.items()],
         "", "#endif", ""]
     return "\n".join(lines)
@@ -428,7 +449,8 @@ def _guid(parts: list[str]) -> str:
 
 
 def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
-              horizon: int | None = None, constrained: bool = False) -> dict[str, str]:
+              horizon: int | None = None, constrained: bool = False,
+              plant_rig: RigParams | None = None) -> dict[str, str]:
     """The FMU's text files, ``{path in the archive: text}``: ``modelDescription.xml`` and
     ``sources/*``. Deterministic: the same arguments give the same text.
 
@@ -438,7 +460,7 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
         ``"controller"``, ``"plant"`` or ``"actuator"``.
     rig : RigParams
         The nominal rig (controller), the simulated one (plant), or both (actuator: its
-        supervisor and MPC are designed from the rig it simulates).
+        supervisor and MPC are designed from the rig it simulates, unless ``plant_rig``).
     lam : float, optional
         Lambda of eq. (19) [kN^2/V^2] (controller, actuator); default
         ``rig.controller.lam``.
@@ -446,9 +468,17 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
         N (controller, actuator); default ``rig.controller.horizon``.
     constrained : bool
         The constrained MPC (controller).
+    plant_rig : RigParams, optional
+        The actuator's simulated plant (motor, screw, pad, stack), the supervisor and its
+        MPC still designed from ``rig`` (``twostage.simulate_engagement``'s ``plant_rig``);
+        actuator only.
     """
     if what not in KINDS:
         raise ParameterError(f"what = {what!r}: accepted " + ", ".join(KINDS))
+    if plant_rig is not None and what != "actuator":
+        raise ParameterError(f"plant_rig: only the actuator FMU simulates a rig other than the "
+                             f"one it is designed from (what = {what!r}; accepted: "
+                             "'actuator')")
     sources: dict[str, str] = {f"sources/{h}": _source(f"fmi2/{h}") for h in FMI2_HEADERS}
     sources["sources/fmi2_glue.h"] = _source("fmu/fmi2_glue.h")
     if what == "controller":
@@ -499,8 +529,8 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
                        "twostage")
         data_name = "sources/fmu_plant_data.h"
     # The data header once, with a placeholder for the GUID: a hash of everything but itself.
-    data = {"plant": plant_data, "actuator": actuator_data,
-            "controller": controller_data}[what](rig, _GUID_SLOT)
+    data = actuator_data(rig, _GUID_SLOT, plant_rig) if what == "actuator" else \
+        {"plant": plant_data, "controller": controller_data}[what](rig, _GUID_SLOT)
     names = sorted([*sources, data_name])
     guid = _guid([what, data, *[sources[k] for k in sorted(sources)],
                   repr(variables), repr(dt)])
@@ -571,7 +601,8 @@ def fmu_archive(files: dict[str, str], binary: bytes, what: str) -> bytes:
 
 
 def build_fmu(what: str, rig: RigParams, *, lam: float | None = None,
-              horizon: int | None = None, constrained: bool = False) -> bytes:
+              horizon: int | None = None, constrained: bool = False,
+              plant_rig: RigParams | None = None) -> bytes:
     """The FMU ``twostage_<what>.fmu`` as bytes: its files, compiled for this platform.
 
     Parameters
@@ -586,6 +617,9 @@ def build_fmu(what: str, rig: RigParams, *, lam: float | None = None,
         N (controller).
     constrained : bool
         The constrained MPC (controller).
+    plant_rig : RigParams, optional
+        The actuator's simulated plant (see :func:`fmu_files`).
     """
-    files = fmu_files(what, rig, lam=lam, horizon=horizon, constrained=constrained)
+    files = fmu_files(what, rig, lam=lam, horizon=horizon, constrained=constrained,
+                      plant_rig=plant_rig)
     return fmu_archive(files, compile_binary(what, files), what)

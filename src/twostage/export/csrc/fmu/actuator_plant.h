@@ -4,7 +4,8 @@
  * force phase (piezo_stack.h). Included once by fmu_actuator.c after its data header
  * (ACT_* constants from twostage.export.fmu.actuator_data).
  *
- * Not modelled (refused at export): the thermal model, the I/O delay split of a sample.
+ * Not modelled (refused at export): the thermal model, the I/O delay split of a sample, a
+ * supply sag (the supply is ACT_SUPPLY throughout) and a seized screw.
  */
 #ifndef TWOSTAGE_ACTUATOR_PLANT_H
 #define TWOSTAGE_ACTUATOR_PLANT_H
@@ -20,6 +21,7 @@ typedef struct {
     int stuck;       /* the screw's static friction holds the rotor */
     double d;        /* the pad's compression [m] */
     double force;    /* the clamp force [N] */
+    double applied;  /* the mean motor voltage applied over the last sample [V] */
     PiezoStack stack;
 } ActuatorPlant;
 
@@ -82,7 +84,7 @@ static void update_force(ActuatorPlant *p)
 
 static void plant_reset(ActuatorPlant *p)
 {
-    p->current = p->speed = p->angle = 0.0;
+    p->current = p->speed = p->angle = p->applied = 0.0;
     p->stuck = 1;
     p->d = 0.0;
     stack_reset(&p->stack);
@@ -94,32 +96,45 @@ static double within(double wanted, double supply)
     return wanted < -supply ? -supply : (wanted > supply ? supply : wanted);
 }
 
-/* One control sample with the motor voltage and the stack command held [V]. */
-static void plant_advance(ActuatorPlant *p, double motor_voltage, double piezo_voltage)
+/* One control sample with the motor command and the stack command held: the motor command
+ * is a voltage [V], or with current_mode a current [A] that the driver's current loop
+ * regulates (within each substep the voltage that brings i to the command at the substep's
+ * end, within the supply). The driver's current limit regulates a voltage command's voltage
+ * so that |i| stays at it (for the rest of the sample) and caps a current command. The mean
+ * voltage applied over the sample is left in p->applied (TwoStagePlant.applied_voltage). */
+static void plant_advance(ActuatorPlant *p, double motor_command, int current_mode,
+                          double piezo_voltage)
 {
     const double R = ACT_R, K = ACT_K, a = ACT_STUCK_A;
     const double limit = ACT_CURRENT_LIMIT, supply = ACT_SUPPLY;
-    double U = motor_voltage;  /* a current-limited step lowers it for the rest of the sample */
-    int j;
+    double command = motor_command, U, u_sum = 0.0;
+    int j, idle;
     stack_advance(&p->stack, piezo_voltage, STACK_SUBSTEPS);
-    for (j = 0; j < ACT_MOTOR_SUBSTEPS; ++j) {
+    if (current_mode && limit > 0.0) command = within(command, limit);
+    U = current_mode ? command : within(command, supply);
+    idle = p->stuck && command == 0.0 && fabs(p->current) < 1e-9;
+    for (j = 0; j < (idle ? 0 : ACT_MOTOR_SUBSTEPS); ++j) {
         const double i0 = p->current, w0 = p->speed, th0 = p->angle;
-        double f_ax, t_fwd, t_bwd, t_l, i1, w1, th1;
+        double f_ax, t_fwd, t_bwd, t_l, i_free, i1, w1, th1;
         int forward;
-        if (p->stuck && U == 0.0 && fabs(i0) < 1e-9) {
+        if (!current_mode) U = within(U, supply);
+        if (p->stuck && command == 0.0 && fabs(i0) < 1e-9) {
             p->current = 0.0; /* held and de-energised: nothing moves */
+            if (current_mode) U = 0.0;
             continue;
         }
         f_ax = p->force + spring(th0 * ACT_TRAVEL_PER_RAD);
         motor_torques(f_ax, &t_fwd, &t_bwd);
         if (p->stuck) {
+            if (current_mode) U = within((command - a * i0) * R / (1.0 - a), supply);
             i1 = a * i0 + (1.0 - a) * U / R;
-            if (limit > 0.0 && fabs(i1) > limit) {
+            if (!current_mode && limit > 0.0 && fabs(i1) > limit) {
                 U = within((copysign(limit, i1) - a * i0) * R / (1.0 - a), supply);
                 i1 = a * i0 + (1.0 - a) * U / R;
             }
             if (t_bwd <= K * i0 && K * i0 <= t_fwd && t_bwd <= K * i1 && K * i1 <= t_fwd) {
                 p->current = i1;
+                u_sum += U;
                 continue;
             }
             p->stuck = 0;
@@ -128,12 +143,13 @@ static void plant_advance(ActuatorPlant *p, double motor_voltage, double piezo_v
             forward = w0 > 0.0;
         }
         t_l = forward ? t_fwd : t_bwd;
-        i1 = ACT_PHI[0][0] * i0 + ACT_PHI[0][1] * w0 + ACT_PHI[0][2] * th0 + ACT_GAM[0][0] * U
-             + ACT_GAM[0][1] * t_l;
-        if (limit > 0.0 && fabs(i1) > limit) {
-            U = within((copysign(limit, i1) - (i1 - ACT_GAM[0][0] * U)) / ACT_GAM[0][0], supply);
-            i1 = ACT_PHI[0][0] * i0 + ACT_PHI[0][1] * w0 + ACT_PHI[0][2] * th0
-                 + ACT_GAM[0][0] * U + ACT_GAM[0][1] * t_l;
+        i_free = ACT_PHI[0][0] * i0 + ACT_PHI[0][1] * w0 + ACT_PHI[0][2] * th0
+                 + ACT_GAM[0][1] * t_l;
+        if (current_mode) U = within((command - i_free) / ACT_GAM[0][0], supply);
+        i1 = i_free + ACT_GAM[0][0] * U;
+        if (!current_mode && limit > 0.0 && fabs(i1) > limit) {
+            U = within((copysign(limit, i1) - i_free) / ACT_GAM[0][0], supply);
+            i1 = i_free + ACT_GAM[0][0] * U;
         }
         w1 = ACT_PHI[1][0] * i0 + ACT_PHI[1][1] * w0 + ACT_PHI[1][2] * th0 + ACT_GAM[1][0] * U
              + ACT_GAM[1][1] * t_l;
@@ -146,11 +162,14 @@ static void plant_advance(ActuatorPlant *p, double motor_voltage, double piezo_v
             w1 = 0.0;
             p->stuck = 1;
         }
+        u_sum += U;
         p->current = i1;
         p->speed = w1;
         p->angle = th1;
         update_force(p);
     }
+    p->applied = u_sum / ACT_MOTOR_SUBSTEPS;
+    if (idle) p->current = 0.0;
     update_force(p);
 }
 

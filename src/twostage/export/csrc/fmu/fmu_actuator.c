@@ -11,7 +11,8 @@
  *   2  release             input   a rise through 0.5 commands the release
  *   100 force_kN           output  the clamp force at the step's end [kN]
  *   101 motor_current_A    output  the motor current at the step's end [A]
- *   102 motor_voltage_V    output  the motor voltage applied over the step [V]
+ *   102 motor_voltage_V    output  the motor voltage applied over the step [V] (in the
+ *                                  force squeeze's current mode, the current loop's mean)
  *   103 voltage_V          output  the stack voltage command applied over the step [V]
  *   104 position_m         output  the nut's position from home at the step's end [m]
  *   105 preload_kN         output  the measured preload (0 before the hand-over) [kN]
@@ -20,8 +21,10 @@
  *                                  6 unload 7 back_off
  *   202 fault              output  0 none 1 no_contact 2 stall 3 current_sensor
  *                                  4 force_sensor 5 unreachable_reference
- * fmi2DoStep(t_k, T): the commands, the supervisor's sample at t_k on the plant's readings,
- * then the plant over [t_k, t_k + T] with its voltages. The step must be T.
+ *                                  6 open_winding 7 overtemperature 8 supply
+ * fmi2DoStep(t_k, T): the commands, the supervisor's sample at t_k on the plant's readings
+ * (current, force, the driver's supply and the mean voltage it applied over the last step),
+ * then the plant over [t_k, t_k + T] with its commands. The step must be T.
  */
 #include <math.h>
 #include <stdio.h>
@@ -63,7 +66,7 @@ static int model_get_real(const Model *m, fmi2ValueReference vr, double *v)
     case 2: *v = m->release; return 0;
     case 100: *v = m->plant.force / 1000.0; return 0;
     case 101: *v = m->plant.current; return 0;
-    case 102: *v = m->sup.u_motor; return 0;
+    case 102: *v = m->sup.motor_mode ? m->plant.applied : m->sup.u_motor; return 0;
     case 103: *v = m->sup.u_piezo; return 0;
     case 104: *v = plant_position(&m->plant); return 0;
     case 105: *v = m->sup.has_preload ? m->sup.preload / 1000.0 : 0.0; return 0;
@@ -108,8 +111,8 @@ static const char *model_do_step(Model *m, double t, double h)
     m->last_engage = m->engage;
     m->last_release = m->release;
     t_k = nearbyint(t * 1e12) / 1e12;  /* the sample's time, as the Python loop rounds it */
-    sup_step(&m->sup, t_k, m->plant.current, m->plant.force);
-    plant_advance(&m->plant, m->sup.u_motor, m->sup.u_piezo);
+    sup_step(&m->sup, t_k, m->plant.current, m->plant.force, ACT_SUPPLY, m->plant.applied);
+    plant_advance(&m->plant, m->sup.u_motor, m->sup.motor_mode, m->sup.u_piezo);
     return NULL;
 }
 
