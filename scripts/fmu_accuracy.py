@@ -5,8 +5,9 @@ FMPy (a real FMI client): the figures ``tests/test_fmu.py`` bounds, printed.
   same plant, load cell and noise): the largest |dU| [V];
 - plant FMU under the Python MPC against the Python plant: the largest |dF| [N], with one
   and with five communication steps per sample;
-- actuator FMU against ``twostage.simulate_engagement`` (ideal sensors in both): samples
-  whose phase/step differ, and the largest |dF| [N].
+- actuator FMU against ``twostage.simulate_engagement`` (ideal sensors in both; the force
+  squeeze, the paper's voltage squeeze, and a plant apart from the supervisor's rig):
+  samples whose phase/step differ, and the largest |dF| [N].
 
 ::
 
@@ -108,13 +109,24 @@ def plant(folder: Path) -> None:
 
 
 def actuator(folder: Path) -> None:
+    from twostage.control.supervisor import PAPER_STRATEGY
+
     quiet = {"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0}
-    for label, rig, target in (("clutch 3 kN", ts.RigParams().replace_dotted(quiet), 3000.0),
-                               ("brake 9 kN", rig_from_preset("brake").replace_dotted(quiet),
-                                9000.0)):
+    clutch = ts.RigParams().replace_dotted(quiet)
+    brake = rig_from_preset("brake").replace_dotted(quiet)
+    for label, rig, plant, target in (
+            ("clutch 3 kN", clutch, None, 3000.0),
+            ("brake 9 kN", brake, None, 9000.0),
+            ("clutch 3 kN, paper's voltage squeeze", clutch.replace_dotted(PAPER_STRATEGY),
+             None, 3000.0),
+            ("clutch 3 kN, plant winding at 125 degC", clutch,
+             clutch.replace_dotted({"thermal.winding_temperature": 125.0}), 3000.0),
+            ("brake 9 kN, plant screw mu 0.08", brake,
+             brake.replace_dotted({"screw.friction_coefficient": 0.08}), 9000.0)):
         path = folder / "a.fmu"
-        path.write_bytes(build_fmu("actuator", rig))
-        res = ts.simulate_engagement(rig, target, hold_time=0.1, release=True)
+        path.write_bytes(build_fmu("actuator", rig, plant_rig=plant))
+        res = ts.simulate_engagement(rig, target, plant_rig=plant, hold_time=0.1,
+                                     release=True)
         fmu, vr = slave(path)
         dt = rig.controller.dt
         k_cmd = int(round(res.command_time / dt))
