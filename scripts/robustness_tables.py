@@ -71,6 +71,13 @@ def compare(before: Path, after: Path, controllers: list[str] | None,
         print(f"| `{claim}` | " + " | ".join(cells) + " |")
 
 
+def _finished(folder: Path) -> None:
+    """Exit with one line unless ``folder`` holds a finished study's summary.json."""
+    if not (folder / "summary.json").is_file():
+        raise SystemExit(f"robustness_tables.py: {folder}: no summary.json (not a finished "
+                         "study: run twostage robustness --out DIR to the end first)")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--compare":
         import argparse
@@ -81,9 +88,12 @@ def main() -> None:
         parser.add_argument("--controller", nargs="+")
         parser.add_argument("--preload-tolerance-pct", type=float)
         args = parser.parse_args(sys.argv[2:])
+        _finished(args.before)
+        _finished(args.after)
         compare(args.before, args.after, args.controller, args.preload_tolerance_pct)
         return
     folder = Path(sys.argv[1] if len(sys.argv) > 1 else "twostage-robustness")
+    _finished(folder)
     data = json.loads((folder / "summary.json").read_text())
     ctl = data["controllers"]
     print(f"{data['samples']} samples, {data['rows']} rows, best: {data['best_controller']}\n")
