@@ -494,12 +494,18 @@ static void sup_force_squeeze(Supervisor *s, double i, double f)
     s->u_motor = u > 0.0 ? u : 0.0;
 }
 
-static void sup_hand_over(Supervisor *s)
+/* the settle step's mean of the load cell's last readings [N] */
+static double sup_preload_mean(const Supervisor *s)
 {
-    double sum = 0.0, preload;
+    double sum = 0.0;
     int k;
     for (k = 0; k < s->n_preload; ++k) sum += s->preload_samples[k];
-    preload = sum / s->n_preload;
+    return sum / s->n_preload;
+}
+
+static void sup_hand_over(Supervisor *s)
+{
+    const double preload = sup_preload_mean(s);
     s->preload = preload;
     s->has_preload = 1;
     if (!(preload > 0.0)) {
@@ -526,10 +532,7 @@ static void sup_hand_over(Supervisor *s)
  * over; 1 when the stroke goes on */
 static int sup_settled_force_squeeze(Supervisor *s)
 {
-    double sum = 0.0, preload;
-    int k;
-    for (k = 0; k < s->n_preload; ++k) sum += s->preload_samples[k];
-    preload = sum / s->n_preload;
+    const double preload = sup_preload_mean(s);
     if (s->trip_kind == TRIP_FORCE && s->sq_peak > 0.0 && preload > 0.0) {
         double fpa = (preload + SUP_SPRING_AT_GAP) / s->sq_peak;
         if (fpa < SUP_NOMINAL_FORCE_PER_AMP / SUP_LEARN_BOUNDS)
