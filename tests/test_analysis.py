@@ -117,6 +117,7 @@ def test_bad_measurement_name() -> None:
         MPC.from_rig(ts.RigParams()).linear_law("voltage")
 
 
+@pytest.mark.heavy
 def test_analyze_command_writes_its_files(tmp_path: Path) -> None:
     """The command's subprocess smoke test: analysis.json (the margins), analysis.csv,
     bode.png and nyquist.png."""

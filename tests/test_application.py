@@ -266,6 +266,7 @@ def test_a_relatch_latches_the_new_preload_without_going_home(gap: float) -> Non
     assert abs(res.force[-1] - 3000.0) <= 0.02 * 3000.0
 
 
+@pytest.mark.heavy
 def test_abs_relatches_a_lower_preload_on_snow() -> None:
     """On snow the brake's 6 kN preload puts the stack's floor above what the road takes;
     the ABS latches a lower one (one more actuator cycle) and the stop comes within 10 % of
@@ -312,6 +313,7 @@ def test_docs_quote_the_wet_stop() -> None:
     assert row in docs.read_text(), row
 
 
+@pytest.mark.heavy
 def test_application_parts_merge_into_one_run() -> None:
     """reproduce --workers runs the application one controller a job and merges the parts:
     the merge equals one run_applications call on the same controllers in the same order
@@ -329,6 +331,7 @@ def test_application_parts_merge_into_one_run() -> None:
             np.testing.assert_array_equal(merged.abs_kept[label].series[key], column)
 
 
+@pytest.mark.heavy
 def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
     """render_report with a process pool (reproduce --workers) gives every file, figure
     PNGs included, byte for byte as drawn here, in the same order."""
@@ -345,6 +348,7 @@ def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
     assert all(pooled[k] == here[k] for k in here)
 
 
+@pytest.mark.heavy
 def test_parts_run_and_drawn_in_workers_give_the_same_report() -> None:
     """reproduce --workers (reproduce_drawn: every part a job in a forked pool, drawn in the
     worker that ran it) writes the files of the one-process path, byte for byte, in the
@@ -370,6 +374,7 @@ def _broken_part(rig: ts.RigParams, progress: object = None, **kw: object) -> No
     raise ScenarioError("the engagement part failed on purpose")
 
 
+@pytest.mark.heavy
 def test_a_part_that_fails_in_a_worker_raises_its_error_here(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """A part's error reaches the caller as itself (type and message), not as a broken

@@ -213,6 +213,7 @@ def test_simulate_runs_every_controller_of_the_catalog(tmp_path: Path, name: str
     assert (out / "run.png").read_bytes().startswith(b"\x89PNG")
 
 
+@pytest.mark.heavy
 def test_compare_runs_a_chosen_subset(tmp_path: Path) -> None:
     out = tmp_path / "cmp"
     assert main(["compare", "--controller", "mpc", "pid", "--scenario", "step", "sine10",
@@ -249,6 +250,7 @@ def test_interrupted_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Mo
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.heavy
 def test_reproduce_writes_complete_report(reproduction: tuple[Path, str]) -> None:
     out, stderr = reproduction
     # progress is shown: every paper run in one process, every part done in a pool
@@ -338,6 +340,7 @@ def test_params_smoke() -> None:
     assert proc.returncode == 0 and ts.loads_toml(proc.stdout) == ts.RigParams()
 
 
+@pytest.mark.heavy
 def test_compare_smoke(tmp_path: Path) -> None:
     """The one real subprocess run of ``compare`` (one controller, one scenario)."""
     proc = subprocess.run([sys.executable, "-m", "twostage.cli", "compare", "--controller",

@@ -194,6 +194,7 @@ def test_attribution_names_the_one_parameter_that_decides_a_claim() -> None:
     assert np.isfinite(a["drivers"][0]["p"])
 
 
+@pytest.mark.heavy
 def test_the_docs_envelope_block_is_what_the_script_prints() -> None:
     # docs/engagement.md quotes scripts/envelope.py: regenerated, never hand-copied.
     import importlib.util

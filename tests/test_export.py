@@ -190,6 +190,7 @@ def test_a_constrained_export_beyond_its_horizon_is_refused() -> None:
 
 @needs_cc
 @pytest.mark.parametrize("constrained, horizon", CASES)
+@pytest.mark.heavy
 def test_every_accepted_horizon_compiles_strict_and_sanitized_and_matches_python(
         tmp_path: Path, constrained: bool, horizon: int) -> None:
     """At horizons 1, 2, 10, 40, 100 and the largest each variant accepts: the library

@@ -362,6 +362,7 @@ def test_the_actuator_fmu_on_other_rigs_and_its_faults(tmp_path: Path, case: str
 
 
 @pytest.mark.parametrize("case", list(PLANT_CASES))
+@pytest.mark.heavy
 def test_the_actuator_fmu_with_a_plant_apart_from_its_design(tmp_path: Path, case: str) -> None:
     # The supervisor designed from the nominal rig, the plant simulated from another: the
     # FMU against simulate_engagement(plant_rig=...) sample by sample, on each path of the

@@ -160,6 +160,7 @@ def test_jittered_sampling_is_resampled_with_a_warning() -> None:
                      "force": np.zeros(100)})  # uniform: no warning
 
 
+@pytest.mark.heavy
 def test_cli_identify_writes_a_config_every_command_accepts(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:

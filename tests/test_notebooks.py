@@ -18,6 +18,7 @@ def test_the_examples_are_there() -> None:
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
+@pytest.mark.heavy
 def test_notebook_runs(name: str) -> None:
     import nbclient  # the test extra: nbclient, nbformat, ipykernel
     import nbformat

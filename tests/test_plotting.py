@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import twostage as ts
 from twostage.plotting import ResultFigure, to_png
 from twostage.sim.references import Step
@@ -45,6 +47,7 @@ def test_plotting_leaves_the_backend_and_pyplot_alone() -> None:
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
 
 
+@pytest.mark.heavy
 def test_notebook_shows_the_result_plot_inline_and_then_pyplot() -> None:
     """examples/quickstart.ipynb, executed: ``res.plot()`` displays as a PNG although pyplot
     was never imported, a later ``plt.plot`` still displays, the backend is still inline."""

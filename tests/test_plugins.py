@@ -247,6 +247,7 @@ def _figure_texts(monkeypatch: pytest.MonkeyPatch) -> list[set[str]]:
     return texts
 
 
+@pytest.mark.heavy
 def test_compare_puts_the_example_in_every_table_and_plot(
         in_repo: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     figures = _figure_texts(monkeypatch)

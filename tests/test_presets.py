@@ -244,6 +244,7 @@ def test_sweeps_and_studies_take_a_preset_in_their_rig_table() -> None:
                    "parameters": {"piezo.wn": {"dist": "uniform", "relative": 0.1}}})
 
 
+@pytest.mark.heavy
 def test_export_compare_and_identify_take_the_brake(tmp_path: Path) -> None:
     """The other commands on the brake: export-c writes the brake's MPC (its lambda, its
     force per volt in the model), compare runs at the brake's levels, identify recovers the

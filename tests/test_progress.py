@@ -47,6 +47,7 @@ def _commands(tmp_path: Path) -> dict[str, list[str]]:
 
 
 @pytest.mark.parametrize("command", ["identify", "analyze", "tune", "simulate abs", "sweep"])
+@pytest.mark.heavy
 def test_long_commands_report_progress_on_stderr_and_quiet_silences_it(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str) -> None:
     args = _commands(tmp_path)[command]

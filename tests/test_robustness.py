@@ -215,6 +215,7 @@ def test_the_row_layout_is_controller_then_scenario_then_sample() -> None:
                                                                     "reference")
 
 
+@pytest.mark.heavy
 def test_study_rows_equal_single_runs_and_the_summary_is_deterministic(tmp_path: Path,
                                                                        study: Path) -> None:
     from twostage.robust.report import run_study
@@ -244,6 +245,7 @@ def test_study_rows_equal_single_runs_and_the_summary_is_deterministic(tmp_path:
     assert claim["of"] == 4 and claim["wilson95"] == list(wilson(claim["holds"], 4))
 
 
+@pytest.mark.heavy
 def test_a_killed_study_resumes_to_the_same_rows(tmp_path: Path, study: Path) -> None:
     path = _set(tmp_path)
     out = tmp_path / "killed"
@@ -269,6 +271,7 @@ def test_a_killed_study_resumes_to_the_same_rows(tmp_path: Path, study: Path) ->
     assert json.dumps(got, default=str) == json.dumps(want, default=str)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("pick", [("mpc", "sine10"), ("pid", "engage"), ("pid", "step")])
 def test_a_replayed_row_through_twostage_simulate_gives_its_metrics(
         study: Path, pick: tuple[str, str], capsys: pytest.CaptureFixture[str]) -> None:
@@ -341,6 +344,7 @@ def test_bad_command_lines_are_one_line(tmp_path: Path, args: list[str], message
     assert message in err and err.count("\n") == 1, err
 
 
+@pytest.mark.heavy
 def test_a_dask_study_gives_the_local_rows(tmp_path: Path, study: Path) -> None:
     # The same rows through a Dask local cluster of 2 workers (the sweep engine's backend),
     # chunked differently from the one-process run. With numba: bit for bit (the compiled

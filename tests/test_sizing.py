@@ -64,6 +64,7 @@ def test_catalogue_motor_friction_from_the_no_load_point_by_hand() -> None:
     assert isinstance(m, Motor)
 
 
+@pytest.mark.heavy
 def test_static_rules_against_hand_geometry() -> None:
     """Self-locking at the envelope's lowest friction, mu = 0.08: lead angle
     atan(lead / (pi d2)) below atan(0.08 / cos 15 deg) = 4.735 deg -- true for Tr10x2
@@ -88,6 +89,7 @@ def test_static_rules_against_hand_geometry() -> None:
     assert len(STACKS) == 10
 
 
+@pytest.mark.heavy
 def test_the_supply_rule_is_the_hot_corners_stall_voltage_by_hand() -> None:
     """The squeeze's stall voltage at the hot corner: R (1 + 0.00393 x 100) times
     I_lim = F lead / (2 pi eta_s(mu 0.20) eta_g n K (1 - 0.001 x 100)), at most 0.75 x the
@@ -120,6 +122,7 @@ def test_apply_time_estimate_against_the_simulated_engagement() -> None:
     assert abs(est - sim) / sim < 0.15 and est <= sim * 1.02
 
 
+@pytest.mark.heavy
 def test_size_returns_designs_that_engage_through_simulate_config(tmp_path: Path) -> None:
     """The done-when: ``size --clamp-kN 10 --apply-time-s 0.2`` returns designs; each
     design-<k>.toml engages to 10 kN through ``simulate --config`` with no fault within the
@@ -161,6 +164,7 @@ def test_size_returns_designs_that_engage_through_simulate_config(tmp_path: Path
         assert m["apply_time_s"] <= 0.2 and abs(m["preload_error_pct"]) <= 5.0
 
 
+@pytest.mark.heavy
 def test_impossible_target_names_its_binding_constraints(tmp_path: Path) -> None:
     """The command's subprocess smoke test: 200 kN in 10 ms exits 3, writes designs.json
     (feasible false) and names the constraints no part meets -- the apply time (the

@@ -120,6 +120,7 @@ def test_a_killed_sweep_resumes_with_every_scenario_exactly_once(tmp_path: Path)
     assert not list((out / "parts").glob(".part-*"))
 
 
+@pytest.mark.heavy
 def test_dask_local_cluster_gives_identical_parquet(tmp_path: Path) -> None:
     from twostage.sweep.spec import load_spec
 
