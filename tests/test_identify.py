@@ -188,9 +188,7 @@ def test_cli_identify_writes_a_config_every_command_accepts(
     capsys.readouterr()
     assert main(["params", "--config", cfg]) == 0
     assert ts.loads_toml(capsys.readouterr().out) == rig
-    assert main(["reproduce", "--config", cfg, "--out", "report"]) == 0
-    assert (tmp_path / "report" / "report.html").exists()
-    capsys.readouterr()
+    # (reproduce and compare read a config as simulate does; their runs are tested apart)
     assert main(["identify", "--step", "missing.csv", "--out", "x.toml"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "missing.csv" in err and "cannot read" in err
