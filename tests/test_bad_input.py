@@ -410,7 +410,8 @@ def _logs(tmp_path: Path) -> dict[str, Path]:
 @pytest.mark.parametrize("step, sine, code_wanted, text", [
     ("noise", None, 2, "the force does not follow the voltage"),
     ("sine", None, 2, "eq. (8) does not describe this log: 89"),
-    ("first_order", None, 0, "the step's residual is correlated (lag-1 autocorrelation 0.8"),
+    # a first order with five samples of dead time: refused (issue 29; it was a warning)
+    ("first_order", None, 2, "eq. (8) does not describe this log: the residual RMS"),
     ("step", None, 0, "With a step alone, hysteresis along the amplifier's slew ramp"),
 ])
 def test_identify_refuses_logs_it_cannot_fit_and_warns_of_what_it_may_miss(

@@ -31,7 +31,15 @@ import numpy as np
 from ..errors import DataError
 from ..params import RigParams
 from .data import TestLog
-from .fit import MODELS, HysteresisFit, LinearFit, fit_hysteresis, fit_linear, slew_of
+from .fit import (
+    MODELS,
+    TIMINGS,
+    HysteresisFit,
+    LinearFit,
+    fit_hysteresis,
+    fit_linear,
+    slew_of,
+)
 
 #: A fit below this % (of the force's variation) is no fit: the log is refused.
 FIT_MIN = 90.0
@@ -43,6 +51,12 @@ NRMSE_MAX = 0.02
 WHITENESS_MAX = 0.3
 #: A relative standard error of ``wn`` above this: a warning.
 WN_RELATIVE_ERROR_MAX = 0.05
+#: A residual RMS above this many times the log's own noise floor (:func:`noise_floor`) is
+#: a response eq. (8) does not describe: the log is refused. Measured: exact eq. (8) logs
+#: and the simulated rig with its hysteresis modelled 1.0-1.05, a step alone through the
+#: simulated rig's slew ramps and hysteresis 1.5 (identified, with a warning); a first order
+#: with five samples of dead time 2.55.
+FLOOR_RATIO_MAX = 2.0
 #: The search bounds of ``wn`` [rad/s] and ``zeta`` (those of :func:`fit_linear`).
 WN_BOUNDS, ZETA_BOUNDS = (1.0, 1e6), (1e-3, 10.0)
 
@@ -58,8 +72,31 @@ def lag1(residual: Any) -> float:
     return float(r[1:] @ r[:-1]) / den if den > 0 else 0.0
 
 
+def noise_floor(force: Any) -> float:
+    """The load cell's noise in a log, from the data alone [N]: the median absolute second
+    difference, ``sigma = MAD(d2) / (0.6745 sqrt 6)`` (white noise of ``sigma`` gives second
+    differences of ``sqrt 6 sigma``; the median ignores the few samples of a step's
+    transient). At least 1e-7 of the force's range (an exact log has none)."""
+    f = np.asarray(force, dtype=float)
+    d2 = np.diff(f, 2)
+    sigma = float(np.median(np.abs(d2 - np.median(d2)))) / (0.6745 * np.sqrt(6.0))
+    return max(sigma, 1e-7 * float(np.ptp(f)))
+
+
+def check_excitation(log: TestLog) -> None:
+    """Refuse a log without the excitation a fit needs, in one line."""
+    src = log.source
+    if float(np.ptp(log.voltage)) == 0.0:
+        raise DataError(f"{src}: the voltage never changes ({log.voltage[0]:g} V throughout): "
+                        "a single level excites nothing to fit; give a step or square-wave "
+                        "test of the stack")
+    if float(np.ptp(log.force)) == 0.0:
+        raise DataError(f"{src}: the force never changes ({log.force[0]:g} N throughout): is "
+                        "the load-cell column the force?")
+
+
 def assess(lin: LinearFit, fits: dict[str, HysteresisFit], model: str,
-           sines: Sequence[TestLog]) -> list[str]:
+           sines: Sequence[TestLog], *, slew: float = float("inf")) -> list[str]:
     """Judge the fits: raise :class:`DataError` for data the model does not describe; the
     warnings (reasons) for what it may miss."""
     src = lin.log.source
@@ -77,14 +114,24 @@ def assess(lin: LinearFit, fits: dict[str, HysteresisFit], model: str,
             raise DataError(f"{src}: {name} = {value:.4g} stopped at its search bound "
                             f"[{lo:g}, {hi:g}]: the log is not a second-order step response "
                             "(eq. 8); is the step log a step?")
+    res = lin.fitted_residual
+    rms = float(np.sqrt(np.mean(res * res)))
+    floor = noise_floor(lin.log.force if lin.native is None else lin.log.force[lin.native])
+    if rms > FLOOR_RATIO_MAX * floor:
+        raise DataError(f"{src}: eq. (8) does not describe this log: the residual RMS "
+                        f"{rms:.3g} N is {rms / floor:.1f} x the log's own noise floor "
+                        f"{floor:.3g} N (at most {FLOOR_RATIO_MAX:g} x accepted): is it a "
+                        "step or square-wave test of the stack (not first order, not dead "
+                        "time beyond a few samples)?")
     warnings = []
-    r1 = lag1(lin.residual)
+    r1 = lag1(res)
     if r1 > WHITENESS_MAX:
         hint = (" With a step alone, hysteresis along the amplifier's slew ramp bends the input "
                 "the stack sees and biases wn low (docs/identification.md, 'A step alone'): "
-                "give a sine test (--sine)." if not sines else
-                " The model misses part of the response (dead time, a filtered load cell, "
-                "another hysteresis?): check the fit's residual in the report.")
+                "give a sine test (--sine)."
+                if not sines and np.isfinite(slew) else
+                " The model misses part of the response (a filtered load cell, "
+                "hysteresis?): check the fit's residual in the report.")
         warnings.append(f"{src}: the step's residual is correlated (lag-1 autocorrelation "
                         f"{r1:.2f} > {WHITENESS_MAX:g}).{hint}")
     if lin.stderr["wn"] > WN_RELATIVE_ERROR_MAX * lin.wn:
@@ -146,7 +193,12 @@ class Identification:
             "step_fit_pct": lin.fit_pct, "step_nrmse": lin.nrmse,
             "hysteresis_model": self.model, "rounds": self.rounds,
             "slew_rate_V_per_s": self.slew_per_sample / lin.log.dt,
-            "step_residual_lag1": lag1(lin.residual),
+            "step_residual_lag1": lag1(lin.fitted_residual),
+            "voltage_delay_samples": [lin.delay, lin.stderr.get("delay", 0.0)],
+            "voltage_timing": lin.timing,
+            "noise_floor_N": noise_floor(lin.log.force if lin.native is None
+                                         else lin.log.force[lin.native]),
+            "force_native_samples": None if lin.native is None else int(len(lin.native)),
         }
         for name, h in self.hysteresis.items():
             out[f"hysteresis_{name}"] = {"params": {k: [v, h.stderr[k]]
@@ -169,7 +221,7 @@ def _pad_stiffness(base: RigParams, force_per_volt: float) -> float:
 
 def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | None = None,
              models: Sequence[str] = tuple(MODELS), max_rounds: int = 6,
-             tol: float = 5e-4,
+             tol: float = 5e-4, voltage_timing: str = "auto",
              progress: Callable[[str], None] | None = None) -> Identification:
     """Fit the rig's model to a step log and sine logs; see the module docstring.
     ``progress`` is told each fit as it starts (one line each).
@@ -188,15 +240,25 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
         The most rounds of linear and hysteresis fits.
     tol : float
         The relative change of wn that ends the rounds.
+    voltage_timing : str
+        ``"auto"`` (the voltage's delay against the force fitted from the step),
+        ``"applied"`` or ``"command"`` (:data:`~twostage.ident.fit.TIMINGS`); the sine logs
+        are taken with the step's.
     progress : callable, optional
         Told each fit as it starts.
     """
     say = progress or (lambda text: None)
     base = base or RigParams()
+    if voltage_timing != "auto" and voltage_timing not in TIMINGS:
+        raise DataError(f"voltage timing {voltage_timing!r}: accepted auto, "
+                        + ", ".join(TIMINGS))
+    for log in (step, *sines):
+        check_excitation(log)
     u_min, u_max = base.piezo.u_min, base.piezo.u_max
     slew = slew_of(step)
-    say(f"linear fit of {step.source} (wn, zeta, gain, preload)")
-    lin = fit_linear(step, slew=slew, static_gain=base.static_gain)
+    say(f"linear fit of {step.source} (wn, zeta, gain, preload"
+        + (", voltage timing)" if voltage_timing == "auto" else ")"))
+    lin = fit_linear(step, slew=slew, static_gain=base.static_gain, timing=voltage_timing)
     fits: dict[str, HysteresisFit] = {}
     best = "none"
     rounds = 1
@@ -211,18 +273,20 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
                 best = max(fits, key=lambda m: fits[m].fit_pct)
             say(f"round {rounds}: linear fit with the {best} operator")
             new = fit_linear(step, hysteresis=fits[best].operator(u_min, u_max), slew=slew,
-                             static_gain=base.static_gain, guess=(lin.wn, lin.zeta))
+                             static_gain=base.static_gain, guess=(lin.wn, lin.zeta),
+                             timing=voltage_timing, delay_guess=lin.delay,
+                             multistart=False)
             change = abs(new.wn - lin.wn) / lin.wn
             lin = new
             if change < tol:
                 break
-    warnings = assess(lin, fits, best, sines)
+    warnings = assess(lin, fits, best, sines, slew=slew)
     values: dict[str, Any] = {
         "piezo.wn": lin.wn, "piezo.zeta": lin.zeta, "piezo.beta": lin.beta,
         "load.preload": lin.preload, "load.output_map": "series",
         "load.pad_stiffness": _pad_stiffness(base, lin.force_per_volt),
         "hysteresis.model": best,
-        "sensor.noise_std": float(np.sqrt(np.mean(lin.residual ** 2))),
+        "sensor.noise_std": float(np.sqrt(np.mean(lin.fitted_residual ** 2))),
         "amplifier.current_limit": (slew / step.dt * base.piezo.capacitance
                                     if np.isfinite(slew) else base.amplifier.current_limit),
         "amplifier.enabled": bool(np.isfinite(slew)),
