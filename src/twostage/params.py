@@ -1098,7 +1098,11 @@ def inert_notes(rig: RigParams, keys: Mapping[str, Any] | tuple[str, ...]) -> li
     notes = []
     for key in keys:
         why = inert_reason(rig, key)
-        if why is not None and not (key == "piezo.beta" and isinstance(keys, Mapping)
-                                    and keys[key] == PiezoParams().beta):
+        # piezo.beta at its default, or set with piezo.wn (a model fitted as a whole, as
+        # twostage identify writes it: there beta is the displacement per volt the
+        # displacement sensor measured), is no knob turned in vain
+        if why is not None and not (key == "piezo.beta" and (
+                (isinstance(keys, Mapping) and keys[key] == PiezoParams().beta)
+                or "piezo.wn" in keys)):
             notes.append(why[0])
     return notes

@@ -149,7 +149,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         sines = [io.read_log(p, units) for p in args.sine or []]
     for w in caught:
         print(f"twostage: warning: {w.message}", file=sys.stderr)
-    idn = identify(step, sines, base=base, progress=say)
+    idn = identify(step, sines, base=base, progress=say, voltage_timing=args.voltage_timing)
     for text in idn.warnings:
         print(f"twostage: warning: {text}", file=sys.stderr)
     legacy = str(args.out).endswith(".toml")  # the earlier form: --out names the config file
@@ -167,6 +167,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     s = idn.summary()
     print_summary(args, {k: v for k, v in s.items() if not k.startswith("hysteresis_")})
     say(f"wrote {toml_path}" + (f" and {report / 'identify.html'}" if report else ""))
+    say(f"next: twostage tune --config {toml_path} (a controller for the identified rig), "
+        f"or twostage simulate --config {toml_path}")
     return 0
 
 

@@ -277,6 +277,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", metavar="DIR", help="write the report into DIR instead")
     p.add_argument("--units", nargs="+", metavar="QUANTITY=UNIT",
                    help="units of columns without one, e.g. t=ms force=kN voltage=V")
+    p.add_argument("--voltage-timing", choices=("auto", "applied", "command"), default="auto",
+                   help="the voltage column's timing against the force: applied = row k "
+                        "holds the voltage applied over the sample that ended at t_k (a "
+                        "driver's report, the simulator's voltage_applied_V); command = row k "
+                        "holds the voltage commanded from t_k on (a DAQ logging its DAC "
+                        "output); auto (default) = fitted from a voltage that jumps, applied "
+                        "for one that ramps (docs/identification.md)")
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("analyze", help="the MPC as a linear controller: loop transfer "

@@ -180,7 +180,9 @@ class Identification:
     warnings: list[str] = field(default_factory=list)  #: What the fits may miss.
 
     def summary(self) -> dict[str, Any]:
-        """The identified values with their standard errors and the fit qualities."""
+        """The identified values with their standard errors and the fit qualities: each
+        ``[value, standard error]`` pair under its key, and the same labelled under
+        ``values`` (``{"value", "stderr", "unit"}``)."""
         lin = self.linear
         out: dict[str, Any] = {
             "wn_rad_per_s": [lin.wn, lin.stderr["wn"]],
@@ -200,6 +202,14 @@ class Identification:
                                          else lin.log.force[lin.native]),
             "force_native_samples": None if lin.native is None else int(len(lin.native)),
         }
+        out["values"] = {
+            name: {"value": out[key][0], "stderr": out[key][1], "unit": unit}
+            for name, key, unit in (("wn", "wn_rad_per_s", "rad/s"), ("zeta", "zeta", ""),
+                                    ("beta", "beta_m_per_V_s2", "m/(V s^2)"),
+                                    ("force_per_volt", "force_per_volt_N_per_V", "N/V"),
+                                    ("force_gain", "force_gain_N_per_m", "N/m"),
+                                    ("preload", "preload_N", "N"),
+                                    ("voltage_delay", "voltage_delay_samples", "samples"))}
         for name, h in self.hysteresis.items():
             out[f"hysteresis_{name}"] = {"params": {k: [v, h.stderr[k]]
                                                     for k, v in h.params.items()},
@@ -291,11 +301,13 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
                                     if np.isfinite(slew) else base.amplifier.current_limit),
         "amplifier.enabled": bool(np.isfinite(slew)),
     }
-    if "bouc-wen" in fits:
+    # Only the chosen model's parameters go into the configuration (the other's would be
+    # inert there, and warned of when the file is read back); every fit is in the report.
+    if best == "bouc-wen":
         p = fits["bouc-wen"].params
         values.update({"hysteresis.bouc_wen.alpha": p["alpha"], "hysteresis.bouc_wen.b": p["b"],
                        "hysteresis.bouc_wen.g": p["g"], "hysteresis.bouc_wen.normalise": True})
-    if "prandtl-ishlinskii" in fits:
+    if best == "prandtl-ishlinskii":
         p = fits["prandtl-ishlinskii"].params
         values.update({"hysteresis.prandtl_ishlinskii.r_max": p["r_max"],
                        "hysteresis.prandtl_ishlinskii.decay": p["decay"],

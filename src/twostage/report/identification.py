@@ -26,6 +26,8 @@ def render_identification(idn: Identification, toml_name: str) -> dict[str, byte
         body.append(f"<div class='fig'><h2>{esc(name)}{chosen}</h2>{img(png, name)}</div>")
     rows = []
     for key, value in idn.summary().items():
+        if key == "values":  # the same pairs, labelled (for identify.json)
+            continue
         if isinstance(value, list):
             rows.append(f"<tr><td class='l'>{esc(key)}</td><td>{value[0]:.6g}</td>"
                         f"<td>{value[1]:.3g}</td></tr>")
