@@ -21,7 +21,7 @@ root = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(root / "src"))
 sys.path.insert(0, str(root / "tests"))
 
-from test_identify_logs import F0, G, WN, ZETA, _fopdt, eq8_log  # noqa: E402
+from test_identify_logs import F0, WN, ZETA, G, _fopdt, eq8_log  # noqa: E402
 
 from twostage.errors import DataError  # noqa: E402
 from twostage.ident import identify, prepare_log  # noqa: E402

@@ -144,10 +144,10 @@ def test_the_response_is_exact_and_smooth_at_fast_rates() -> None:
         u = np.repeat(np.where(t >= 0.005, 900.0, 0.0)[:-1], 10)
         u = np.concatenate([u, [900.0]])
 
-        def resp(w: float) -> np.ndarray:
-            return unit_response(t, u, w, ZETA, fine=10)
-        small = (resp(WN * (1 + 1.5e-8)) - resp(WN)) / (WN * 1.5e-8)
-        central = (resp(WN * (1 + 1e-5)) - resp(WN * (1 - 1e-5))) / (WN * 2e-5)
+        r = [unit_response(t, u, WN * (1 + e), ZETA, fine=10)
+             for e in (0.0, 1.5e-8, 1e-5, -1e-5)]
+        small = (r[1] - r[0]) / (WN * 1.5e-8)
+        central = (r[2] - r[3]) / (WN * 2e-5)
         cos = small @ central / np.linalg.norm(small) / np.linalg.norm(central)
         assert cos > 0.9999, (rate, cos)
 

@@ -432,7 +432,8 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
             f"{sol.message}; a Gauss-Newton step would still remove {optimality:.2g} of the "
             f"residual's square, at most {OPTIMALITY_MAX:g} accepted): is it a step or "
             "square-wave test of the stack?")
-    if np.allclose(sol.x, best_start, rtol=1e-9, atol=0.0):
+    if multistart and np.allclose(sol.x, best_start, rtol=1e-9, atol=0.0):
+        # (a refinement from an earlier optimum may rightly stay where it is)
         raise DataError(f"{log.source}: the fit of eq. (8) ended where it started (wn = "
                         f"{sol.x[0]:.6g} rad/s): the log does not inform it")
     wn, zeta, delay = params(sol.x)

@@ -1,7 +1,8 @@
 """From bench logs to a rig configuration: the whole identification.
 
 1. The amplifier's slew (voltage change per sample) is read off the step log.
-2. Eq. (8) is fitted to the step without hysteresis (:func:`fit_linear`).
+2. Eq. (8) is fitted to the step without hysteresis (:func:`fit_linear`), with the
+   voltage's timing against the force (``voltage_timing``, fitted by default).
 3. Each hysteresis model is fitted to the sine logs through those dynamics
    (:func:`fit_hysteresis`); the better fit (% fit) is kept.
 4. Eq. (8) is refitted with the voltage through that operator, and the kept model and
@@ -9,8 +10,10 @@
    ``wn`` changes by less than 0.05 % (at most 6 rounds): the step's loading curve is
    hysteretic too, so the two fits inform each other.
 5. The fits are judged (:func:`assess`): a log eq. (8) does not describe is refused (fit
-   below :data:`FIT_MIN`, a residual above :data:`NRMSE_MAX` of the force range, a
-   parameter stopped at its search bound, a force that does not follow the voltage);
+   below :data:`FIT_MIN`, a residual above :data:`NRMSE_MAX` of the force range or above
+   :data:`FLOOR_RATIO_MAX` times the log's own noise floor, a parameter stopped at its
+   search bound, a force that does not follow the voltage; before any fit, a log whose
+   voltage or force never changes; in the fit, one that does not converge);
    signs of a missing effect -- a correlated residual, an uncertain ``wn`` -- are
    warnings, given with the configuration.
 6. The result becomes a :class:`~twostage.params.RigParams`: ``piezo.wn, zeta, beta``;
@@ -79,7 +82,7 @@ def noise_floor(force: Any) -> float:
     transient). At least 1e-7 of the force's range (an exact log has none)."""
     f = np.asarray(force, dtype=float)
     d2 = np.diff(f, 2)
-    sigma = float(np.median(np.abs(d2 - np.median(d2)))) / (0.6745 * np.sqrt(6.0))
+    sigma = float(np.median(np.abs(d2 - np.median(d2)))) / (0.6745 * float(np.sqrt(6.0)))
     return max(sigma, 1e-7 * float(np.ptp(f)))
 
 
