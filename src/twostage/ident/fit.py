@@ -397,6 +397,7 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
             if best is None or sol.cost < best.cost:
                 best, best_start = sol, start
     sol = best
+    origin = np.array(best_start[:2], dtype=float)  # where the kept search began (wn, zeta)
     y0, G0, _, _, rf0, _ = project(*params(sol.x))
     A0 = np.column_stack([sol.x[0] ** 2 * y0, np.ones_like(y0)])
     dof = max(len(f) - 2 - len(sol.x), 1)
@@ -415,7 +416,6 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
             if abs(d - value) <= SNAP:
                 fixed = value
                 lo, hi, scale = lo[:2], hi[:2], scale[:2]
-                best_start = sol.x[:2]
                 sol = solve(sol.x[:2])
                 break
     if x_meas is not None:  # the second pass, weighed by the channels' residual levels
@@ -423,7 +423,6 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
         sf = float(np.sqrt(np.mean(rf * rf)))
         sx = float(np.sqrt(np.mean(rx * rx))) / x_scale
         x_scale = sf / max(sx, 1e-30)  # displacement residual in units of force noise
-        best_start = sol.x
         sol = solve(sol.x)
     optimality = gauss_newton_gain(sol.jac, sol.fun, sol.active_mask)
     if sol.status <= 0 or optimality > OPTIMALITY_MAX:
@@ -432,7 +431,7 @@ def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,
             f"{sol.message}; a Gauss-Newton step would still remove {optimality:.2g} of the "
             f"residual's square, at most {OPTIMALITY_MAX:g} accepted): is it a step or "
             "square-wave test of the stack?")
-    if multistart and np.allclose(sol.x, best_start, rtol=1e-9, atol=0.0):
+    if multistart and np.allclose(sol.x[:2], origin, rtol=1e-9, atol=0.0):
         # (a refinement from an earlier optimum may rightly stay where it is)
         raise DataError(f"{log.source}: the fit of eq. (8) ended where it started (wn = "
                         f"{sol.x[0]:.6g} rad/s): the log does not inform it")
