@@ -304,3 +304,21 @@ def test_cli_rejects_a_supervisor_voltage_above_the_supply(
     assert code == 2
     assert err.strip() == ("twostage: error: supervisor.approach_voltage = 30 V is out "
                            "of range: accepted (0, 24] V (motor.supply_voltage)")
+
+
+def test_the_engagement_reads_the_true_rig_s_sensor_noise() -> None:
+    # Issue 30's finding: the load cell's and the current sensor's noise came from the
+    # nominal rig. The truth's: none on the true rig -> the readings are the plant's exactly;
+    # 5 N on the true rig, none believed -> a spread of 5 N (10 %: the standard deviation of
+    # a few hundred samples).
+    import numpy as np
+
+    quiet = {"sensor.noise_std": 0.0, "sensor.current_noise_std": 0.0}
+    nominal = ts.RigParams()
+    res = ts.simulate_engagement(nominal, 3000.0, plant_rig=nominal.replace_dotted(quiet),
+                                 hold_time=0.1)
+    assert np.array_equal(res.force_measured, res.force)
+    noisy = ts.simulate_engagement(nominal.replace_dotted(quiet), 3000.0,
+                                   plant_rig=nominal, hold_time=0.1, release=False)
+    spread = float(np.std(noisy.force_measured - noisy.force))
+    assert spread == pytest.approx(5.0, rel=0.10)

@@ -381,8 +381,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     sup = Supervisor(rig, controller_factory)
     n_max = int(round(max_duration / dt))
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
-    noise_i = (rng.standard_normal(n_max) * rig.sensor.current_noise_std).tolist()
-    noise_f = (rng.standard_normal(n_max) * rig.sensor.noise_std).tolist()
+    # the sensors' noise is the simulated truth's (the supervisor believes the nominal's)
+    noise_i = (rng.standard_normal(n_max) * truth.sensor.current_noise_std).tolist()
+    noise_f = (rng.standard_normal(n_max) * truth.sensor.noise_std).tolist()
     entered: dict[str, float] = {}
     cols: dict[str, list[Any]] = {k: [] for k in (
         "t", "phase", "step", "motor_voltage", "motor_current", "motor_current_measured",
