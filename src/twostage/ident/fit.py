@@ -267,6 +267,12 @@ class LinearFit:
         out: Array = self.residual if self.native is None else self.residual[self.native]
         return out
 
+    @property
+    def fitted_force(self) -> Array:
+        """The logged force at the samples the fit used (the force's own) [N]."""
+        out: Array = self.log.force if self.native is None else self.log.force[self.native]
+        return out
+
 
 def _timing_delay(timing: str | float) -> float | None:
     """The fixed delay of a timing [samples], None for ``"auto"``."""
@@ -281,16 +287,11 @@ def _timing_delay(timing: str | float) -> float | None:
 
 
 def timing_name(delay: float, fitted: bool) -> str:
-    """The convention a delay [samples] is: "applied", "command" or "fitted"."""
-    if not fitted:
-        for name, value in TIMINGS.items():
-            if delay == value:
-                return name
-        return "fixed"
-    for name, value in TIMINGS.items():
-        if abs(delay - value) <= 0.2:
-            return name
-    return "fitted"
+    """What a delay [samples] is: "fitted" (a free delay, beyond :data:`SNAP` of every
+    convention), the convention it equals ("applied", "command"), or "fixed" (given)."""
+    if fitted:
+        return "fitted"
+    return next((name for name, value in TIMINGS.items() if delay == value), "fixed")
 
 
 def fit_linear(log: TestLog, *, hysteresis: Hysteresis | None = None,

@@ -36,7 +36,6 @@ from ..params import RigParams
 from .data import TestLog
 from .fit import (
     MODELS,
-    TIMINGS,
     HysteresisFit,
     LinearFit,
     fit_hysteresis,
@@ -119,7 +118,7 @@ def assess(lin: LinearFit, fits: dict[str, HysteresisFit], model: str,
                             "(eq. 8); is the step log a step?")
     res = lin.fitted_residual
     rms = float(np.sqrt(np.mean(res * res)))
-    floor = noise_floor(lin.log.force if lin.native is None else lin.log.force[lin.native])
+    floor = noise_floor(lin.fitted_force)
     if rms > FLOOR_RATIO_MAX * floor:
         raise DataError(f"{src}: eq. (8) does not describe this log: the residual RMS "
                         f"{rms:.3g} N is {rms / floor:.1f} x the log's own noise floor "
@@ -201,8 +200,7 @@ class Identification:
             "step_residual_lag1": lag1(lin.fitted_residual),
             "voltage_delay_samples": [lin.delay, lin.stderr.get("delay", 0.0)],
             "voltage_timing": lin.timing,
-            "noise_floor_N": noise_floor(lin.log.force if lin.native is None
-                                         else lin.log.force[lin.native]),
+            "noise_floor_N": noise_floor(lin.fitted_force),
             "force_native_samples": None if lin.native is None else int(len(lin.native)),
         }
         out["values"] = {
@@ -262,9 +260,6 @@ def identify(step: TestLog, sines: Sequence[TestLog] = (), *, base: RigParams | 
     """
     say = progress or (lambda text: None)
     base = base or RigParams()
-    if voltage_timing != "auto" and voltage_timing not in TIMINGS:
-        raise DataError(f"voltage timing {voltage_timing!r}: accepted auto, "
-                        + ", ".join(TIMINGS))
     for log in (step, *sines):
         check_excitation(log)
     u_min, u_max = base.piezo.u_min, base.piezo.u_max
