@@ -31,7 +31,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the study's workers run
 
 from twostage.robust.study import Item, StudyJob, run_items, run_row  # noqa: E402
 from twostage.robust.uncertainty import load_set  # noqa: E402
-from twostage.sweep.run import _run_job, worker_pool  # noqa: E402
+from twostage.runner import run_chunk_of, worker_pool  # noqa: E402
 
 
 def main() -> None:
@@ -68,7 +68,7 @@ def main() -> None:
     print(f"  {'paper MPC, batch engine, 1 process':42s} {one:8.1f} scenario-s per wall-s   "
           f"({one / base:5.1f}x; median of {args.repeat})")
     with worker_pool(2) as pool:
-        warm = [pool.submit(_run_job, job, items("mpc", 32, 3 * 10**6 + 100 * j))
+        warm = [pool.submit(run_chunk_of, job, items("mpc", 32, 3 * 10**6 + 100 * j))
                 for j in range(4)]
         for f in warm:  # both workers started and warmed (imports) before the timing
             f.result()
@@ -76,7 +76,7 @@ def main() -> None:
         for rep in range(args.repeat):
             work = [items("mpc", args.rigs, (20 + rep) * 10**6)[i::2] for i in range(2)]
             t0 = time.perf_counter()
-            futures = [pool.submit(_run_job, job, w) for w in work]
+            futures = [pool.submit(run_chunk_of, job, w) for w in work]
             for f in futures:
                 f.result()
             rates.append(args.rigs * duration / (time.perf_counter() - t0))

@@ -264,7 +264,7 @@ def test_a_second_writer_is_refused_and_a_dead_runs_lock_is_taken_over(tmp_path:
     import json
     import socket
 
-    from twostage.sweep.folder import _start_time
+    from twostage.runner.folder import start_time as _start_time
 
     lock = tmp_path / ".lock"
     tmp_path.mkdir(exist_ok=True)

@@ -35,7 +35,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from ..experiments.reproduce import reproduce, reproduce_drawn
     from ..report import render_report
     from ..robust.uncertainty import check_int
-    from ..sweep.run import worker_pool
+    from ..runner import worker_pool
 
     check_int("--workers", args.workers, 1)
     rig = load_rig(args)

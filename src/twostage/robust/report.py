@@ -216,8 +216,7 @@ def run_study(uset: UncertaintySet, out: str | Path, *, backend: str = "local",
     import pyarrow.parquet as pq
 
     from ..io import atomic_write_bytes, json_text, write_json
-    from ..sweep.folder import fingerprint
-    from ..sweep.run import run_job
+    from ..runner import fingerprint, run_job
     from .worst import worst_cases
 
     job = StudyJob.from_set(uset)

@@ -92,10 +92,10 @@ def worst_case(uset: UncertaintySet, controller: str, scenario: str, metric: str
                       values=_values(uset, keys, x)) for i, x in enumerate(pts)]
         evaluations += len(items)
         if pool is not None and workers > 1 and len(items) > 1:
-            from ..sweep.run import _run_job
+            from ..runner import run_chunk_of
 
             parts = [items[i::workers] for i in range(workers)]
-            futures = [pool.submit(_run_job, job, p) for p in parts if p]
+            futures = [pool.submit(run_chunk_of, job, p) for p in parts if p]
             rows = [r for f in futures for r in f.result()]
         else:
             rows = job.run(items)
@@ -130,7 +130,7 @@ def worst_cases(uset: UncertaintySet, *, popsize: int = 4, maxiter: int = 5,
     with contextlib.ExitStack() as stack:
         pool = None
         if workers > 1:
-            from ..sweep.run import worker_pool
+            from ..runner import worker_pool
 
             pool = stack.enter_context(worker_pool(workers))
         for c in uset.controllers:
