@@ -362,7 +362,7 @@ def test_batch_engine_equals_single_runs_with_delay_and_sensor_chain(compiled: b
     # Fractional and whole delays, a load-cell filter, an ADC and drift, Bouc-Wen and PI,
     # creep with different numbers of elements in one batch: the vectorised engine against
     # simulate(), 1e-9 N and V (rounding).
-    from twostage.sweep.batch import simulate_batch
+    from twostage.sim.batch import simulate_batch
 
     nom = ts.RigParams()
     cases = [{"timing.io_delay": 1.0}, {"timing.io_delay": 0.5},
@@ -388,7 +388,7 @@ def test_batch_engine_equals_single_runs_with_delay_and_sensor_chain(compiled: b
 
 def test_batch_engine_names_what_it_cannot_vectorise() -> None:
     from twostage.errors import ScenarioError
-    from twostage.sweep.batch import simulate_batch
+    from twostage.sim.batch import simulate_batch
 
     nom = ts.RigParams()
     with pytest.raises(ScenarioError, match=r"load\.force_law = 'contact' is not vectorised"):

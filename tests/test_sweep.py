@@ -167,7 +167,7 @@ def test_batch_engine_equals_single_runs() -> None:
     # sines, simulated together: forces and voltages equal the single runs to rounding
     # (measured 2e-12 N and 6e-13 V; required 1e-9).
     from twostage.sim.references import Step
-    from twostage.sweep.batch import simulate_batch
+    from twostage.sim.batch import simulate_batch
 
     nom = ts.RigParams()
     rng = np.random.default_rng(0)

@@ -70,11 +70,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
                                true_rig=truth)
     applied = None
     if not args.no_application:
+        from ..control.catalog import hands_over
         from ..experiments.application import APPLIED, run_applications
-        from ..robust.study import NO_HANDOVER
 
         # every chosen controller that can take over from the stroke phase (yours too)
-        chosen = [n for n in (args.controller or APPLIED) if n not in NO_HANDOVER]
+        chosen = [n for n in (args.controller or APPLIED) if hands_over(n)]
         applied = run_applications(progress(args, "[application] "), names=chosen) \
             if chosen else None
     write_files(args.out, render_comparison(runs, applied), last="compare.html",
@@ -299,9 +299,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     if args.seed is not None:
         uset = replace(uset, seed=check_int("--seed", args.seed, 0))
     if "engage" in uset.scenarios:
-        from ..robust.study import NO_HANDOVER
+        from ..control.catalog import hands_over
 
-        bad = [c for c in uset.controllers if c in NO_HANDOVER]
+        bad = [c for c in uset.controllers if not hands_over(c)]
         if bad:
             raise OptionError(f"controller {bad[0]!r} cannot run the engage scenario (it "
                               "cannot take over from the stroke phase at the latched "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from collections.abc import Sequence
@@ -12,6 +13,8 @@ from .. import __version__
 from ..control.catalog import entry, make_controller
 from ..limits import MAX_SAMPLES
 from ..params import RigParams, to_dict
+from ..rows import run
+from ..sim import scenario
 from .common import (
     OptionError,
     input_paths,
@@ -97,58 +100,59 @@ def _refuse_unused(args: argparse.Namespace, argv: Sequence[str]) -> None:
         raise OptionError(f"--reference applies to --scenario csv only (got --scenario "
                                   f"{scenario})")
     name = args.controller or "mpc"
-    from ..robust.study import NO_HANDOVER
-
-    if scenario in ACTUATOR_SCENARIOS and name in NO_HANDOVER:
+    e = entry(name)
+    if scenario in ACTUATOR_SCENARIOS and not e.hands_over:
         raise OptionError(f"--controller {name} does not apply to --scenario {scenario}: it "
                           "cannot take over from the stroke phase at the latched voltage")
-    e = entry(name)
     for dest, acts in (("lam", e.uses_lam), ("horizon", e.uses_horizon)):
         if _given(args, dest) and not acts:
             raise OptionError(f"--{dest} does not apply to --controller {name} "
                                       f"(it has no {'lambda' if dest == 'lam' else 'horizon'})")
 
 
-def _reference(args: argparse.Namespace, rig: RigParams) -> tuple[Any, float]:
-    """The scenario's reference [N] and its duration [s]."""
-    from ..sim.references import Ramp, Reference, Sine, Square, Step
-
+def _table(args: argparse.Namespace, rig: RigParams) -> dict[str, Any]:
+    """The scenario table of the options (:mod:`twostage.sim.scenario`): the levels given, or
+    their defaults -- the paper's, mapped to the rig's class -- recorded in
+    ``args.defaults_used``."""
     kN = 1e3
-    ex = rig.experiments  # the defaults are the paper's levels, mapped to the rig's class
+    ex = rig.experiments
     mapped = {"final_kN": ex.force, "mean_kN": ex.force, "low_kN": ex.force,
               "high_kN": ex.force, "amplitude_kN": ex.span}
-    opt = {dest: _option(args, dest, default if dest not in mapped or default is None
-                         else mapped[dest](default * kN) / kN)
-           for _, dest, default, _, _ in SCENARIO_OPTIONS}
-    start = (opt["initial_kN"] if opt["initial_kN"] is not None else rig.load.preload / kN) * kN
-    if args.scenario == "step":
-        ref: Reference = Step(initial=start, final=opt["final_kN"] * kN, t_step=opt["t_step"])
-        default = 0.5
-    elif args.scenario == "sine":
-        ref = Sine(mean=opt["mean_kN"] * kN, amplitude=opt["amplitude_kN"] * kN,
-                   freq=opt["freq"])
-        default = max(1.0, 3.0 / opt["freq"])
-    elif args.scenario == "square":
-        ref = Square(low=opt["low_kN"] * kN, high=opt["high_kN"] * kN, freq=opt["freq"])
-        default = max(1.0, 2.0 / opt["freq"])
-    elif args.scenario == "ramp":
-        ref = Ramp(start=start, end=opt["final_kN"] * kN, t0=opt["t_step"],
-                   t1=opt["t_step"] + opt["ramp_s"])
-        default = opt["t_step"] + opt["ramp_s"] + 0.2
-    else:
+    table: dict[str, Any] = {"kind": args.scenario}
+    for _, dest, default, scenarios, _ in SCENARIO_OPTIONS:
+        if args.scenario not in scenarios:
+            continue
+        value = _option(args, dest, default if dest not in mapped or default is None
+                        else mapped[dest](default * kN) / kN)
+        if value is not None:
+            table[dest] = value
+    return table
+
+
+def _reference(args: argparse.Namespace, rig: RigParams) -> tuple[Any, float, dict[str, Any]]:
+    """The scenario's reference [N], its duration [s] and its table (None for a csv)."""
+    if args.scenario == "csv":
         if args.reference is None:
             raise OptionError("--scenario csv needs --reference FILE.csv "
                                       "(columns t_s, reference_kN)")
         from ..io import read_reference_csv
 
-        ref = read_reference_csv(args.reference)
+        ref: Any = read_reference_csv(args.reference)
         default = float(ref.times[-1])
+        table: dict[str, Any] = {}
+    else:
+        table = _table(args, rig)
+        ref = scenario.reference(table, rig)
+        default = scenario.periods_duration(table)
     longest = MAX_SAMPLES * rig.controller.dt
     if args.duration is None and default > longest:
         raise OptionError(f"--scenario {args.scenario}: its default duration (a few periods) is "
                           f"{default:g} s, beyond the longest run, {longest:g} s: give "
                           "--duration-s")
-    return ref, args.duration if args.duration is not None else default
+    duration = args.duration if args.duration is not None else default
+    if table:
+        table["duration"] = duration
+    return ref, duration, table
 
 
 def _model_block(rig: RigParams, ctl: Any = None) -> dict[str, Any]:
@@ -194,7 +198,7 @@ def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -
 
 def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
     """``twostage simulate --scenario engage``: a whole engagement, RELEASED to RELEASED."""
-    from ..sim.engage import inject, simulate_engagement, with_contact_stiffness
+    from ..sim.engage import inject, with_contact_stiffness
 
     if args.target_force_kN is None:
         raise OptionError("--scenario engage needs --target-force-kN F (the clamp "
@@ -210,11 +214,10 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
         plant_rig, faults = inject(args.inject, plant_rig)
     hold = _option(args, "hold_s", 0.3)
     name = args.controller or "mpc"
-    result = simulate_engagement(rig, target * 1e3, plant_rig=plant_rig, hold_time=hold,
-                                 release=args.release is not False, faults=faults,
-                                 max_duration=args.duration if args.duration is not None else 5.0,
-                                 controller_factory=lambda r: make_controller(
-                                     name, r, lam=args.lam, horizon=args.horizon))
+    result = run({"kind": "engage", "target_kN": target, "hold_s": hold}, name, rig,
+                 plant_rig, rig.simulation.seed, lam=args.lam, horizon=args.horizon,
+                 release=args.release is not False, faults=faults,
+                 max_duration=args.duration).result
     metrics = result.metrics()
     _run_files(args, result, {
         "twostage_version": __version__,
@@ -249,19 +252,15 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
     say = progress(args, "twostage simulate: ")
     start = time.perf_counter()
 
-    def factory(r: RigParams) -> Any:
-        return make_controller(name, r, lam=args.lam, horizon=args.horizon)
-
     if args.scenario == "abs":
-        from ..vehicle.abs import simulate_abs
-
         if args.tyre is not None:
             rig = rig.replace_dotted({"vehicle.tyre": args.tyre})
         speed = _option(args, "speed_kmh", 100.0)
         road = _option(args, "road", "dry")
         say(f"ABS stop from {speed:g} km/h on {road}")
-        result: Any = simulate_abs(rig, road=road, speed=speed / 3.6, plant_rig=truth,
-                                   controller_factory=factory, max_duration=args.duration)
+        result: Any = run({"kind": "abs", "road": road, "speed_kmh": speed}, name, rig, truth,
+                          rig.simulation.seed, lam=args.lam, horizon=args.horizon,
+                          max_duration=args.duration).result
         scenario = {"name": "abs", "controller": name, "speed_kmh": speed, "road": road,
                     "tyre": rig.vehicle.tyre}
         shown: tuple[str, ...] = (
@@ -269,12 +268,9 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
                  "stop_ratio_to_ideal", "mean_deceleration_mps2", "slip_rms",
                  "actuator_cycles", "actuator_limited", "fault")
     else:
-        from ..vehicle.launch import simulate_launch
-
         say("clutch launch (engine, clutch, driveline and the actuator)")
-        result = simulate_launch(rig, plant_rig=truth, controller_factory=factory,
-                                 max_duration=args.duration if args.duration is not None
-                                 else 10.0)
+        result = run({"kind": "clutch-launch"}, name, rig, truth, rig.simulation.seed,
+                     lam=args.lam, horizon=args.horizon, max_duration=args.duration).result
         scenario = {"name": "clutch-launch", "controller": name}
         shown = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J", "engine_stalled",
                  "fault")
@@ -298,27 +294,32 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``twostage simulate``: one run; writes --csv, --json, --plot (or --out DIR)."""
-    from ..sim import simulate
-
     _refuse_unused(args, args.argv)
     rig = load_rig(args)
     if args.scenario == "engage":
         return cmd_engage(args, rig)
     if args.scenario in ("abs", "clutch-launch"):
         return cmd_application(args, rig)
-    ref, duration = _reference(args, rig)
+    ref, duration, table = _reference(args, rig)
     name = args.controller or "mpc"
     truth, overrides = load_true_rig(args, rig)
-    pi_model = None
-    if name == "mpc-inverse-pi":  # identified on the simulated rig (the bench), as compare does
-        from ..experiments.compare import pi_model_from_bench
+    seed = rig.simulation.seed
+    if table:  # the one row runner (a bench model identified on the truth, as compare does)
+        out = run(table, name, rig, truth, seed, lam=args.lam, horizon=args.horizon,
+                  name=entry(name).label)
+        ctl, result = out.controller, out.result
+    else:  # a reference from a file: the same run, on a reference no table describes
+        from ..rows import bench_model
+        from ..sim import simulate
 
-        pi_model = pi_model_from_bench(rig, truth)
-    ctl = make_controller(name, rig, lam=args.lam, horizon=args.horizon, pi_model=pi_model)
+        ctl = make_controller(name, rig, lam=args.lam, horizon=args.horizon,
+                              pi_model=bench_model(name, rig, truth))
+        result = simulate(rig, ctl, ref, duration=duration, name=entry(name).label,
+                          true_rig=truth, seed=seed)
     law = getattr(ctl, "law", None)
-    label = entry(name).label if law is None else \
-        f"{entry(name).label} (lambda = {law.lam:g}, N = {law.horizon})"
-    result = simulate(rig, ctl, ref, duration=duration, name=label, true_rig=truth)
+    if law is not None:
+        result = dataclasses.replace(
+            result, controller=f"{entry(name).label} (lambda = {law.lam:g}, N = {law.horizon})")
     metrics = result.metrics()
     _run_files(args, result, {
         "twostage_version": __version__,

@@ -28,12 +28,15 @@ nominal one -- and never sees the simulated truth.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ParameterError
 from ..params import RigParams
+from .entry import Entry
+from .plugin import installed, plugin_entry
+from .protocols import AnyController
 
 #: lambda of the constrained MPC [kN^2/V^2], tuned on the training set only
 #: (``scripts/tune_baselines.py``, :mod:`twostage.experiments.training`).
@@ -43,33 +46,6 @@ VARIANT_LAM = {"constrained-mpc-kalman": 3e-6, "constrained-mpc-extrapolated": 1
                "constrained-mpc-no-preview": 1e-5, "mpc-inverse-pi": 3e-4}
 #: lambda of MPSMC's reaching law [kN^2/V^2] (``scripts/tune_baselines.py``, training set).
 MPSMC_LAM = 1e-5
-
-
-@dataclass(frozen=True, kw_only=True)
-class Entry:
-    """One controller of the catalog.
-
-    Attributes
-    ----------
-    name
-        the command-line name
-    label
-        the name in tables and figures
-    summary
-        one line for ``--help``
-    lam
-        its default lambda; None: the configuration's ``controller.lam``
-    uses_lam, uses_horizon
-        whether ``--lam`` and ``--horizon`` act on it
-    """
-
-    name: str
-    label: str
-    summary: str
-    lam: float | None
-    uses_lam: bool
-    uses_horizon: bool
-    build: Callable[[RigParams, float | None, int | None, Any], Any]
 
 
 def _pi_inner(rig: RigParams, lam: float | None, horizon: int | None, pi_model: Any) -> Any:
@@ -126,30 +102,32 @@ def _open_loop(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -
 
 CATALOG: dict[str, Entry] = {e.name: e for e in (
     Entry(name="mpc", label="paper MPC", summary="the paper's MPC, eq. (9)-(23), clipped",
-          lam=None, uses_lam=True, uses_horizon=True, build=_mpc),
+          lam=None, uses_lam=True, uses_horizon=True, build=_mpc, batchable=True),
     Entry(name="mpc-no-preview", label="paper MPC without preview",
           summary="the paper's MPC knowing only the present reference", lam=None,
           uses_lam=True, uses_horizon=True,
           build=_predictive(constrained=False, slew=False, preview="hold")),
     Entry(name="constrained-mpc", label="constrained MPC",
           summary="eq. (19) as a QP with the voltage and slew bounds (DAQP)", lam=FAST_LAM,
-          uses_lam=True, uses_horizon=True, build=_predictive()),
+          uses_lam=True, uses_horizon=True, build=_predictive(), constrained=True),
     Entry(name="constrained-mpc-kalman", label="constrained MPC + Kalman",
           summary="the constrained MPC with a Kalman disturbance estimate",
           lam=VARIANT_LAM["constrained-mpc-kalman"],
-          uses_lam=True, uses_horizon=True, build=_predictive(estimator="kalman")),
+          uses_lam=True, uses_horizon=True, build=_predictive(estimator="kalman"),
+          constrained=True),
     Entry(name="constrained-mpc-extrapolated", label="constrained MPC + d extrapolation",
           summary="the constrained MPC, the disturbance extrapolated linearly",
           lam=VARIANT_LAM["constrained-mpc-extrapolated"],
-          uses_lam=True, uses_horizon=True, build=_predictive(d_order=1)),
+          uses_lam=True, uses_horizon=True, build=_predictive(d_order=1), constrained=True),
     Entry(name="constrained-mpc-no-preview", label="constrained MPC without preview",
           summary="the constrained MPC, the reference extrapolated",
           lam=VARIANT_LAM["constrained-mpc-no-preview"],
-          uses_lam=True, uses_horizon=True, build=_predictive(preview="extrapolate")),
+          uses_lam=True, uses_horizon=True, build=_predictive(preview="extrapolate"),
+          constrained=True),
     Entry(name="mpc-inverse-pi", label="MPC + inverse PI",
           summary="inverse Prandtl-Ishlinskii feedforward (identified on the rig) around "
                   "the MPC", lam=VARIANT_LAM["mpc-inverse-pi"], uses_lam=True,
-          uses_horizon=True, build=_pi_inner),
+          uses_horizon=True, build=_pi_inner, hands_over=False, bench_model=True),
     Entry(name="mpc-delay-compensated", label="paper MPC + delay predictor",
           summary="the paper's MPC fed with the state predicted over the nominal "
                   "timing.io_delay (whole samples)", lam=None, uses_lam=True,
@@ -160,7 +138,7 @@ CATALOG: dict[str, Entry] = {e.name: e for e in (
           lam=None, uses_lam=False, uses_horizon=False, build=_pid),
     Entry(name="open-loop", label="open loop",
           summary="the static inverse of the nominal gain (no feedback)", lam=None,
-          uses_lam=False, uses_horizon=False, build=_open_loop),
+          uses_lam=False, uses_horizon=False, build=_open_loop, hands_over=False),
 )}
 #: The command-line names, in the catalog's order.
 NAMES = tuple(CATALOG)
@@ -178,17 +156,24 @@ def entry(name: str) -> Entry:
     """
     if name in CATALOG:
         return CATALOG[name]
-    from .plugin import installed, plugin_entry
-
     if isinstance(name, str) and (":" in name or name in installed()):
-        return plugin_entry(name)  # type: ignore[no-any-return]
+        e = plugin_entry(name)
+        if e.label in {c.label for c in CATALOG.values()}:
+            e = dataclasses.replace(e, label=name)  # never two rows of one name
+        return e
     raise ParameterError(f"controller = {name!r}: accepted " + ", ".join(NAMES)
                          + ", module:ClassOrFactory (your own, see twostage.Controller) or "
                          "an installed plug-in's name")
 
 
+def hands_over(name: str) -> bool:
+    """Whether controller ``name`` can take over the force phase from the stroke phase
+    (:attr:`Entry.hands_over`): engagement, ABS and clutch-launch scenarios need it."""
+    return entry(name).hands_over
+
+
 def make_controller(name: str, rig: RigParams, *, lam: float | None = None,
-                    horizon: int | None = None, pi_model: Any = None) -> Any:
+                    horizon: int | None = None, pi_model: Any = None) -> AnyController:
     """A fresh controller ``name`` for the (nominal) ``rig``.
 
     Parameters

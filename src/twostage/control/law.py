@@ -4,7 +4,7 @@ Everything that runs the law reads this one frozen object through its public
 attributes and computes no gain of its own: the Python step of
 :class:`~twostage.control.MPC`, the constrained
 :class:`~twostage.control.predictive.PredictiveMPC`, the vectorised batch engine
-(:mod:`twostage.sweep.batch`), MPSMC (the same law on its sliding surface) and the
+(:mod:`twostage.sim.batch`), MPSMC (the same law on its sliding surface) and the
 C exporter (:mod:`twostage.export.c`).
 
 Units, stated once for the whole object:

@@ -30,67 +30,19 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from functools import cache
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 from ..errors import ParameterError, shown
 from ..params import RigParams
 from ..plant.sensor import StateSensor
+from .entry import Entry
+from .protocols import Controller, StateController
 
 __all__ = ["ENTRY_POINT_GROUP", "Controller", "ForceMeasured", "StateEstimate", "adapt",
            "check_command", "installed", "load", "plugin_entry"]
 
 #: The entry-point group of installed controller plug-ins.
 ENTRY_POINT_GROUP = "twostage.controllers"
-
-
-@runtime_checkable
-class Controller(Protocol):
-    """What a controller of yours provides (a structural protocol: no base class needed).
-
-    Attributes
-    ----------
-    horizon : int
-        How many future reference samples :meth:`step` receives (at least 1).
-
-    Notes
-    -----
-    Optional members, used when present:
-
-    * ``label`` (str): the controller's name in tables and figures (default: the name of
-      its class or factory);
-    * ``disturbance`` (a pair of floats, or None): an estimate the simulator logs in the
-      result's ``disturbance`` columns;
-    * ``reset(u_prev=...)``: when the supervisor hands the force phase over, ``u_prev`` is
-      the stack voltage the stroke phase left [V];
-    * ``measurement = "state"``: :meth:`step` receives the state estimate ``(x, x')`` [m,
-      m/s] of eq. (8) (what the built-in controllers take) instead of the force.
-
-    Controllers that pickle (plain attributes, no open handles) run in ``--workers`` pools
-    and on Dask.
-    """
-
-    horizon: int
-
-    def reset(self) -> None:
-        """Start afresh (called before every run)."""
-
-    def step(self, force: float, preview: Sequence[float]) -> float:
-        """One control step.
-
-        Parameters
-        ----------
-        force : float
-            The load cell's reading at sample k [N] -- with the simulated cell's noise,
-            filter and ADC; the state estimate is available from :class:`StateEstimate`.
-        preview : sequence of float
-            The reference for samples k+1 .. k+``horizon`` [N].
-
-        Returns
-        -------
-        float
-            The stack voltage U_k to apply over the next sample [V]; a non-finite value
-            stops the simulation with an error naming the controller and the sample.
-        """
 
 
 class StateEstimate:
@@ -202,12 +154,12 @@ class ForceMeasured:
         return u
 
 
-def adapt(controller: Any, rig: RigParams, name: str) -> Any:
+def adapt(controller: Any, rig: RigParams, name: str) -> StateController:
     """``controller`` as the simulator drives it: as it is if it takes the state estimate
     (``measurement = "state"``: every built-in controller), else (a :class:`Controller`
     of yours) wrapped to receive the force (:class:`ForceMeasured`)."""
     if getattr(controller, "measurement", "force") == "state":
-        return controller
+        return controller  # type: ignore[no-any-return]
     return ForceMeasured(controller, rig, name)
 
 
@@ -294,18 +246,14 @@ def _label(factory: Any, spec: str) -> str:
 
 
 @cache
-def plugin_entry(spec: str) -> Any:
-    """The catalog entry (:class:`~twostage.control.catalog.Entry`) of controller ``spec``:
+def plugin_entry(spec: str) -> Entry:
+    """The catalog entry (:class:`~twostage.control.entry.Entry`) of controller ``spec``:
     built by calling its class or factory with the nominal rig (and ``lam`` / ``horizon``
     when it accepts them), the result checked against :class:`Controller` (the simulator
     and the supervisor hand it the force: :func:`adapt`)."""
-    from .catalog import CATALOG, Entry
-
     factory = load(spec)
     uses_lam, uses_horizon = _accepts(factory, "lam"), _accepts(factory, "horizon")
     label = _label(factory, spec)
-    if label in {e.label for e in CATALOG.values()}:
-        label = spec  # never two rows of one name
 
     def build(rig: RigParams, lam: float | None, horizon: int | None, _: Any) -> Any:
         options: dict[str, Any] = {}

@@ -43,9 +43,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import cast
 
 from ..errors import ScenarioError
 from ..params import RigParams
@@ -67,6 +67,7 @@ from .monitors import (
 )
 from .mpc import MPC
 from .plugin import adapt, check_command
+from .protocols import HandOverController
 
 #: The phase names, in order (``Phase`` members are these strings).
 PHASES = tuple(p.value for p in Phase)
@@ -104,17 +105,8 @@ class Fault:
 _INF = math.inf
 
 
-class ForceController(Protocol):
-    """What the supervisor needs of a force-phase controller (the paper's MPC)."""
-
-    horizon: int
-
-    def reset(self, *, u_prev: float | None = None,
-              x_prev: tuple[float, float] | None = None) -> None:
-        """Start afresh with the stack at ``u_prev`` [V]."""
-
-    def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float:
-        """The stack voltage for the next sample [V]."""
+#: The supervisor's force-phase controller (:class:`~.protocols.HandOverController`).
+ForceController = HandOverController
 
 
 class Supervisor:
@@ -938,7 +930,7 @@ class Supervisor:
         rig = self.rig.replace_dotted({"load.preload": preload})
         made = self.controller_factory(rig)
         # a controller of yours (twostage.Controller) gets the force, a built-in one X_k
-        self.controller = adapt(made, rig, type(made).__name__)
+        self.controller = cast(HandOverController, adapt(made, rig, type(made).__name__))
         self._sensor = StateSensor(mode=rig.sensor.state_estimate,
                                    force_per_displacement=rig.force_per_displacement,
                                    preload=preload, dt=self.dt)

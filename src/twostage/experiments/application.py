@@ -19,14 +19,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..robust.study import NO_HANDOVER
+from ..control.catalog import hands_over
 from .compare import COMPARED, controllers
 
 #: The roads every controller stops on, and those only the paper's MPC does.
 ROADS = ("dry", "wet", "mu-split-free")
 LONG_ROADS = ("snow", "mu-jump")
 #: The compared controllers that can take over from the stroke phase.
-APPLIED = tuple(n for n in COMPARED if n not in NO_HANDOVER)
+APPLIED = tuple(n for n in COMPARED if hands_over(n))
 #: The ABS and launch metrics of the tables.
 ABS_KEYS = ("stopping_distance_m", "ideal_stopping_distance_m", "locked_wheel_distance_m",
             "stop_ratio_to_ideal", "braking_distance_m", "mean_deceleration_mps2", "slip_rms",

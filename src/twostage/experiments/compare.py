@@ -32,11 +32,13 @@ from typing import Any
 import numpy as np
 
 from ..control.catalog import CATALOG, entry, make_controller
-from ..control.compensation import PIModel, identification_run, identify_pi
+from ..control.compensation import PIModel
 from ..errors import ParameterError
 from ..params import RigParams
-from ..sim import SimResult, simulate
-from ..sim.references import Reference, Sine, Square, Step
+from ..rows import bench_model, run
+from ..sim import SimResult
+from ..sim import scenario as scn
+from ..sim.references import Reference
 from .paper import BEST_LAM
 from .tuning import TuneResult, step_response, tune_lambda
 
@@ -77,26 +79,13 @@ class Scenario:
 
 
 def scenarios_for(rig: RigParams) -> tuple[Scenario, ...]:
-    """The comparison's scenarios at ``rig``'s force levels: the paper's (clutch) levels
-    mapped by ``rig.experiments`` (:meth:`~twostage.params.ExperimentParams.force`)."""
-    ex = rig.experiments
-    f, a = ex.force, ex.span
-    kN = 1e3
-
-    def sine(freq: float) -> Sine:
-        return Sine(mean=f(3000.0), amplitude=a(1000.0), freq=freq)
-
-    return (
-        Scenario(key="step", label=f"step {f(1250.0) / kN:g} -> {f(3500.0) / kN:g} kN",
-                 reference=Step(initial=f(1250.0), final=f(3500.0), t_step=0.05),
-                 duration=0.5),
-        Scenario(key="sine1", label="sine 1 Hz", reference=sine(1.0), duration=2.0),
-        Scenario(key="sine10", label="sine 10 Hz", reference=sine(10.0), duration=1.0),
-        Scenario(key="sine25", label="sine 25 Hz", reference=sine(25.0), duration=0.5),
-        Scenario(key="sine50", label="sine 50 Hz", reference=sine(50.0), duration=0.5),
-        Scenario(key="square5", label="square 5 Hz",
-                 reference=Square(low=f(2000.0), high=f(4000.0), freq=5.0), duration=1.0),
-    )
+    """The comparison's scenarios at ``rig``'s force levels: the scenario model's
+    force-phase built-ins (:data:`twostage.sim.scenario.BUILTIN`), the paper's (clutch)
+    levels mapped by ``rig.experiments`` (:meth:`~twostage.params.ExperimentParams.force`)."""
+    return tuple(Scenario(key=key, label=scn.label(key, table),
+                          reference=scn.reference(table, rig), duration=scn.duration(table))
+                 for key, table in scn.builtin(rig).items()
+                 if scn.kind_of(table) in scn.FORCE_KINDS)
 
 
 #: The scenarios at the paper's (clutch) levels.
@@ -108,23 +97,32 @@ NOISE = (("noise", None), ("no noise", 0.0))  #: (label, load-cell noise overrid
 def pi_model_from_bench(rig: RigParams, bench: RigParams | None = None) -> PIModel:
     """The inverse-PI model as a user would get it: an open-loop run on the ``bench`` (the
     true rig), the preload fitted from the data with the operator, and the weights scaled by
-    the nominal force per volt (the controller's own model), never the bench's."""
-    data = identification_run(bench or rig)
-    return identify_pi(data["voltage"], data["force"], preload=None,
-                       force_per_volt=rig.force_per_volt)
+    the nominal force per volt (the controller's own model), never the bench's
+    (:func:`twostage.rows.bench_model`)."""
+    model: PIModel = bench_model("mpc-inverse-pi", rig, bench or rig)
+    return model
+
+
+def paper_lam(name: str, rig: RigParams) -> float | None:
+    """lambda of a row that runs the paper's own MPC (:data:`PAPER_ROWS_LAM`, for the paper's
+    forces, times ``experiments.force_scale`` squared); None for the others (their
+    entry's default)."""
+    lam = PAPER_ROWS_LAM.get(name)
+    return None if lam is None else lam * rig.experiments.force_scale**2
 
 
 def controllers(rig: RigParams, names: Sequence[str] = COMPARED,
-                bench: RigParams | None = None) -> dict[str, Callable[[RigParams], Any]]:
-    """Row label -> factory(nominal rig) of the compared controllers; the inverse-PI model is
-    identified once, from an open-loop run on ``bench`` (the true rig, default ``rig``)."""
-    model = pi_model_from_bench(rig, bench or rig) if "mpc-inverse-pi" in names else None
+                bench: RigParams | None = None, model: PIModel | None = None
+                ) -> dict[str, Callable[[RigParams], Any]]:
+    """Row label -> factory(nominal rig) of the compared controllers; the inverse-PI model
+    (``model``, when the caller identified it) is identified once, from an open-loop run on
+    ``bench`` (the true rig, default ``rig``)."""
+    if model is None and any(entry(n).bench_model for n in names):
+        model = pi_model_from_bench(rig, bench or rig)
 
     def factory(name: str) -> Callable[[RigParams], Any]:
         def make(r: RigParams) -> Any:
-            lam = PAPER_ROWS_LAM.get(name)  # the paper's, for the paper's forces (x s^2)
-            lam = None if lam is None else lam * r.experiments.force_scale**2
-            return make_controller(name, r, lam=lam, pi_model=model)
+            return make_controller(name, r, lam=paper_lam(name, r), pi_model=model)
         return make
 
     return {entry(name).label: factory(name) for name in names}
@@ -146,39 +144,47 @@ def command_metrics(res: SimResult, rig: RigParams) -> dict[str, float]:
 
 def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None, *,
                    names: Sequence[str] = COMPARED, scenarios: Sequence[str] = SCENARIO_KEYS,
-                   true_rig: RigParams | None = None,
-                   makers: dict[str, Callable[[RigParams], Any]] | None = None
+                   true_rig: RigParams | None = None, model: PIModel | None = None
                    ) -> tuple[list[dict[str, Any]], dict[str, SimResult]]:
     """Every controller x scenario x noise condition: (table rows, kept results).
 
-    Every controller is designed from the nominal ``rig``; the runs simulate ``true_rig``
-    (default ``rig``). Kept results: every controller's run in the :data:`HEADLINE` cell
-    (the 10 Hz sine with the load cell's noise), for the plots. ``makers``: the factories
-    of :func:`controllers`, when the caller has made them already.
+    Each cell is the one row runner's (:func:`twostage.rows.run`): every controller
+    designed from the nominal ``rig`` as it is (its noise too: a Kalman filter designed for
+    the noise it will meet), the runs on ``true_rig`` (default ``rig``), in the "no noise"
+    condition with the true load cell's noise zeroed, all at the nominal seed. The
+    inverse-PI model (``model``, when the caller identified it) is identified once, on the
+    true rig with its noise. Kept results:
+    every controller's run in the :data:`HEADLINE` cell (the 10 Hz sine with the load
+    cell's noise), for the plots.
     """
     rows: list[dict[str, Any]] = []
     kept: dict[str, SimResult] = {}
+    tables = scn.builtin(rig)
     chosen = [sc for sc in scenarios_for(rig) if sc.key in scenarios]
     truth = rig if true_rig is None else true_rig
-    for name, make in (makers or controllers(rig, names, truth)).items():
+    if model is None and any(entry(n).bench_model for n in names):
+        model = pi_model_from_bench(rig, truth)
+    seed = rig.simulation.seed
+    for name in names:
+        label = entry(name).label
         if progress is not None:
-            progress(name)
+            progress(label)
         for noise_label, noise in NOISE:
-            r = rig if noise is None else rig.replace_dotted({"sensor.noise_std": noise})
             t = truth if noise is None else truth.replace_dotted({"sensor.noise_std": noise})
             for sc in chosen:
-                res = simulate(r, make(r), sc.reference, duration=sc.duration, name=name,
-                               time_steps=True, true_rig=t)
+                out = run(tables[sc.key], name, rig, t, seed, lam=paper_lam(name, rig),
+                          model=model, name=label, time_steps=True)
+                res = out.result
                 m = res.metrics()
                 times = res.info["step_times_s"]
                 rows.append({
-                    "controller": name, "scenario": sc.key, "scenario_label": sc.label,
-                    "noise": noise_label, **m, **command_metrics(res, r),
+                    "controller": label, "scenario": sc.key, "scenario_label": sc.label,
+                    "noise": noise_label, **m, **command_metrics(res, rig),
                     "step_time_median_us": float(np.median(times) * 1e6),
                     "step_time_p99_us": float(np.percentile(times, 99) * 1e6),
                 })
                 if (sc.key, noise_label) == HEADLINE:
-                    kept[name] = res
+                    kept[label] = res
     return rows, kept
 
 
@@ -325,16 +331,20 @@ def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None =
         if key not in SCENARIO_KEYS:
             raise ParameterError(f"scenario = {key!r}: accepted " + ", ".join(SCENARIO_KEYS))
     # the factories once (the inverse-PI model is identified once, on the bench)
-    makers = controllers(rig, names, rig if true_rig is None else true_rig)
+    bench = rig if true_rig is None else true_rig
+    model = pi_model_from_bench(rig, bench) if any(entry(n).bench_model for n in names) \
+        else None
+    makers = controllers(rig, names, bench, model)
     rows, kept = run_comparison(rig, progress, names=names, scenarios=scenarios,
-                                true_rig=true_rig, makers=makers)
+                                true_rig=true_rig, model=model)
     labels = tuple(entry(name).label for name in names)
     verdict = None
     if REFERENCE in labels and HEADLINE[0] in scenarios:
         best, best_rms, ref_rms = best_at(rows)
         ratio = ref_rms / best_rms if best_rms > 0 else float("inf")
+        constrained = {entry(n).label for n in names if entry(n).constrained}
         violations = sum(r["constraint_violations"] for r in rows
-                         if r["controller"].startswith("constrained MPC"))
+                         if r["controller"] in constrained)
         verdict = Verdict(best=best, best_rms_pct=best_rms, reference_rms_pct=ref_rms,
                           ratio=ratio, violations=violations,
                           agrees=ratio >= RATIO_TARGET and violations == 0)

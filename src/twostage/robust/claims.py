@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from ..sweep.run import keys_of
+from ..sim.scenario import keys_of
 from .study import REFERENCE_CONTROLLER, REFERENCE_SCENARIO
 from .uncertainty import UncertaintySet
 

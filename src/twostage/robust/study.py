@@ -6,7 +6,7 @@ Rows (:class:`Item`) are numbered controller-major, then scenario, then sample::
 
 so that a chunk of consecutive ids is one controller on one scenario over many rigs: the
 paper's MPC on a force-phase scenario runs them together on the batch engine
-(:func:`twostage.sweep.batch.simulate_batch`, the same numbers as the single runs to
+(:func:`twostage.sim.batch.simulate_batch`, the same numbers as the single runs to
 rounding); every other row runs :func:`run_row` -- :func:`twostage.simulate`, or
 :func:`twostage.simulate_engagement` with the controller as the force-phase controller.
 After the grid come ``n_samples`` reference rows (``role = "reference"``): the open loop
@@ -29,21 +29,17 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .. import __version__
+from .._version import __version__
+from ..control.catalog import CATALOG, NAMES
 from ..errors import TwostageError
-from ..sweep.run import (  # a row's metrics: the sweep's
-    ABS_KEYS,
-    APPLICATION_KINDS,
-    ENGAGE_KEYS,
-    LAUNCH_KEYS,
-    METRIC_KEYS,
-    application_row,
-)
-from ..sweep.run import scenario_reference as reference_of  # the sweep's references
-from .uncertainty import BUILTIN_SCENARIOS, UncertaintySet, draw, sample_seed, true_rig
+from ..rows import batch_rows, batchable
+from ..rows import row as score_row
+from ..sim import scenario as scn
+from .uncertainty import UncertaintySet, draw, sample_seed, true_rig
 
-#: Controllers that cannot take over from the stroke phase (no ``reset(u_prev=...)``).
-NO_HANDOVER = ("mpc-inverse-pi", "open-loop")
+#: Controllers that cannot take over from the stroke phase (no ``reset(u_prev=...)``):
+#: the catalog's capability (:attr:`twostage.control.entry.Entry.hands_over`), listed.
+NO_HANDOVER = tuple(n for n in NAMES if not CATALOG[n].hands_over)
 #: The reference rows' controller and scenario (Fig. 16's open loop).
 REFERENCE_CONTROLLER, REFERENCE_SCENARIO = "open-loop", "sine1"
 
@@ -63,107 +59,58 @@ class Item:
 
 def _scenario(uset: UncertaintySet, key: str) -> dict[str, Any]:
     """The set's scenario ``key``, or the built-in one (the worst-case search's)."""
-    return uset.scenarios.get(key) or BUILTIN_SCENARIOS[key]
+    return uset.scenarios.get(key) or scn.BUILTIN[key]
 
 
 def run_row(uset: UncertaintySet, controller: str, scenario: str, values: Mapping[str, float],
             seed: int) -> dict[str, Any]:
-    """The metrics of ``controller`` on ``scenario`` for the true rig of ``values``: a dict
-    of :data:`METRIC_KEYS` or :data:`ENGAGE_KEYS` and ``fault`` ("" when none, "error: ..."
-    for a combination of values that is not a valid rig) and ``stable``."""
-    from ..control.catalog import make_controller
-    from ..sim import simulate, simulate_engagement
-    from ..sweep.run import _span, _stable
-
-    spec = _scenario(uset, scenario)
-    nominal = uset.nominal()
-    try:
-        true = true_rig(uset, values, seed)
-        if spec["kind"] in APPLICATION_KINDS:
-            return application_row(spec, nominal, true, seed,
-                                   lambda r: make_controller(controller, r))
-        if spec["kind"] == "engage":
-            eng = simulate_engagement(
-                nominal, spec["target_kN"] * 1e3, plant_rig=true, hold_time=spec["hold_s"],
-                release=True, seed=seed,
-                controller_factory=lambda r: make_controller(controller, r))
-            m = eng.metrics()
-            out: dict[str, Any] = {k: m[k] for k in ENGAGE_KEYS}
-            out["fault"] = m["fault"] or ""
-            out["stable"] = _stable(eng.force, eng.target)
-            return out
-        pi_model = None
-        if controller == "mpc-inverse-pi":
-            from ..experiments.compare import pi_model_from_bench
-
-            pi_model = pi_model_from_bench(nominal, true)
-        ref = reference_of(spec, nominal)
-        res = simulate(nominal, make_controller(controller, nominal, pi_model=pi_model), ref,
-                       duration=spec["duration"], true_rig=true, seed=seed)
-        m = res.metrics()
-        out = {k: m[k] for k in METRIC_KEYS}
-        out["fault"] = ""
-        out["stable"] = _stable(res.force, _span(res.reference))
-        return out
-    except TwostageError as exc:  # an invalid combination of values: recorded, not fatal
-        return {"fault": f"error: {exc}", "stable": False}
+    """The row of ``controller`` on ``scenario`` for the true rig of ``values``: the one row
+    runner's (:func:`twostage.rows.row`) -- the kind's metrics, ``fault`` ("" when none,
+    "error: ..." for a combination of values that is not a valid rig) and ``stable``."""
+    return score_row(_scenario(uset, scenario), controller, uset.nominal(),
+                     lambda: true_rig(uset, values, seed), seed)
 
 
 def _batch_rows(uset: UncertaintySet, items: Sequence[Item]) -> list[dict[str, Any]] | None:
-    """The metrics of the paper MPC's ``items`` (one force-phase scenario) on the batch
-    engine; None when some rig is not vectorised (they then run one by one)."""
-    from ..sweep.batch import not_vectorised, simulate_batch
-    from ..sweep.run import batch_metrics
-
-    spec = _scenario(uset, items[0].scenario)
+    """The rows of ``items`` (one batchable controller on one force-phase scenario) on the
+    batch engine (:func:`twostage.rows.batch_rows`); None when some rig is not vectorised
+    or not valid (they then run one by one, and the single path records the fault)."""
     nominal = uset.nominal()
-    if nominal.simulation.plant != "hysteretic" or \
-            nominal.sensor.state_estimate != "difference":
-        return None
     trues = []
     for it in items:
         try:
-            t = true_rig(uset, it.values, it.seed)
+            trues.append(true_rig(uset, it.values, it.seed))
         except TwostageError:
-            return None  # a fault row among them: the single path records it
-        if not_vectorised(t) is not None or t.simulation.plant != "hysteretic":
             return None
-        trues.append(t)
-    ref = reference_of(spec, nominal)
-    res = simulate_batch(trues, [nominal] * len(items), [ref] * len(items),
-                         duration=spec["duration"], seeds=[it.seed for it in items])
-    rows = []
-    for m, stable in batch_metrics(res, [ref] * len(items)):
-        rows.append({**{k: m[k] for k in METRIC_KEYS}, "fault": "", "stable": stable})
-    return rows
+    return batch_rows(_scenario(uset, items[0].scenario), items[0].controller,
+                      [nominal] * len(items), trues, [it.seed for it in items])
 
 
 def run_items(uset: UncertaintySet, items: Sequence[Item]) -> list[dict[str, Any]]:
     """The rows of ``items``: the paper MPC's force-phase runs of one scenario batched,
     the rest one by one; each row with the time it took (``wall_time_s``, its share of
     the batch)."""
-    rows: list[dict[str, Any]] = []
+    out: list[dict[str, Any]] = []
     groups: dict[tuple[str, str], list[Item]] = {}
     for it in items:
         groups.setdefault((it.controller, it.scenario), []).append(it)
     for (controller, scenario), group in groups.items():
         t0 = time.perf_counter()
         metrics = None
-        if controller == "mpc" and _scenario(uset, scenario)["kind"] in ("step", "sine",
-                                                                          "square"):
+        if batchable(controller, _scenario(uset, scenario), uset.nominal()):
             # batched even alone: a row's numbers never depend on how the ids were chunked
             # (the compiled loop is per scenario; the numpy loop agrees to rounding)
             metrics = _batch_rows(uset, group)
         if metrics is not None:
             share = (time.perf_counter() - t0) / len(group)
             for it, m in zip(group, metrics):
-                rows.append(_row(uset, it, m, share))
+                out.append(_row(uset, it, m, share))
             continue
         for it in group:
             t1 = time.perf_counter()
             m = run_row(uset, it.controller, it.scenario, it.values, it.seed)
-            rows.append(_row(uset, it, m, time.perf_counter() - t1))
-    return rows
+            out.append(_row(uset, it, m, time.perf_counter() - t1))
+    return out
 
 
 def _row(uset: UncertaintySet, it: Item, m: Mapping[str, Any], wall: float) -> dict[str, Any]:
@@ -238,7 +185,7 @@ class StudyJob:
     def columns(self) -> list[str]:
         """The table's columns, in order."""
         return ["id", "controller", "scenario", "role", "sample", "seed", *self.uset.keys,
-                *dict.fromkeys((*METRIC_KEYS, *ENGAGE_KEYS, *ABS_KEYS, *LAUNCH_KEYS)),
+                *scn.ALL_KEYS,
                 "fault", "stable", "wall_time_s"]
 
     def table(self, rows: list[dict[str, Any]]) -> Any:

@@ -56,44 +56,16 @@ import numpy as np
 
 from ..errors import ParameterError, Range
 from ..params import RigParams, check_dotted, inert_reason
+from ..sim import scenario as scn
 from ..textfiles import parse_toml, read_text
 
 DISTRIBUTIONS = ("uniform", "normal", "log-uniform", "choice")
 SAMPLINGS = ("lhs", "random")
-#: Built-in scenarios: compare's held-out scenarios (twostage.experiments.compare) and the
-#: engagement. (kind, parameters) as in a sweep's [scenario] table.
-BUILTIN_SCENARIOS: dict[str, dict[str, Any]] = {
-    "step": {"kind": "step", "initial_kN": 1.25, "final_kN": 3.5, "duration": 0.5},
-    "sine1": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 1.0,
-              "duration": 2.0},
-    "sine10": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 10.0,
-               "duration": 1.0},
-    "sine25": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 25.0,
-               "duration": 0.5},
-    "square5": {"kind": "square", "low_kN": 2.0, "high_kN": 4.0, "freq": 5.0, "duration": 1.0},
-    "engage": {"kind": "engage", "target_kN": 4.0, "hold_s": 0.1},
-}
-SCENARIO_KINDS = ("step", "sine", "square", "engage", "abs", "clutch-launch")
-
-
-def builtin_scenarios(nominal: RigParams) -> dict[str, dict[str, Any]]:
-    """:data:`BUILTIN_SCENARIOS` at ``nominal``'s levels: the paper's mapped by its
-    ``[experiments]`` (the clutch's map is the identity; the brake's 3.5 kN + 2 F)."""
-    ex = nominal.experiments
-    if ex.force_offset == 0.0 and ex.force_scale == 1.0 and ex.engage_target == 4000.0:
-        return {k: dict(v) for k, v in BUILTIN_SCENARIOS.items()}
-    out = {}
-    for key, sc in BUILTIN_SCENARIOS.items():
-        mapped = dict(sc)
-        for level in ("initial_kN", "final_kN", "mean_kN", "low_kN", "high_kN"):
-            if level in mapped:
-                mapped[level] = ex.force(mapped[level] * 1e3) / 1e3
-        if "amplitude_kN" in mapped:
-            mapped["amplitude_kN"] = ex.span(mapped["amplitude_kN"] * 1e3) / 1e3
-        if "target_kN" in mapped:
-            mapped["target_kN"] = ex.engage_target / 1e3
-        out[key] = mapped
-    return out
+#: Built-in scenarios and the kinds a set may use: the scenario model's
+#: (:mod:`twostage.sim.scenario`).
+BUILTIN_SCENARIOS = scn.BUILTIN
+SCENARIO_KINDS = scn.TABLE_KINDS
+builtin_scenarios = scn.builtin
 _SCENARIO_KEYS = {"kind", "duration", "freq", "initial_kN", "final_kN", "mean_kN",
                   "amplitude_kN", "low_kN", "high_kN", "target_kN", "hold_s", "road", "speed_kmh"}
 #: The specification judged per sample, with its default (docs/robustness.md).

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from time import perf_counter
 from typing import Protocol
 
 import numpy as np
 
 from ..control.plugin import adapt, check_command
+from ..control.protocols import AnyController
 from ..errors import Range, ScenarioError, check_range
 from ..limits import MAX_FORCE, check_duration
 from ..linear import Array
@@ -19,22 +19,6 @@ from .result import SimResult
 from .timing import IODelay, check_sample_time
 
 _INF = float("inf")
-
-
-class Controller(Protocol):
-    """What :func:`simulate` needs of a controller: the built-in controllers' interface,
-    the state estimate X_k in; a controller of yours implements the public
-    :class:`twostage.Controller` (the force in) and is adapted to this one
-    (:class:`~twostage.control.plugin.ForceMeasured`)."""
-
-    horizon: int
-
-    @property
-    def disturbance(self) -> tuple[float, float] | None: ...
-
-    def reset(self) -> None: ...
-
-    def step(self, x_meas: Sequence[float], r_preview: Sequence[float]) -> float: ...
 
 
 class Plant(Protocol):
@@ -87,7 +71,7 @@ def check_reference(reference: Reference, duration: float, dt: float,
                             f"is in [0, {MAX_FORCE:g}] N")
 
 
-def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
+def simulate(rig: RigParams, controller: AnyController, reference: Reference, *,
              duration: float, plant: Plant | None = None, seed: int | None = None,
              name: str | None = None, time_steps: bool = False,
              true_rig: RigParams | None = None) -> SimResult:
@@ -133,7 +117,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     truth = rig if true_rig is None else true_rig
     check_sample_time(rig, truth)
     label = name or type(controller).__name__
-    controller = adapt(controller, rig, label)  # a controller of yours gets the force
+    ctl = adapt(controller, rig, label)  # a controller of yours gets the force
     horizon = controller.horizon
     reference = as_reference(reference, np.arange(n) * dt)  # a plain function too
     r_grid = reference(np.arange(n + horizon) * dt)
@@ -158,12 +142,12 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
     log_force, log_meas, log_u, log_v, log_d, log_x = [], [], [], [], [], []
     step_times: list[float] = []
     plant.reset()
-    controller.reset()
+    ctl.reset()
     cell.reset()
     no_estimate = (0.0, 0.0)
     # the loop's methods bound once (a 1 s run is 1000 samples of a few microseconds each)
     read = (lambda force, noise: force + noise) if cell.ideal else cell.read
-    measure, step, advance = sensor.measure, controller.step, plant.advance
+    measure, step, advance = sensor.measure, ctl.step, plant.advance
     for k in range(n):
         force = plant.force                                   # measure
         measured = read(force, noise[k])
@@ -182,7 +166,7 @@ def simulate(rig: RigParams, controller: Controller, reference: Reference, *,
         log_meas.append(measured)
         log_u.append(u)
         log_v.append(plant.voltage)
-        log_d.append(controller.disturbance or no_estimate)
+        log_d.append(ctl.disturbance or no_estimate)
         if delayed:                                           # apply over one sample
             before, after, fraction = delay.push(u)
             advance(after, before, fraction)

@@ -15,13 +15,12 @@ scenario is deterministic in its seed, so all backends give identical rows.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from .. import rows
 from ..errors import ScenarioError, TwostageError
 from ..params import RigParams
 from ..runner.engine import (  # noqa: F401  (the engine's names, as sweep.run had them)
@@ -35,50 +34,14 @@ from ..runner.engine import (  # noqa: F401  (the engine's names, as sweep.run h
     worker_pool,
     write_parquet,
 )
+from ..sim import scenario as scn
 from .folder import spec_record
 from .spec import Scenario, SweepSpec, iter_scenarios
 
-METRIC_KEYS = ("rms_error_pct", "rms_error_kN", "max_error_kN", "settling_time_s",
-               "overshoot_pct", "rise_time_s", "steady_state_error_kN", "hysteresis_width_pct")
-ENGAGE_KEYS = ("contact_time_s", "detection_delay_s", "preload_kN", "preload_error_pct",
-               "engagement_time_s", "release_time_s")
-#: The row metrics of an ABS stop and of a clutch launch (twostage.vehicle).
-ABS_KEYS = ("stopping_distance_m", "ideal_stopping_distance_m", "stop_ratio_to_ideal",
-            "braking_distance_m", "slip_rms", "wheel_locked_s", "actuator_cycles")
-LAUNCH_KEYS = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J",
-               "min_engine_speed_rad_s")
-#: The scenario kinds that run the whole actuator in its application.
-APPLICATION_KINDS = ("abs", "clutch-launch")
-
-
-def keys_of(kind: str) -> tuple[str, ...]:
-    """The row metrics of a scenario ``kind``."""
-    return {"engage": ENGAGE_KEYS, "abs": ABS_KEYS, "clutch-launch": LAUNCH_KEYS}.get(
-        kind, METRIC_KEYS)
-
-
-def application_row(s: Mapping[str, Any], nominal: RigParams, true: RigParams, seed: int,
-                    factory: Any = None) -> dict[str, Any]:
-    """The metrics, ``fault`` and ``stable`` of an ``abs`` or ``clutch-launch`` scenario
-    table (``road``, ``speed_kmh`` for abs) on the true rig, designed from the nominal one;
-    a stalled engine is the fault ``engine_stalled``."""
-    from ..vehicle.abs import simulate_abs
-    from ..vehicle.launch import simulate_launch
-
-    if s["kind"] == "abs":
-        res: Any = simulate_abs(nominal, road=str(s.get("road", "dry")),
-                                speed=float(s.get("speed_kmh", 100.0)) / 3.6, plant_rig=true,
-                                controller_factory=factory, seed=seed)
-        m = res.metrics()
-        fault = m["fault"] or ""
-    else:
-        res = simulate_launch(nominal, plant_rig=true, controller_factory=factory, seed=seed)
-        m = res.metrics()
-        fault = m["fault"] or ("engine_stalled" if m["engine_stalled"] else "")
-    out = {k: m[k] for k in keys_of(s["kind"])}
-    out["fault"] = fault
-    out["stable"] = not fault
-    return out
+#: The row metrics and kinds: the scenario model's (:mod:`twostage.sim.scenario`).
+keys_of = scn.keys_of
+#: The reference of a scenario table: the scenario model's.
+scenario_reference = scn.reference
 
 
 def rigs(spec: SweepSpec, sc: Scenario) -> tuple[RigParams, RigParams]:
@@ -104,49 +67,15 @@ def rigs(spec: SweepSpec, sc: Scenario) -> tuple[RigParams, RigParams]:
 
 
 def run_scenario(spec: SweepSpec, sc: Scenario) -> dict[str, Any]:
-    """Simulate one scenario; its row (plain Python values)."""
-    from ..control.catalog import make_controller
-    from ..sim import simulate, simulate_engagement
-
-    s = spec.scenario
-    kind = s.get("kind", "step")
+    """Simulate one scenario; its row (plain Python values): the one row runner's
+    (:func:`twostage.rows.row`), the controller from the nominal rig, the plant, sensors
+    and bench from the true one (:func:`rigs`)."""
     row: dict[str, Any] = {"id": sc.id, "seed": sc.seed, **sc.values}
-    kN = 1e3
     try:  # an invalid combination of swept values is a fault row, never a failed sweep
         nominal, true = rigs(spec, sc)
-        name = spec.controller
-
-        def factory(r: RigParams) -> Any:  # the controller from the nominal rig
-            return make_controller(name, r)
-
-        if kind in APPLICATION_KINDS:
-            row.update(application_row(s, nominal, true, sc.seed, factory))
-            return _criteria(spec, row)
-        if kind == "engage":
-            target = s["target_kN"] * kN if "target_kN" in s else \
-                nominal.experiments.engage_target
-            eng = simulate_engagement(nominal, target, plant_rig=true, controller_factory=factory,
-                                      hold_time=0.1, release=True, seed=sc.seed)
-            m = eng.metrics()
-            row.update({k: m[k] for k in ENGAGE_KEYS})
-            row["fault"] = m["fault"] or ""
-            forces = eng.force
-            span = eng.target
-        else:
-            ref = _reference(spec, nominal)
-            # The controller and the state estimate from the nominal rig; the plant, the
-            # load-cell chain, the noise and the I/O delay of the true one.
-            res = simulate(nominal, factory(nominal), ref, duration=s.get("duration", 1.0),
-                           true_rig=true, seed=sc.seed, name=name)
-            m = res.metrics()
-            row.update({k: m[k] for k in METRIC_KEYS})
-            row["fault"] = ""
-            forces = res.force
-            span = _span(res.reference)
-        stable = _stable(forces, span)
-    except TwostageError as exc:  # a bad combination of parameters: recorded, not fatal
+    except TwostageError as exc:
         return _fault_row(spec, row, exc)
-    row["stable"] = stable
+    row.update(rows.row(spec.scenario, spec.controller, nominal, true, sc.seed))
     return _criteria(spec, row)
 
 
@@ -160,14 +89,16 @@ def _fault_row(spec: SweepSpec, row: dict[str, Any], exc: TwostageError) -> dict
 def batchable(spec: SweepSpec) -> bool:
     """Whether the sweep's scenarios can run on the batch engine (force phase, hysteretic
     plant, the 'difference' state estimate, one horizon, nothing
-    :func:`~twostage.sweep.batch.not_vectorised` names)."""
-    if spec.scenario.get("kind", "step") in ("engage", *APPLICATION_KINDS) or \
-            spec.controller != "mpc":  # the batch engine runs the paper's MPC only
+    :func:`~twostage.sim.batch.not_vectorised` names)."""
+    from ..control.catalog import entry
+
+    if scn.kind_of(spec.scenario) not in scn.FORCE_KINDS or \
+            not entry(spec.controller).batchable:  # the batch engine: the paper's MPC only
         return False
     keys = {a.key for a in spec.axes}
     if keys & {"controller.horizon", "controller.dt", "simulation.substeps"}:
         return False
-    from .batch import NOT_VECTORISED_KEYS, not_vectorised
+    from ..sim.batch import NOT_VECTORISED_KEYS, not_vectorised
 
     base = RigParams().replace_dotted(spec.base) if spec.base else RigParams()
     return base.simulation.plant == "hysteretic" and base.sensor.state_estimate == "difference" \
@@ -176,88 +107,26 @@ def batchable(spec: SweepSpec) -> bool:
                                   *NOT_VECTORISED_KEYS)) for k in keys)
 
 
-def _reference(spec: SweepSpec, nominal: RigParams) -> Any:
-    """The sweep scenario's reference [N] (:func:`scenario_reference`)."""
-    return scenario_reference(spec.scenario, nominal)
-
-
-def scenario_reference(s: Mapping[str, Any], nominal: RigParams) -> Any:
-    """The reference [N] of a force-phase scenario table (``kind`` step, sine or square, in
-    kN; the step starts at ``initial_kN``, by default the nominal preload; a level not
-    given is the paper's mapped by the nominal's ``[experiments]``). A sweep's
-    ``[scenario]`` and a robustness set's scenarios share it."""
-    from ..sim.references import Sine, Square, Step
-
-    kN = 1e3
-    ex = nominal.experiments  # a level not given: the paper's, mapped to the rig's class
-
-    def level(key: str, paper: float) -> float:
-        return s[key] * kN if key in s else ex.force(paper)
-
-    kind = s.get("kind", "step")
-    if kind == "step":
-        initial = s["initial_kN"] * kN if "initial_kN" in s else nominal.load.preload
-        return Step(initial=initial, final=level("final_kN", 3500.0), t_step=0.05)
-    if kind == "sine":
-        amplitude = s["amplitude_kN"] * kN if "amplitude_kN" in s else ex.span(1000.0)
-        return Sine(mean=level("mean_kN", 3000.0), amplitude=amplitude,
-                    freq=s.get("freq", 1.0))
-    return Square(low=level("low_kN", 2000.0), high=level("high_kN", 4000.0),
-                  freq=s.get("freq", 1.0))
-
-
 def run_chunk_batch(spec: SweepSpec, chunk: Sequence[Scenario]) -> list[dict[str, Any]]:
-    """Rows of a chunk, all simulated together by :func:`twostage.sweep.batch.simulate_batch`;
-    the same rows as :func:`run_scenario` gives (to rounding)."""
-    from .batch import simulate_batch
-
-    rows = []
+    """Rows of a chunk, all simulated together on the batch engine
+    (:func:`twostage.rows.batch_rows`); the same rows as :func:`run_scenario` gives."""
+    out = []
     valid, pairs = [], []
     for sc in chunk:
         try:
             pairs.append(rigs(spec, sc))
             valid.append(sc)
         except TwostageError as exc:  # an invalid combination: a fault row
-            rows.append(_fault_row(spec, {"id": sc.id, "seed": sc.seed, **sc.values}, exc))
+            out.append(_fault_row(spec, {"id": sc.id, "seed": sc.seed, **sc.values}, exc))
     if not valid:
-        return rows
-    noms = [nominal for nominal, _ in pairs]
-    trues = [true for _, true in pairs]
-    refs = [_reference(spec, nominal) for nominal in noms]
-    duration = spec.scenario.get("duration", 1.0)
-    res = simulate_batch(trues, noms, refs, duration=duration, seeds=[sc.seed for sc in valid])
-    for sc, (m, stable) in zip(valid, batch_metrics(res, refs)):
-        row: dict[str, Any] = {"id": sc.id, "seed": sc.seed, **sc.values,
-                               **{k: m[k] for k in METRIC_KEYS}, "fault": "",
-                               "stable": stable}
-        rows.append(_criteria(spec, row))
-    return rows
-
-
-def batch_metrics(res: Any, refs: Sequence[Any]) -> list[tuple[dict[str, Any], bool]]:
-    """(metrics, stable) of each scenario of a :class:`~twostage.sweep.batch.BatchResult`,
-    computed as :meth:`twostage.SimResult.metrics` computes them for a single run."""
-    from ..sim.result import SimResult
-
-    zeros = np.zeros(len(res.t))
-    out = []
-    for i, ref in enumerate(refs):
-        one = SimResult(t=res.t, reference=res.reference[i], force=res.force[i],
-                        force_measured=zeros, voltage=res.voltage[i], voltage_applied=zeros,
-                        disturbance=np.zeros((len(res.t), 2)), ref=ref, controller="MPC")
-        out.append((one.metrics(), _stable(res.force[i], _span(one.reference))))
+        return out
+    batch = rows.batch_rows(spec.scenario, spec.controller, [n for n, _ in pairs],
+                            [t for _, t in pairs], [sc.seed for sc in valid])
+    if batch is None:  # a rig the batch engine does not vectorise: one by one
+        return out + [run_scenario(spec, sc) for sc in valid]
+    for sc, r in zip(valid, batch):
+        out.append(_criteria(spec, {"id": sc.id, "seed": sc.seed, **sc.values, **r}))
     return out
-
-
-def _span(reference: Any) -> float:
-    """The reference's range (its size for a constant one) [N]."""
-    return float(np.ptp(reference)) or float(np.max(np.abs(reference)))
-
-
-def _stable(forces: Any, span: float) -> bool:
-    """Every force finite and within 10x the reference's range (plus 100 kN)."""
-    return bool(np.all(np.isfinite(forces)) and np.max(np.abs(forces)) < 10 * max(span, 1.0)
-                + 1e5)
 
 
 def _criteria(spec: SweepSpec, row: dict[str, Any]) -> dict[str, Any]:

@@ -45,10 +45,12 @@ import numpy as np
 from ..errors import ParameterError, Range, TwostageError
 from ..limits import MAX_SCENARIOS, SECONDS_PER_SAMPLE
 from ..params import RigParams, check_dotted, inert_reason
+from ..sim import scenario as scn
 from ..textfiles import parse_toml, read_text
 
 SAMPLINGS = ("grid", "random", "lhs")
-KINDS = ("step", "sine", "square", "engage", "abs", "clutch-launch")
+#: The kinds a sweep may run: the scenario model's.
+KINDS = scn.TABLE_KINDS
 CRITERIA = ("rms_error_pct", "max_error_kN", "settling_time_s", "overshoot_pct",
             "preload_error_pct", "engagement_time_s")
 
@@ -161,12 +163,11 @@ class SweepSpec:
 def check_controller(kind: str, name: Any) -> None:
     """Refuse a controller that does not exist, or cannot run a scenario of ``kind``."""
     from ..control.catalog import entry
-    from ..robust.study import NO_HANDOVER
 
     if not isinstance(name, str):
         raise ParameterError(f"[scenario] controller = {name!r}: expected a controller name")
-    entry(name)  # a clear error for an unknown one, or one of the user's that fails to load
-    if name in NO_HANDOVER and kind in ("engage", "abs", "clutch-launch"):
+    # a clear error for an unknown one, or one of the user's that fails to load
+    if not entry(name).hands_over and kind in scn.ACTUATOR_KINDS:
         raise ParameterError(f"[scenario] controller = {name!r} cannot run kind = {kind!r}: "
                              "it cannot take over from the stroke phase at the latched voltage")
 
@@ -343,10 +344,9 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
     _check_corners(spec, rig)
     if kind in ("step", "sine", "square"):  # the reference the base rig would follow
         from ..sim.loop import check_reference
-        from ..sweep.run import _reference
 
         try:
-            check_reference(_reference(spec, rig), sc.get("duration", 1.0), rig.controller.dt)
+            check_reference(scn.reference(sc, rig), scn.duration(sc), rig.controller.dt)
         except TwostageError as exc:
             raise ParameterError(f"[scenario]: {exc}") from None
     return spec

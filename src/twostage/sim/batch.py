@@ -13,7 +13,7 @@ vectorised too, and so is creep (the relaxation chain of
 rate-dependent Prandtl-Ishlinskii and the ``contact`` force law are not (a clear error
 names them: run those with :func:`twostage.simulate`). The result agrees with the single
 runs to rounding (tested). With numba the loop over samples runs compiled instead
-(:mod:`twostage.sweep.kernel`), the same arithmetic per scenario.
+(:mod:`twostage.sim.kernel`), the same arithmetic per scenario.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from ..hysteresis import BoucWen, NoHysteresis, PrandtlIshlinskii, make_hysteres
 from ..linear import Array, continuous_matrices
 from ..params import RigParams
 from ..plant.piezo import foh_kernels
-from ..sim.references import Reference
+from .references import Reference
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -214,7 +214,7 @@ def _simulate_batch(rigs: Sequence[RigParams], controllers: Sequence[RigParams],
     seeds
         the load-cell noise seed of each scenario
     compiled
-        run the loop compiled (:mod:`twostage.sweep.kernel`, needs numba) or with
+        run the loop compiled (:mod:`twostage.sim.kernel`, needs numba) or with
         numpy; None: compiled when numba is installed and no row has Prandtl-Ishlinskii
         hysteresis
     """

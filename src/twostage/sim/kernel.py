@@ -1,7 +1,7 @@
 """The batch engine's compiled loop: the same arithmetic as its numpy loop, one scenario at a
 time, compiled by numba (the optional ``fast`` extra).
 
-:func:`twostage.sweep.batch.simulate_batch` builds every scenario's coefficients once
+:func:`twostage.sim.batch.simulate_batch` builds every scenario's coefficients once
 (the MPC's law, eq. (8)'s first-order-hold map, the amplifier, the Bouc-Wen constants,
 the I/O delay, the load-cell chain, the creep elements, the references and the noise);
 the loop over samples is then either numpy operations over all scenarios or, when numba
@@ -50,7 +50,7 @@ def _relax(z: float, w: float, alpha: float, c: float) -> float:
 
 
 def _bouc_wen_up(z0: float, w: float, alpha: float, b: float, g: float) -> float:
-    """:func:`twostage.sweep.batch._bouc_wen_up` for one scenario and one point."""
+    """:func:`twostage.sim.batch._bouc_wen_up` for one scenario and one point."""
     if z0 >= 0.0:
         return _relax(z0, w, alpha, b + g)
     c = b - g

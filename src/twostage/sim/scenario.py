@@ -1,0 +1,201 @@
+"""One scenario model: the kinds, their references, their metric keys and their defaults.
+
+A scenario is a plain table (a dict, as in a sweep's ``[scenario]``, a robustness set's
+``[scenarios.NAME]`` or built from ``twostage simulate``'s options)::
+
+    {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 10.0, "duration": 1.0}
+
+Every command reads it through this module -- the CLI, ``compare``, sweeps, robustness
+studies, the training set and the paper's runs -- so adding a kind touches this file.
+
+Kinds (:data:`KINDS`):
+
+==================  ==========================================  =========================
+kind                what runs                                   row metrics
+==================  ==========================================  =========================
+``step``            the force phase, a step (eq. (9)-(23))      :data:`METRIC_KEYS`
+``sine``            the force phase, a sine                     :data:`METRIC_KEYS`
+``square``          the force phase, a square wave              :data:`METRIC_KEYS`
+``ramp``            the force phase, a ramp (``simulate`` only)  :data:`METRIC_KEYS`
+``engage``          a whole engagement, RELEASED to RELEASED    :data:`ENGAGE_KEYS`
+``abs``             an ABS stop on the quarter car              :data:`ABS_KEYS`
+``clutch-launch``   a clutch launch on the driveline            :data:`LAUNCH_KEYS`
+==================  ==========================================  =========================
+
+Levels are in kN in the table (the file-format edge) and in N from :func:`reference` on.
+A level not given is the paper's clutch level (:data:`PAPER_LEVELS`) mapped to the nominal
+rig's class by its ``[experiments]`` (:meth:`~twostage.params.ExperimentParams.force`,
+``span`` for an amplitude); a step or ramp starts by default at the nominal preload.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ..params import RigParams
+from .references import Ramp, Reference, Sine, Square, Step
+
+#: Kinds that run the force phase alone (:func:`twostage.simulate`).
+FORCE_KINDS = ("step", "sine", "square", "ramp")
+#: The kind that runs a whole engagement (:func:`twostage.simulate_engagement`).
+ENGAGE_KIND = "engage"
+#: Kinds that run the whole actuator in its application (:mod:`twostage.vehicle`).
+APPLICATION_KINDS = ("abs", "clutch-launch")
+#: Kinds that take over from the stroke phase (the controller must hand over).
+ACTUATOR_KINDS = (ENGAGE_KIND, *APPLICATION_KINDS)
+#: Every kind a scenario table may name (``ramp`` is ``simulate``'s; sweeps and
+#: robustness sets take :data:`TABLE_KINDS`).
+KINDS = (*FORCE_KINDS, *ACTUATOR_KINDS)
+TABLE_KINDS = ("step", "sine", "square", *ACTUATOR_KINDS)
+
+#: The row metrics of a force-phase run (:meth:`twostage.SimResult.metrics`).
+METRIC_KEYS = ("rms_error_pct", "rms_error_kN", "max_error_kN", "settling_time_s",
+               "overshoot_pct", "rise_time_s", "steady_state_error_kN", "hysteresis_width_pct")
+#: The row metrics of an engagement (:meth:`twostage.EngagementResult.metrics`).
+ENGAGE_KEYS = ("contact_time_s", "detection_delay_s", "preload_kN", "preload_error_pct",
+               "engagement_time_s", "release_time_s")
+#: The row metrics of an ABS stop (:mod:`twostage.vehicle.abs`).
+ABS_KEYS = ("stopping_distance_m", "ideal_stopping_distance_m", "stop_ratio_to_ideal",
+            "braking_distance_m", "slip_rms", "wheel_locked_s", "actuator_cycles")
+#: The row metrics of a clutch launch (:mod:`twostage.vehicle.launch`).
+LAUNCH_KEYS = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J",
+               "min_engine_speed_rad_s")
+#: Every row metric, each once, in this order.
+ALL_KEYS = tuple(dict.fromkeys((*METRIC_KEYS, *ENGAGE_KEYS, *ABS_KEYS, *LAUNCH_KEYS)))
+
+#: The paper's (clutch) level of each key [kN], mapped to the rig's class when not given.
+PAPER_LEVELS = {"final_kN": 3.5, "mean_kN": 3.0, "amplitude_kN": 1.0, "low_kN": 2.0,
+                "high_kN": 4.0}
+#: The keys a table may give, per kind (besides ``kind`` and ``duration``).
+OPTIONS: dict[str, tuple[str, ...]] = {
+    "step": ("initial_kN", "final_kN", "t_step"),
+    "sine": ("mean_kN", "amplitude_kN", "freq"),
+    "square": ("low_kN", "high_kN", "freq"),
+    "ramp": ("initial_kN", "final_kN", "t_step", "ramp_s"),
+    "engage": ("target_kN", "hold_s"),
+    "abs": ("road", "speed_kmh"),
+    "clutch-launch": (),
+}
+#: Defaults of a table: run length [s], frequency [Hz], step time [s], ramp length [s],
+#: engagement hold [s], ABS road and speed [km/h].
+DEFAULTS: dict[str, Any] = {"duration": 1.0, "freq": 1.0, "t_step": 0.05, "ramp_s": 0.2,
+                            "hold_s": 0.1, "road": "dry", "speed_kmh": 100.0}
+
+#: The named scenarios (``compare``'s held-out set, a robustness set's built-ins) at the
+#: paper's clutch levels; :func:`builtin` maps them to a rig's class.
+BUILTIN: dict[str, dict[str, Any]] = {
+    "step": {"kind": "step", "initial_kN": 1.25, "final_kN": 3.5, "duration": 0.5},
+    "sine1": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 1.0,
+              "duration": 2.0},
+    "sine10": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 10.0,
+               "duration": 1.0},
+    "sine25": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 25.0,
+               "duration": 0.5},
+    "sine50": {"kind": "sine", "mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 50.0,
+               "duration": 0.5},
+    "square5": {"kind": "square", "low_kN": 2.0, "high_kN": 4.0, "freq": 5.0, "duration": 1.0},
+    "engage": {"kind": "engage", "target_kN": 4.0, "hold_s": 0.1},
+}
+_LEVELS = ("initial_kN", "final_kN", "mean_kN", "low_kN", "high_kN")
+
+
+def kind_of(s: Mapping[str, Any]) -> str:
+    """The table's kind (``step`` when not given)."""
+    return str(s.get("kind", "step"))
+
+
+def keys_of(kind: str) -> tuple[str, ...]:
+    """The row metrics of a scenario ``kind``."""
+    return {"engage": ENGAGE_KEYS, "abs": ABS_KEYS, "clutch-launch": LAUNCH_KEYS}.get(
+        kind, METRIC_KEYS)
+
+
+def option(s: Mapping[str, Any], key: str) -> Any:
+    """The table's ``key``, or its default (:data:`DEFAULTS`)."""
+    return s[key] if key in s else DEFAULTS[key]
+
+
+def duration(s: Mapping[str, Any]) -> float:
+    """A force-phase table's run length [s] (``duration``, default 1 s)."""
+    return float(option(s, "duration"))
+
+
+def periods_duration(s: Mapping[str, Any]) -> float:
+    """``twostage simulate``'s default run length [s] of a force-phase table: a few periods
+    of a sine (3) or a square (2), at least 1 s; 0.5 s of a step; a ramp and 0.2 s."""
+    kind, freq = kind_of(s), float(option(s, "freq"))
+    if kind == "sine":
+        return max(1.0, 3.0 / freq)
+    if kind == "square":
+        return max(1.0, 2.0 / freq)
+    if kind == "ramp":
+        return float(option(s, "t_step")) + float(option(s, "ramp_s")) + 0.2
+    return 0.5
+
+
+def level(s: Mapping[str, Any], key: str, nominal: RigParams) -> float:
+    """A level of the table [N]: given in kN, or the paper's mapped to ``nominal``'s class
+    (an ``initial_kN`` not given: the nominal preload)."""
+    if key in s:
+        return float(s[key]) * 1e3
+    if key == "initial_kN":
+        return nominal.load.preload
+    ex = nominal.experiments
+    paper = PAPER_LEVELS[key] * 1e3
+    return ex.span(paper) if key == "amplitude_kN" else ex.force(paper)
+
+
+def reference(s: Mapping[str, Any], nominal: RigParams) -> Reference:
+    """The reference [N] of a force-phase table (kind step, sine, square or ramp)."""
+    kind = kind_of(s)
+    if kind == "step":
+        return Step(initial=level(s, "initial_kN", nominal), final=level(s, "final_kN", nominal),
+                    t_step=float(option(s, "t_step")))
+    if kind == "sine":
+        return Sine(mean=level(s, "mean_kN", nominal),
+                    amplitude=level(s, "amplitude_kN", nominal), freq=float(option(s, "freq")))
+    if kind == "square":
+        return Square(low=level(s, "low_kN", nominal), high=level(s, "high_kN", nominal),
+                      freq=float(option(s, "freq")))
+    if kind == "ramp":
+        t0 = float(option(s, "t_step"))
+        return Ramp(start=level(s, "initial_kN", nominal), end=level(s, "final_kN", nominal),
+                    t0=t0, t1=t0 + float(option(s, "ramp_s")))
+    raise ValueError(f"kind = {kind!r} has no force reference (accepted: "
+                     + ", ".join(FORCE_KINDS) + ")")
+
+
+def engage_target(s: Mapping[str, Any], nominal: RigParams) -> float:
+    """An engagement table's clamp force [N] (``target_kN``, default the nominal rig's
+    ``experiments.engage_target``)."""
+    return float(s["target_kN"]) * 1e3 if "target_kN" in s else \
+        nominal.experiments.engage_target
+
+
+def builtin(nominal: RigParams) -> dict[str, dict[str, Any]]:
+    """:data:`BUILTIN` at ``nominal``'s levels: the paper's mapped by its ``[experiments]``
+    (the clutch's map is the identity; the brake's 3.5 kN + 2 F)."""
+    ex = nominal.experiments
+    out = {}
+    for key, sc in BUILTIN.items():
+        mapped = dict(sc)
+        for name in _LEVELS:
+            if name in mapped:
+                mapped[name] = ex.force(mapped[name] * 1e3) / 1e3
+        if "amplitude_kN" in mapped:
+            mapped["amplitude_kN"] = ex.span(mapped["amplitude_kN"] * 1e3) / 1e3
+        if "target_kN" in mapped:
+            mapped["target_kN"] = ex.engage_target / 1e3
+        out[key] = mapped
+    return out
+
+
+def label(key: str, s: Mapping[str, Any]) -> str:
+    """A scenario's name in tables: ``step 1.25 -> 3.5 kN``, ``sine 10 Hz``, ``square 5 Hz``."""
+    kind = kind_of(s)
+    if kind == "step":
+        return f"step {s.get('initial_kN', 0.0):g} -> {s.get('final_kN', 0.0):g} kN"
+    if kind in ("sine", "square"):
+        return f"{kind} {float(option(s, 'freq')):g} Hz"
+    return key
