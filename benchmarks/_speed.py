@@ -672,7 +672,7 @@ def _import_cpu() -> float:
     import sys
 
     code = ("import time; c = time.process_time(); import twostage.cli, "
-            "twostage.experiments.reproduce, twostage.report, twostage.plotting; "
+            "twostage.pipelines.reproduce, twostage.report, twostage.plotting; "
             "print(time.process_time() - c)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
@@ -681,10 +681,10 @@ def _import_cpu() -> float:
 
 def reproduce_parts() -> dict[str, float]:
     """CPU time [s] of each part of the report in this process, run and drawn
-    (:func:`twostage.experiments.reproduce.report_parts`, the application drawn once after
+    (:func:`twostage.pipelines.reproduce.report_parts`, the application drawn once after
     its controllers): the work the default pool shares out."""
     from twostage.experiments.application import ApplicationRuns
-    from twostage.experiments.reproduce import report_parts, run_part
+    from twostage.pipelines.reproduce import report_parts, run_part
     from twostage.report import draw_part
 
     cpu: dict[str, float] = {}

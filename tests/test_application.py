@@ -335,7 +335,7 @@ def test_application_parts_merge_into_one_run() -> None:
 def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
     """render_report with a process pool (reproduce --workers) gives every file, figure
     PNGs included, byte for byte as drawn here, in the same order."""
-    from twostage.experiments.reproduce import reproduce
+    from twostage.pipelines.reproduce import reproduce
     from twostage.report import render_report
     from twostage.sweep.run import worker_pool
 
@@ -353,7 +353,7 @@ def test_parts_run_and_drawn_in_workers_give_the_same_report() -> None:
     """reproduce --workers (reproduce_drawn: every part a job in a forked pool, drawn in the
     worker that ran it) writes the files of the one-process path, byte for byte, in the
     same order."""
-    from twostage.experiments.reproduce import reproduce, reproduce_drawn
+    from twostage.pipelines.reproduce import reproduce, reproduce_drawn
     from twostage.report import render_report
     from twostage.sweep.run import worker_pool
 
@@ -379,7 +379,7 @@ def test_a_part_that_fails_in_a_worker_raises_its_error_here(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """A part's error reaches the caller as itself (type and message), not as a broken
     pool (the forked worker carries the patch)."""
-    import twostage.experiments.reproduce as rp
+    import twostage.pipelines.reproduce as rp
     from twostage.errors import ScenarioError
     from twostage.sweep.run import worker_pool
 

@@ -258,7 +258,7 @@ def test_a_sweep_above_the_nyquist_frequency_is_refused() -> None:
 def test_a_scheduler_that_is_no_address_or_does_not_answer(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:
-    from twostage.sweep import run
+    from twostage.runner import engine as run
 
     monkeypatch.setattr(run, "SCHEDULER_TIMEOUT", 1.0)
     spec = tmp_path / "s.toml"

@@ -13,6 +13,7 @@ import pytest
 
 from twostage import io
 from twostage.cli import main, write_files
+from twostage.errors import TwostageError
 
 REFERENCE = "t_s,reference_kN\n0,1.25\n0.05,1.25\n0.06,3.0\n0.1,3.0\n"
 
@@ -93,7 +94,7 @@ def test_special_files_are_written_through_not_replaced(here: Path) -> None:
     assert got == [b"through the pipe"] and stat.S_ISFIFO(fifo.stat().st_mode)
     io.atomic_write_bytes("/dev/null", b"nothing")
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
-    with pytest.raises(io.TwostageError, match="it is a folder"):
+    with pytest.raises(TwostageError, match="it is a folder"):
         io.atomic_write_bytes(here, b"x")
 
 

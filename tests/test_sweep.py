@@ -166,8 +166,8 @@ def test_batch_engine_equals_single_runs() -> None:
     # Twelve scenarios with every hysteresis model, the amplifier on and off, steps and
     # sines, simulated together: forces and voltages equal the single runs to rounding
     # (measured 2e-12 N and 6e-13 V; required 1e-9).
-    from twostage.sim.references import Step
     from twostage.sim.batch import simulate_batch
+    from twostage.sim.references import Step
 
     nom = ts.RigParams()
     rng = np.random.default_rng(0)

@@ -33,7 +33,7 @@ class ResultFigure(Figure):
         return to_png(self)
 
 
-def _figure(width: float, height: float) -> ResultFigure:
+def new_figure(width: float, height: float) -> ResultFigure:
     """A new figure [inches] with constrained layout, not registered with pyplot."""
     return ResultFigure(figsize=(width, height), layout="constrained")
 
@@ -46,10 +46,10 @@ def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
     With ``zoom = (t0, t1)`` a second panel shows that time window [s].
     """
     if zoom is None:
-        fig = _figure(7.0, 3.6)
+        fig = new_figure(7.0, 3.6)
         axes = [fig.subplots()]
     else:
-        fig = _figure(10.0, 3.6)
+        fig = new_figure(10.0, 3.6)
         axes = list(fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]}))
     first = next(iter(results.values()))
     for ax in axes:
@@ -73,7 +73,7 @@ def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
 
 def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1) -> Figure:
     """Force against reference over the last ``periods`` periods, one loop per run."""
-    fig = _figure(4.8, 4.4)
+    fig = new_figure(4.8, 4.4)
     ax = fig.subplots()
     lo, hi = float("inf"), float("-inf")
     for label, res in results.items():
@@ -94,7 +94,7 @@ def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1) -> 
 
 def result_overview(res: SimResult) -> Figure:
     """Force, reference and voltage of one run on two panels."""
-    fig = _figure(7.0, 5.0)
+    fig = new_figure(7.0, 5.0)
     ax_f, ax_u = fig.subplots(2, 1, sharex=True)
     ax_f.plot(res.t, res.reference / 1e3, "k--", lw=1.2, label="reference")
     ax_f.plot(res.t, res.force / 1e3, lw=1.2, label="force")
@@ -134,7 +134,7 @@ def engagement_timeline(res: EngagementResult, *, title: str | None = None) -> F
     """
     from matplotlib.patches import Patch
 
-    fig = _figure(8.0, 8.6)
+    fig = new_figure(8.0, 8.6)
     axes = fig.subplots(4, 1, sharex=True)
     ax_g, ax_i, ax_u, ax_f = axes
     t = res.t
@@ -178,7 +178,7 @@ def engagement_grid(rows: Any, *, title: str) -> Figure:
     ``rows`` : sequence of dicts with ``gap_mm``, ``stiffness_scale``, ``preload_kN``,
     ``preload_target_kN``, ``detection_delay_s`` and ``engagement_time_s``.
     """
-    fig = _figure(10.5, 3.4)
+    fig = new_figure(10.5, 3.4)
     axes = fig.subplots(1, 3)
     scales = sorted({r["stiffness_scale"] for r in rows})
     for i, scale in enumerate(scales):
@@ -214,7 +214,7 @@ def comparison_bars(rows: Any, *, scenarios: Any, controllers: Any, noise: str,
     """
     import numpy as np
 
-    fig = _figure(10.5, 4.8)
+    fig = new_figure(10.5, 4.8)
     ax = fig.subplots()
     n = len(controllers)
     width = 0.8 / n
@@ -241,7 +241,7 @@ def identification_step(fit: LinearFit) -> Figure:
     ``fit`` is a :class:`~twostage.ident.fit.LinearFit`.
     """
     log = fit.log
-    fig = _figure(7.5, 5.2)
+    fig = new_figure(7.5, 5.2)
     ax, ax_r = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     ax.plot(log.t, log.force / 1e3, color="C7", lw=0.8, label="measured")
     ax.plot(log.t, fit.force_fit / 1e3, color="C3", lw=1.2, label="fitted model")
@@ -261,7 +261,7 @@ def identification_loops(fit: HysteresisFit) -> Figure:
     """Measured and fitted force against voltage for each sine log (a HysteresisFit), and
     the residual against time below each."""
     n = len(fit.logs)
-    fig = _figure(4.8 * n, 6.0)
+    fig = new_figure(4.8 * n, 6.0)
     axes = fig.subplots(2, n, squeeze=False, gridspec_kw={"height_ratios": [3, 1]})
     for j, (log, model) in enumerate(zip(fit.logs, fit.force_fit)):
         ax, ax_r = axes[0][j], axes[1][j]
@@ -299,7 +299,7 @@ def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str) -> Figure:
             sel = (iy == i) & (ix == j) & np.isfinite(z)
             if sel.any():
                 grid[i, j] = z[sel].mean()
-    fig = _figure(6.4, 4.8)
+    fig = new_figure(6.4, 4.8)
     ax = fig.subplots()
     im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
     ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45, fontsize=7)
@@ -316,7 +316,7 @@ def sweep_histograms(table: Any, keys: Any) -> Figure:
     import numpy as np
 
     keys = [k for k in keys if k in table.column_names]
-    fig = _figure(4.6 * len(keys), 3.6)
+    fig = new_figure(4.6 * len(keys), 3.6)
     axes = fig.subplots(1, len(keys), squeeze=False)
     for ax, key in zip(axes[0], keys):
         v = np.asarray(table.column(key).to_pylist(), dtype=float)
@@ -338,7 +338,7 @@ def robustness_boxes(rows: Any, *, controllers: Any, panels: Any, labels: Any) -
 
     cols = 3
     nrows = (len(panels) + cols - 1) // cols
-    fig = _figure(4.4 * cols, 3.4 * nrows)
+    fig = new_figure(4.4 * cols, 3.4 * nrows)
     axes = fig.subplots(nrows, cols, squeeze=False).ravel()
     for ax, (scenario, metric) in zip(axes, panels):
         data, names, missing = [], [], 0
@@ -368,7 +368,7 @@ def to_png(fig: Figure, dpi: int = 110) -> bytes:
 
 def class_tracking(results: Mapping[str, SimResult], *, title: str) -> Figure:
     """One panel per actuator class: reference and force [kN] against time (last 0.3 s)."""
-    fig = _figure(10.0, 3.4)
+    fig = new_figure(10.0, 3.4)
     axes = fig.subplots(1, max(1, len(results)), squeeze=False)[0]
     for ax, (label, res) in zip(axes, results.items()):
         ax.plot(res.t, res.reference / 1e3, "k--", lw=1.2, label="reference")
@@ -404,7 +404,7 @@ def abs_timeline(res: Any, *, title: str | None = None) -> Figure:
     reference (the stroke phase shaded)."""
     c = res.columns()
     t = c["t_s"]
-    fig = _figure(8.0, 7.0)
+    fig = new_figure(8.0, 7.0)
     ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
     r = res.engagement
     for ax in (ax1, ax2, ax3):
@@ -431,7 +431,7 @@ def launch_timeline(res: Any, *, title: str | None = None) -> Figure:
     """A clutch launch: engine and clutch speeds, torques, clamp force (stroke shaded)."""
     c = res.columns()
     t = c["t_s"]
-    fig = _figure(8.0, 7.0)
+    fig = new_figure(8.0, 7.0)
     ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
     for ax in (ax1, ax2, ax3):
         _phase_band(ax, t, res.engagement.phase)
@@ -457,7 +457,7 @@ def launch_timeline(res: Any, *, title: str | None = None) -> Figure:
 def application_overlay(results: Mapping[str, Any], *, kind: str, title: str) -> Figure:
     """Several controllers' ABS stops (slip and clamp force) or launches (slip speed and
     clamp force) on the same axes."""
-    fig = _figure(9.0, 5.6)
+    fig = new_figure(9.0, 5.6)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for label, res in results.items():
         c = res.columns()
@@ -484,7 +484,7 @@ def loop_bode(a: Any) -> Figure:
     import numpy as np
 
     c = a.columns()
-    fig = _figure(8.0, 6.0)
+    fig = new_figure(8.0, 6.0)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     f = c["freq_hz"]
     ax1.loglog(f, c["loop_mag"], label="|L|")
@@ -509,7 +509,7 @@ def loop_bode(a: Any) -> Figure:
 
 def loop_nyquist(a: Any) -> Figure:
     """Nyquist plot of L over 0 .. pi / T (and its mirror), the critical point marked."""
-    fig = _figure(5.5, 5.5)
+    fig = new_figure(5.5, 5.5)
     ax = fig.subplots()
     L = a.loop
     ax.plot(L.real, L.imag, label="L(e^{jwT})")

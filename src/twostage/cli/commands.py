@@ -32,7 +32,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
-    from ..experiments.reproduce import reproduce, reproduce_drawn
+    from ..pipelines.reproduce import reproduce, reproduce_drawn
     from ..report import render_report
     from ..robust.uncertainty import check_int
     from ..runner import worker_pool

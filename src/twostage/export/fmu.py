@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import escape
 
-from .. import __version__
+from .._version import __version__
 from ..control.law import ControlLaw
 from ..errors import ParameterError, TwostageError
 from ..params import RigParams

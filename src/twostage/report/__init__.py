@@ -1,7 +1,7 @@
 """The HTML reports, rendered from results that the experiments computed.
 
 Nothing here simulates: :func:`render_report` turns a
-:class:`~twostage.experiments.reproduce.Reproduction` into the files of
+:class:`~twostage.experiments.reproduction.Reproduction` into the files of
 ``twostage reproduce`` (``report.html``, ``metrics.json``, ``figures/*.png``,
 ``runs/*.csv``) as ``{relative path: bytes}``; :func:`render_comparison` and
 :func:`render_identification` do the same for ``twostage compare`` and
@@ -15,16 +15,16 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
-from .. import __version__
+from .._version import __version__
+from ..htmlpage import esc, page
 from ..io import json_text
 from ..params import to_dict
 from . import application, classes, comparison, engagement, paper
-from ._html import esc, page
 from .comparison import render_comparison
 from .identification import render_identification
 
 if TYPE_CHECKING:
-    from ..experiments.reproduce import Reproduction
+    from ..experiments.reproduction import Reproduction
 
 __all__ = ["DRAW", "draw_part", "render_comparison", "render_identification", "render_report"]
 
@@ -61,7 +61,7 @@ def render_report(rep: Reproduction, executor: Executor | None = None,
     """Every file of the ``twostage reproduce`` report (``report.html`` among them).
 
     ``drawn`` holds parts already drawn (:func:`draw_part`), e.g. in the worker that ran
-    them (:func:`twostage.experiments.reproduce.reproduce_drawn`); with an ``executor``
+    them (:func:`twostage.pipelines.reproduce.reproduce_drawn`); with an ``executor``
     (a process pool) the others are drawn in its workers, here without. The files are
     the same bytes whichever way (``tests/test_application.py``)."""
     rig = rep.rig

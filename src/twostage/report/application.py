@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .. import plotting
-from ._html import esc, fmt, img
+from ..htmlpage import esc, fmt, img
 
 if TYPE_CHECKING:
     from ..experiments.application import ApplicationRuns

@@ -6,12 +6,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import __version__, plotting
+from .. import plotting
+from .._version import __version__
 from ..experiments.compare import COLUMNS, HEADLINE, RATIO_TARGET, REFERENCE
+from ..htmlpage import esc, fmt, img, page
 from ..io import csv_text, json_text
 from ..params import to_dict
 from ..presets import differences
-from ._html import esc, fmt, img, page
 
 if TYPE_CHECKING:
     from ..experiments.compare import ComparisonRuns

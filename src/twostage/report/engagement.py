@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .. import plotting
+from ..htmlpage import esc, fmt, img, verdict
 from ..io import csv_text
-from ._html import esc, fmt, img, verdict
 
 if TYPE_CHECKING:
     from ..experiments.engage import EngagementRuns

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .. import __version__, plotting
+from .. import plotting
+from .._version import __version__
+from ..htmlpage import esc, img, page
 from ..io import json_text
 from ..params import to_dict
-from ._html import esc, img, page
 
 if TYPE_CHECKING:
     from ..ident.identify import Identification

@@ -6,9 +6,9 @@ from typing import TYPE_CHECKING, Any
 
 from .. import plotting
 from ..experiments.paper import FIGURES, METRIC_NAMES, Figure
+from ..htmlpage import esc, fmt, img, verdict
 from ..io import csv_text
 from ..presets import TRUE_PRESETS
-from ._html import esc, fmt, img, verdict
 
 if TYPE_CHECKING:
     from ..experiments.paper import PaperRuns

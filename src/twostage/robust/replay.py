@@ -13,7 +13,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..errors import ParameterError
-from .study import _scenario
+from ..sim import scenario as scn
+from .study import scenario_table
 from .uncertainty import UncertaintySet
 
 
@@ -34,27 +35,9 @@ def dotted_toml(values: Mapping[str, Any], header: str = "") -> str:
 
 
 def scenario_args(uset: UncertaintySet, scenario: str) -> list[str]:
-    """The ``twostage simulate`` options of a scenario of the set."""
-    s = _scenario(uset, scenario)
-    kind = s["kind"]
-    if kind == "engage":
-        return ["--scenario", "engage", "--target-force-kN", repr(s["target_kN"]),
-                "--hold-s", repr(s["hold_s"]), "--release"]
-    if kind == "abs":
-        return ["--scenario", "abs", "--road", str(s["road"]), "--speed-kmh",
-                repr(s["speed_kmh"])]
-    if kind == "clutch-launch":
-        return ["--scenario", "clutch-launch"]
-    args = ["--scenario", kind, "--duration-s", repr(s["duration"])]
-    if kind == "step":
-        if "initial_kN" in s:
-            args += ["--initial-kN", repr(s["initial_kN"])]
-        return args + ["--final-kN", repr(s["final_kN"])]
-    args += ["--freq-hz", repr(s["freq"])]
-    if kind == "sine":
-        return args + ["--mean-kN", repr(s["mean_kN"]), "--amplitude-kN",
-                       repr(s["amplitude_kN"])]
-    return args + ["--low-kN", repr(s["low_kN"]), "--high-kN", repr(s["high_kN"])]
+    """The ``twostage simulate`` options of a scenario of the set (the scenario model's
+    :func:`~twostage.sim.scenario.simulate_args` of its table, made explicit)."""
+    return scn.simulate_args(scn.resolve(scenario_table(uset, scenario), uset.nominal()))
 
 
 def replay_files(uset: UncertaintySet, row: Mapping[str, Any]) -> tuple[dict[str, str],

@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .._version import __version__
 from .claims import CLAIMS, best_controller, claim_table, metric_table
 from .study import StudyJob, slew_rates
 from .uncertainty import UncertaintySet
@@ -67,7 +67,7 @@ def summary(uset: UncertaintySet, job: StudyJob, rows: Sequence[Mapping[str, Any
 
 
 def _claims_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    from ..report._html import esc
+    from ..htmlpage import esc
 
     ctl = data["controllers"]
     head = "".join(f"<th>{esc(labels.get(c, c))}</th>" for c in ctl)
@@ -91,7 +91,7 @@ def _claims_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
 
 def _attribution_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
     """One line per failing claim: its driving parameter, and the worst sample's replay."""
-    from ..report._html import esc
+    from ..htmlpage import esc
 
     items = []
     for c in data["controllers"]:
@@ -108,7 +108,7 @@ def _attribution_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str
 
 
 def _percentile_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    from ..report._html import esc, fmt
+    from ..htmlpage import esc, fmt
 
     out = ["<table class='small'><tr><th class='l'>controller</th><th class='l'>scenario</th>"
            "<th class='l'>metric</th><th>p5</th><th>p50</th><th>p95</th><th>worst</th>"
@@ -127,7 +127,7 @@ def _percentile_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
 
 
 def _worst_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    from ..report._html import esc, fmt
+    from ..htmlpage import esc, fmt
 
     worst = data.get("worst_case")
     if not worst:
@@ -147,7 +147,7 @@ def report_files(data: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> 
     """``report.html`` and ``figures/boxes.png``."""
     from .. import plotting
     from ..control.catalog import entry
-    from ..report._html import esc, img, page
+    from ..htmlpage import esc, img, page
 
     labels = {c: entry(c).label for c in data["controllers"]}
     panels = panels_of(data)

@@ -57,7 +57,7 @@ class Item:
     role: str = "scored"
 
 
-def _scenario(uset: UncertaintySet, key: str) -> dict[str, Any]:
+def scenario_table(uset: UncertaintySet, key: str) -> dict[str, Any]:
     """The set's scenario ``key``, or the built-in one (the worst-case search's)."""
     return uset.scenarios.get(key) or scn.BUILTIN[key]
 
@@ -67,7 +67,7 @@ def run_row(uset: UncertaintySet, controller: str, scenario: str, values: Mappin
     """The row of ``controller`` on ``scenario`` for the true rig of ``values``: the one row
     runner's (:func:`twostage.rows.row`) -- the kind's metrics, ``fault`` ("" when none,
     "error: ..." for a combination of values that is not a valid rig) and ``stable``."""
-    return score_row(_scenario(uset, scenario), controller, uset.nominal(),
+    return score_row(scenario_table(uset, scenario), controller, uset.nominal(),
                      lambda: true_rig(uset, values, seed), seed)
 
 
@@ -82,7 +82,7 @@ def _batch_rows(uset: UncertaintySet, items: Sequence[Item]) -> list[dict[str, A
             trues.append(true_rig(uset, it.values, it.seed))
         except TwostageError:
             return None
-    return batch_rows(_scenario(uset, items[0].scenario), items[0].controller,
+    return batch_rows(scenario_table(uset, items[0].scenario), items[0].controller,
                       [nominal] * len(items), trues, [it.seed for it in items])
 
 
@@ -97,7 +97,7 @@ def run_items(uset: UncertaintySet, items: Sequence[Item]) -> list[dict[str, Any
     for (controller, scenario), group in groups.items():
         t0 = time.perf_counter()
         metrics = None
-        if batchable(controller, _scenario(uset, scenario), uset.nominal()):
+        if batchable(controller, scenario_table(uset, scenario), uset.nominal()):
             # batched even alone: a row's numbers never depend on how the ids were chunked
             # (the compiled loop is per scenario; the numpy loop agrees to rounding)
             metrics = _batch_rows(uset, group)

@@ -66,8 +66,6 @@ SAMPLINGS = ("lhs", "random")
 BUILTIN_SCENARIOS = scn.BUILTIN
 SCENARIO_KINDS = scn.TABLE_KINDS
 builtin_scenarios = scn.builtin
-_SCENARIO_KEYS = {"kind", "duration", "freq", "initial_kN", "final_kN", "mean_kN",
-                  "amplitude_kN", "low_kN", "high_kN", "target_kN", "hold_s", "road", "speed_kmh"}
 #: The specification judged per sample, with its default (docs/robustness.md).
 SPEC_DEFAULTS = {"settling_time_s": 0.2, "offset_free_kN": 0.01, "rms_10hz_pct": 5.0,
                  "preload_tolerance_pct": 5.0, "engagement_time_s": 0.5}
@@ -292,40 +290,11 @@ def _distribution(key: str, data: Any, nominal: RigParams) -> Distribution:
     return Distribution(**out)
 
 
-def _scenario(key: str, data: Any) -> dict[str, Any]:
+def _scenario(key: str, data: Any, nominal: RigParams) -> dict[str, Any]:
     where = f"[scenarios.{key}]"
-    if not isinstance(data, dict):
-        raise ParameterError(f"{where}: expected a table with kind = ...")
-    unknown = set(data) - _SCENARIO_KEYS
-    if unknown:
-        raise ParameterError(f"{where}: unknown keys {sorted(unknown)}; accepted "
-                             + ", ".join(sorted(_SCENARIO_KEYS)))
-    kind = data.get("kind")
-    if kind not in SCENARIO_KINDS:
-        raise ParameterError(f"{where} kind = {kind!r}: accepted " + ", ".join(SCENARIO_KINDS))
-    out: dict[str, Any] = {"kind": kind}
-    if kind != "abs" and ("road" in data or "speed_kmh" in data):
-        raise ParameterError(f"{where}: road and speed_kmh apply to kind = 'abs' only")
     from ..vehicle.tyre import ROADS
 
-    if "road" in data:
-        if data["road"] not in ROADS:
-            raise ParameterError(f"{where} road = {data['road']!r}: accepted "
-                                 + ", ".join(ROADS))
-        out["road"] = data["road"]
-    for k, v in data.items():
-        if k in ("kind", "road"):
-            continue
-        value = _number(f"{where} {k}", v)
-        if k in ("duration", "freq", "target_kN", "speed_kmh") and value <= 0:
-            raise ParameterError(f"{where} {k} = {value!r} is out of range: accepted (0, inf)")
-        out[k] = value
-    table: dict[str, dict[str, Any]] = {"step": {"final_kN": 3.5, "duration": 0.5},
-                "sine": {"mean_kN": 3.0, "amplitude_kN": 1.0, "freq": 1.0, "duration": 1.0},
-                "square": {"low_kN": 2.0, "high_kN": 4.0, "freq": 1.0, "duration": 1.0},
-                "engage": {"target_kN": 4.0, "hold_s": 0.1},
-                "abs": {"road": "dry", "speed_kmh": 100.0}, "clutch-launch": {}}
-    return {**{"kind": kind}, **table[kind], **out}
+    return scn.resolve(scn.check_table(data, where, roads=ROADS, default_kind=None), nominal)
 
 
 def parse_set(data: Mapping[str, Any], source: str = "<set>") -> UncertaintySet:
@@ -373,7 +342,8 @@ def parse_set(data: Mapping[str, Any], source: str = "<set>") -> UncertaintySet:
     custom = data.get("scenarios", {})
     if not isinstance(custom, dict):
         raise ParameterError("[scenarios]: expected tables [scenarios.NAME]")
-    known = {**builtin_scenarios(nominal), **{k: _scenario(k, v) for k, v in custom.items()}}
+    known = {**builtin_scenarios(nominal),
+             **{k: _scenario(k, v, nominal) for k, v in custom.items()}}
     chosen = s.get("scenarios", ["step", "sine1", "sine10", "engage"])
     if not isinstance(chosen, list) or not chosen or len(set(chosen)) != len(chosen):
         raise ParameterError("[set] scenarios: expected a non-empty list of distinct names")

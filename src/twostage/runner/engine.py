@@ -39,7 +39,7 @@ def write_parquet(table: Any, path: Path) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ..io import atomic_write_bytes
+    from ..files import atomic_write_bytes
 
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)

@@ -159,7 +159,7 @@ class JobFolder:
 
     # --- the fingerprint -------------------------------------------------------------
     def _check_fingerprint(self) -> None:
-        from ..io import write_json
+        from ..files import write_json
 
         path = self.out / RECORD
         mine = fingerprint(self.record)

@@ -199,3 +199,89 @@ def label(key: str, s: Mapping[str, Any]) -> str:
     if kind in ("sine", "square"):
         return f"{kind} {float(option(s, 'freq')):g} Hz"
     return key
+
+
+#: The keys a sweep's or a set's table may hold (any kind's, ``kind`` and ``duration``).
+TABLE_KEYS = frozenset({"kind", "duration", *(k for kind in TABLE_KINDS for k in OPTIONS[kind])})
+#: Keys that must be > 0.
+POSITIVE = ("duration", "freq", "target_kN", "hold_s", "speed_kmh", "ramp_s")
+#: ``twostage simulate``'s option of each table key.
+FLAGS = {"duration": "--duration-s", "freq": "--freq-hz", "initial_kN": "--initial-kN",
+         "final_kN": "--final-kN", "t_step": "--t-step-s", "ramp_s": "--ramp-s",
+         "mean_kN": "--mean-kN", "amplitude_kN": "--amplitude-kN", "low_kN": "--low-kN",
+         "high_kN": "--high-kN", "target_kN": "--target-force-kN", "hold_s": "--hold-s",
+         "road": "--road", "speed_kmh": "--speed-kmh"}
+
+
+def check_table(data: Any, where: str, *, roads: tuple[str, ...], extra: tuple[str, ...] = (),
+                default_kind: str | None = "step") -> dict[str, Any]:
+    """A scenario table validated: a known kind (:data:`TABLE_KINDS`; ``default_kind``
+    when not given, or required when None), known keys (:data:`TABLE_KEYS` and
+    ``extra``, left as they are), ``road`` one of ``roads`` and ``road``/``speed_kmh`` on
+    ``abs`` only, every other value a finite number (> 0 for :data:`POSITIVE`); a
+    :class:`~twostage.errors.ParameterError` naming ``where``, the key and the accepted
+    values otherwise. The sweep's ``[scenario]`` and a set's ``[scenarios.*]`` both."""
+    import math
+
+    from ..errors import ParameterError
+
+    if not isinstance(data, Mapping):
+        raise ParameterError(f"{where}: expected a table with kind = ...")
+    allowed = TABLE_KEYS | set(extra)
+    unknown = set(data) - allowed
+    if unknown:
+        raise ParameterError(f"{where}: unknown keys {sorted(unknown)}; accepted "
+                             + ", ".join(sorted(allowed)))
+    kind = data.get("kind", default_kind)
+    if kind not in TABLE_KINDS:
+        raise ParameterError(f"{where} kind = {kind!r}: accepted " + ", ".join(TABLE_KINDS))
+    if kind != "abs" and ("road" in data or "speed_kmh" in data):
+        raise ParameterError(f"{where}: road and speed_kmh apply to kind = 'abs' only")
+    out: dict[str, Any] = {"kind": kind}
+    for key, value in data.items():
+        if key == "kind":
+            continue
+        if key in extra:
+            out[key] = value
+        elif key == "road":
+            if value not in roads:
+                raise ParameterError(f"{where} road = {value!r}: accepted " + ", ".join(roads))
+            out[key] = value
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(value):
+                raise ParameterError(f"{where} {key} = {value!r}: expected a finite number")
+            if key in POSITIVE and value <= 0:
+                raise ParameterError(f"{where} {key} = {value!r} is out of range: accepted "
+                                     "(0, inf)")
+            out[key] = float(value)
+    return out
+
+
+def resolve(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:
+    """The table with every default made explicit at ``nominal``'s levels [kN] (what a
+    report shows and a replay passes to ``twostage simulate``); it runs the same."""
+    kind = kind_of(s)
+    out: dict[str, Any] = {"kind": kind}
+    if kind in FORCE_KINDS:
+        out["duration"] = duration(s)
+        for key in OPTIONS[kind]:
+            out[key] = level(s, key, nominal) / 1e3 if key.endswith("_kN") \
+                else float(option(s, key))
+    elif kind == ENGAGE_KIND:
+        out.update(target_kN=engage_target(s, nominal) / 1e3, hold_s=float(option(s, "hold_s")))
+    elif kind == "abs":
+        out.update(road=str(option(s, "road")), speed_kmh=float(option(s, "speed_kmh")))
+    return {**out, **{k: v for k, v in s.items() if k not in out}}
+
+
+def simulate_args(s: Mapping[str, Any]) -> list[str]:
+    """The ``twostage simulate`` options that run table ``s`` (its keys as given)."""
+    kind = kind_of(s)
+    args = ["--scenario", kind]
+    keys = (("duration",) if kind in FORCE_KINDS else ()) + OPTIONS[kind]
+    for key in keys:
+        if key in s:
+            value = s[key]
+            args += [FLAGS[key], value if isinstance(value, str) else repr(value)]
+    return args

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .. import __version__
+from .._version import __version__
 from ..io import json_text
 from ..params import dumps_toml
 from .search import CONSTRAINTS, CORNERS, Design, SizingResult
@@ -59,9 +59,9 @@ def design_toml(k: int, d: Design, res: SizingResult) -> str:
 def pareto_figure(res: SizingResult) -> Any:
     """Apply time against mass: every verified design, the Pareto set marked, energy as
     colour."""
-    from ..plotting import _figure
+    from ..plotting import new_figure
 
-    fig = _figure(7.5, 4.2)
+    fig = new_figure(7.5, 4.2)
     ax = fig.subplots()
     ok = [(d, v) for d, v in res.verified if v["ok"]]
     bad = [(d, v) for d, v in res.verified if not v["ok"] and v["apply_time_s"] is not None]
@@ -89,8 +89,8 @@ def pareto_figure(res: SizingResult) -> Any:
 
 def render(res: SizingResult) -> dict[str, bytes | str]:
     """Every file of ``twostage size --out DIR``."""
+    from ..htmlpage import esc, fmt, img, page
     from ..plotting import to_png
-    from ..report._html import esc, fmt, img, page
 
     doc = summary(res)
     files: dict[str, bytes | str] = {"designs.json": json_text(doc)}

@@ -310,29 +310,13 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
             if not a.values and a.points is None:
                 raise ParameterError(f"[parameters] {a.key!r}: a grid needs values = [...] or "
                                      "points = N")
-    sc = dict(data.get("scenario", {}))
-    kind = sc.get("kind", "step")
-    if kind not in KINDS:
-        raise ParameterError(f"[scenario] kind = {kind!r}: accepted " + ", ".join(KINDS))
-    allowed = {"kind", "duration", "freq", "final_kN", "target_kN", "mean_kN", "amplitude_kN",
-               "low_kN", "high_kN", "road", "speed_kmh", "controller"}
-    extra = set(sc) - allowed
-    if extra:
-        raise ParameterError(f"[scenario]: unknown keys {sorted(extra)}; accepted "
-                             + ", ".join(sorted(allowed)))
-    if kind != "abs" and ("road" in sc or "speed_kmh" in sc):
-        raise ParameterError("[scenario] road and speed_kmh apply to kind = 'abs' only")
     from ..vehicle.tyre import ROADS
 
-    if "road" in sc and sc["road"] not in ROADS:
-        raise ParameterError(f"[scenario] road = {sc['road']!r}: accepted " + ", ".join(ROADS))
+    sc = scn.check_table(data.get("scenario", {}), "[scenario]", roads=ROADS,
+                         extra=("controller",))
+    kind = sc["kind"]
     if "controller" in sc:
         check_controller(kind, sc["controller"])
-    for key, value in sc.items():
-        if key not in ("kind", "road", "controller"):
-            v = _number(f"[scenario] {key}", value)
-            if v <= 0 and key in ("duration", "freq", "target_kN", "speed_kmh"):
-                raise ParameterError(f"[scenario] {key} = {v!r} is out of range: accepted (0, inf)")
     criteria = {}
     for key, value in data.get("criteria", {}).items():
         if key not in CRITERIA:

@@ -14,44 +14,14 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
+from ..experiments.application import APPLIED, ApplicationRuns, run_applications
+from ..experiments.classes import run_classes
+from ..experiments.compare import run_comparison_runs
+from ..experiments.engage import run_engagements
+from ..experiments.paper import Run, run_paper
+from ..experiments.reproduction import Reproduction
 from ..linear import ForceModel
 from ..params import RigParams
-from .application import APPLIED, ApplicationRuns, run_applications
-from .classes import ClassRuns, run_classes
-from .compare import ComparisonRuns, run_comparison_runs
-from .engage import EngagementRuns, run_engagements
-from .paper import PaperRuns, Run, run_paper
-
-
-@dataclass(frozen=True, kw_only=True)
-class Reproduction:
-    """Everything the report shows.
-
-    Attributes
-    ----------
-    rig
-        the rig of every run (and the nominal model of every controller)
-    model
-        the nominal discrete model, as plain numbers (:meth:`ForceModel.summary`)
-    paper
-        the paper's figures (Fig. 8-16)
-    engagement
-        the two-stage experiments, or None when not run
-    comparison
-        the controller comparison, or None when not run
-    classes
-        the shipped presets side by side (:mod:`.classes`), or None when not run
-    application
-        ABS stops and clutch launches per controller (:mod:`.application`)
-    """
-
-    rig: RigParams
-    model: dict[str, Any]
-    paper: PaperRuns
-    engagement: EngagementRuns | None
-    comparison: ComparisonRuns | None
-    classes: ClassRuns | None = None
-    application: ApplicationRuns | None = None
 
 
 def reproduce(rig: RigParams, progress: Callable[[str], None] | None = None, *,
