@@ -217,7 +217,7 @@ def test_simulate_runs_every_controller_of_the_catalog(tmp_path: Path, name: str
 def test_compare_runs_a_chosen_subset(tmp_path: Path) -> None:
     out = tmp_path / "cmp"
     assert main(["compare", "--controller", "mpc", "pid", "--scenario", "step", "sine10",
-                 "--no-tune", "--out", str(out)]) == 0
+                 "--no-tune", "--no-application", "--out", str(out)]) == 0
     rows = (out / "compare.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 2 * 2  # controllers x scenarios x noise conditions
     data = json.loads((out / "compare.json").read_text())
@@ -344,7 +344,8 @@ def test_params_smoke() -> None:
 def test_compare_smoke(tmp_path: Path) -> None:
     """The one real subprocess run of ``compare`` (one controller, one scenario)."""
     proc = subprocess.run([sys.executable, "-m", "twostage.cli", "compare", "--controller",
-                           "mpc", "--scenario", "step", "--no-tune", "--out", str(tmp_path)],
+                           "mpc", "--scenario", "step", "--no-tune", "--no-application",
+                           "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert len((tmp_path / "compare.csv").read_text().splitlines()) == 1 + 2

@@ -351,7 +351,7 @@ def test_a_dask_study_gives_the_local_rows(tmp_path: Path, study: Path) -> None:
     # batch loop is per scenario; the other rows are single runs). Without it the numpy
     # loop's batch-wide branches depend on the chunk: equal to 1e-9 relative (rounding).
     from twostage.robust.report import run_study
-    from twostage.sweep import kernel
+    from twostage.sim import kernel
 
     uset = load_set(study / "set.toml")
     assert run_study(uset, tmp_path / "dask", backend="dask", workers=2, worst=False,
