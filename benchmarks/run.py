@@ -12,7 +12,8 @@ run; the file reports each case's median and p99 over all its samples, and the
 the spread. ``--against`` reads another run's JSON and says, ratio by ratio, whether the two
 runs agree within the spread the earlier run reports.
 
-Sections (``benchmarks/_speed.py`` holds the measurements):
+Sections (``harness.py`` times them, each ``sec_*.py`` is one, ``sections.py`` runs them in
+turn, ``docs_blocks.py`` renders them):
 
 1. the paper's MPC step against the strongest numpy baseline (the same folded law as one
    precomputed coefficient row, the same ``step(x, r)``), a naive numpy step and OSQP;
@@ -43,7 +44,9 @@ import json
 import sys
 from pathlib import Path
 
-import _speed
+import docs_blocks
+import sections
+from harness import write_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -69,18 +72,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_json is not None:
         results = json.loads(args.from_json.read_text())
     else:
-        results = _speed.run_all(repeat=repeat, quick=args.quick,
+        results = sections.run_all(repeat=repeat, quick=args.quick,
                                  say=lambda s: print(s, flush=True))
-    markdown = _speed.render(results)
-    _speed.write_atomic(args.out, markdown)
-    _speed.write_atomic(args.out.with_suffix(".json"), json.dumps(results, indent=1) + "\n")
+    markdown = docs_blocks.render(results)
+    write_atomic(args.out, markdown)
+    write_atomic(args.out.with_suffix(".json"), json.dumps(results, indent=1) + "\n")
     print(markdown)
     print(f"wrote {args.out} and {args.out.with_suffix('.json')}")
     if not args.no_docs:
-        for path in _speed.update_blocks(ROOT, results):
+        for path in docs_blocks.update_blocks(ROOT, results):
             print(f"rewrote the speed blocks of {path.relative_to(ROOT)}")
     if previous is not None:
-        lines, ok = _speed.agreement(previous, results)
+        lines, ok = docs_blocks.agreement(previous, results)
         print("\n".join(lines))
         return 0 if ok else 1
     return 0

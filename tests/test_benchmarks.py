@@ -59,16 +59,21 @@ def test_a_no_op_times_to_about_zero() -> None:
 
 @pytest.fixture(scope="module")
 def speed(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """benchmarks/_speed.py, imported as benchmarks/run.py does (its folder on sys.path)."""
+    """The benchmarks' harness, rendering and controller section, imported as
+    benchmarks/run.py does (its folder on sys.path), as one namespace."""
     import sys
+    import types
 
     folder = str(Path(__file__).resolve().parents[1] / "benchmarks")
     sys.path.insert(0, folder)
     try:
-        import _speed
+        import docs_blocks
+        import harness
+        import sec_controllers
     finally:
         sys.path.remove(folder)
-    return _speed
+    return types.SimpleNamespace(**{**vars(harness), **vars(docs_blocks),
+                                    **vars(sec_controllers)})
 
 
 def test_a_section_reports_each_repetitions_ratio(speed) -> None:  # type: ignore[no-untyped-def]
@@ -109,13 +114,13 @@ def test_the_qp_baselines_solve_the_constrained_mpcs_own_qp(speed) -> None:  # t
     from twostage.control.predictive import PredictiveMPC
 
     rig = ts.RigParams()
-    inputs = speed._constrained_inputs(rig, True)
+    inputs = speed.constrained_inputs(rig, True)
     law = PredictiveMPC.from_rig(rig, lam=FAST_LAM).law
     ctl = PredictiveMPC(law)
-    ref = speed._replay(ctl, inputs)
+    ref = speed.replay(ctl, inputs)
     assert ctl.qp_solves > 10  # the bounds are active on some steps
-    daqp_every = speed._replay(speed.DaqpEveryStep(law), inputs)
+    daqp_every = speed.replay(speed.daqp_every_step(law), inputs)
     assert max(abs(a - b) for a, b in zip(daqp_every, ref)) <= 1e-9
     pytest.importorskip("osqp")
-    osqp_every = speed._replay(speed.OsqpEveryStep(law), inputs)
+    osqp_every = speed.replay(speed.OsqpEveryStep(law), inputs)
     assert max(abs(a - b) for a, b in zip(osqp_every, ref)) <= 1e-5

@@ -36,7 +36,7 @@ def test_speed_blocks_are_the_generated_ones(monkeypatch: pytest.MonkeyPatch) ->
 
     root = README.parent
     monkeypatch.syspath_prepend(str(root / "benchmarks"))
-    import _speed
+    import docs_blocks as _speed
 
     results = json.loads((root / "docs" / "speed.json").read_text())
     made = _speed.blocks(results)

@@ -70,6 +70,9 @@ class PredictiveMPC:
         ``"full"``, ``"hold"`` or ``"extrapolate"``
     u_initial
         U_{-1} [V]
+    qp_every_step
+        solve the QP on every step, not only when the unconstrained optimum breaks a bound
+        (the same commands: for benchmarking the shortcut against the plain QP)
     """
 
     measurement = "state"  #: step() takes the state estimate X_k (twostage.Controller)
@@ -77,7 +80,8 @@ class PredictiveMPC:
     def __init__(self, law: ControlLaw, *, slew_rate: float | None = None,
                  constrained: bool = True, estimator: str = "delayed",
                  kalman: dict[str, Any] | None = None, d_order: int = 0,
-                 preview: str = "full", u_initial: float = 0.0) -> None:
+                 preview: str = "full", u_initial: float = 0.0,
+                 qp_every_step: bool = False) -> None:
         if preview not in PREVIEWS:
             raise ParameterError(f"preview = {preview!r}: accepted " + ", ".join(PREVIEWS))
         if estimator not in ESTIMATORS:
@@ -90,6 +94,7 @@ class PredictiveMPC:
         self.horizon = N = law.horizon
         self.dt = law.model.dt
         self.constrained, self.preview, self.d_order = constrained, preview, d_order
+        self.qp_every_step = qp_every_step
         self.slew_rate = law.slew_rate
         A, B = law.model.A, law.model.B
         if estimator == "kalman":
@@ -235,8 +240,8 @@ class PredictiveMPC:
         z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0], dtype=float)
                        ).tolist()
         du = float(z[0]) / self._du_scale
-        if self.constrained and (max(z) > 1.0 or min(z) < -1.0):  # a bound is active: the QP
-            du = self._solve_qp(np.array(z[:self.horizon]) / self._du_scale)
+        if self.constrained and (self.qp_every_step or max(z) > 1.0 or min(z) < -1.0):
+            du = self.solve_qp(np.array(z[:self.horizon]) / self._du_scale)  # a bound acts
         # The paper clips the unconstrained move; the QP meets its bounds only to rounding:
         # either way the voltage itself never leaves the rails.
         u = min(max(u + du, self.law.u_min), self.law.u_max)
@@ -244,8 +249,16 @@ class PredictiveMPC:
         self.estimator.commit(u)
         return u
 
-    def _solve_qp(self, du_free: Array) -> float:
-        """The constrained first move; ``du_free`` is the unconstrained optimum."""
+    def solve_qp(self, du_free: Array) -> float:
+        """The constrained first move [V] from U_{k-1} = :attr:`u_prev`; ``du_free`` is the
+        unconstrained optimum of the N moves [V]. A subclass may solve the same QP another
+        way (``benchmarks/sec_controllers.py``: OSQP).
+
+        Parameters
+        ----------
+        du_free : ndarray
+            The unconstrained moves (N,) [V].
+        """
         assert self._qp is not None
         N, u = self.horizon, self._u
         bu, bl = self._bu, self._bl

@@ -101,9 +101,14 @@ class HystereticPlant:
         the rig's parameters (its true values)
     hysteresis
         an operator to use instead of the one the rig names
+    closed_form
+        evaluate a sample in closed form where it can (:mod:`.sample_map`: the default
+        rig's Bouc-Wen without creep; the same numbers to rounding, a tenth of the cost);
+        False: the general array path of every sample (the benchmarks' 0.11.0 baseline)
     """
 
-    def __init__(self, rig: RigParams, hysteresis: Hysteresis | None = None) -> None:
+    def __init__(self, rig: RigParams, hysteresis: Hysteresis | None = None, *,
+                 closed_form: bool = True) -> None:
         p = rig.piezo
         self.rig = rig
         self.dt = rig.controller.dt
@@ -127,7 +132,7 @@ class HystereticPlant:
         # The default rig's sample in closed form (:mod:`.sample_map`): the same numbers to
         # rounding, a tenth of the cost
         self._map: SampleMap | None = None
-        if type(self.hysteresis) is BoucWen and self.creep is None:
+        if closed_form and type(self.hysteresis) is BoucWen and self.creep is None:
             sample_map = SampleMap(self.amplifier, self.hysteresis, self._K, self._times)
             self._map = sample_map if sample_map.usable else None
         self.reset()
