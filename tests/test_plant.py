@@ -109,9 +109,8 @@ def test_sample_map_equals_the_array_path(overrides: dict[str, float]) -> None:
     sum of the same terms in another order, so they agree to rounding: 1e-9 N on forces of
     kilonewtons (1e-12 relative), and the amplifier's output exactly."""
     rig = ts.RigParams().replace_dotted(overrides)
-    fast, slow = HystereticPlant(rig), HystereticPlant(rig)
-    assert fast._map is not None
-    slow._map = None
+    fast, slow = HystereticPlant(rig), HystereticPlant(rig, closed_form=False)
+    assert fast._map is not None and slow._map is None
     rng = np.random.default_rng(11)
     for _ in range(3000):
         kind = rng.integers(4)
