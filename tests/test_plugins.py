@@ -203,7 +203,7 @@ def test_controllers_cross_process_boundaries_with_multiprocessing_and_dask(
         assert np.array_equal(a, b)  # the same arithmetic: bit-equal
     distributed = pytest.importorskip("distributed")
     with distributed.Client(n_workers=1, threads_per_worker=1, processes=True,
-                            dashboard_address=None) as client:
+                            dashboard_address=":0") as client:
         remote = client.gather(client.map(_run, controllers, pure=False))
     for a, b in zip(here, remote):
         assert np.array_equal(a, b)

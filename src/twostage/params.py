@@ -914,6 +914,17 @@ for _name, _cls in _SECTIONS.items():
 _document(RigParams, "")
 
 
+def truth_of(nominal: RigParams, truth: RigParams | None, alias: RigParams | None,
+             alias_name: str) -> RigParams:
+    """The simulated truth of a run: ``truth`` (the one name every runner takes), or the
+    runner's older keyword ``alias_name`` (``true_rig``, ``plant_rig``; kept for scripts
+    that use them), or -- neither given -- the nominal rig itself."""
+    if truth is not None and alias is not None and truth is not alias:
+        raise ParameterError(f"truth and {alias_name} name the same rig: give one of them")
+    chosen = truth if truth is not None else alias
+    return nominal if chosen is None else chosen
+
+
 def check_dotted(key: str, value: Any) -> None:
     """Check one dotted key's value (``"piezo.wn"``) against its own type and range -- not
     against its section's cross-field rules; :class:`ParameterError` naming it otherwise."""

@@ -117,7 +117,7 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
     if kind in scn.APPLICATION_KINDS:
         return _application(s, kind, nominal, truth, seed, factory, max_duration)
     if kind == scn.ENGAGE_KIND:
-        eng = simulate_engagement(nominal, scn.engage_target(s, nominal), plant_rig=truth,
+        eng = simulate_engagement(nominal, scn.engage_target(s, nominal), truth=truth,
                                   hold_time=float(scn.option(s, "hold_s")), release=release,
                                   seed=seed, controller_factory=factory, faults=faults,
                                   max_duration=5.0 if max_duration is None else max_duration)
@@ -130,7 +130,7 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
         model = bench_model(controller, nominal, truth)
     ctl = make_controller(controller, nominal, lam=lam, horizon=horizon, pi_model=model)
     res = simulate(nominal, ctl, scn.reference(s, nominal), duration=scn.duration(s),
-                   true_rig=truth, seed=seed, name=name, time_steps=time_steps)
+                   truth=truth, seed=seed, name=name, time_steps=time_steps)
     return Outcome(result=res, row=force_row(res), controller=ctl)
 
 
@@ -153,14 +153,14 @@ def _application(s: Mapping[str, Any], kind: str, nominal: RigParams, truth: Rig
         from .vehicle.abs import simulate_abs
 
         res = simulate_abs(nominal, road=str(scn.option(s, "road")),
-                           speed=float(scn.option(s, "speed_kmh")) / 3.6, plant_rig=truth,
+                           speed=float(scn.option(s, "speed_kmh")) / 3.6, truth=truth,
                            controller_factory=factory, seed=seed, max_duration=max_duration)
         m = res.metrics()
         fault = m["fault"] or ""
     else:
         from .vehicle.launch import simulate_launch
 
-        res = simulate_launch(nominal, plant_rig=truth, controller_factory=factory, seed=seed,
+        res = simulate_launch(nominal, truth=truth, controller_factory=factory, seed=seed,
                               max_duration=10.0 if max_duration is None else max_duration)
         m = res.metrics()
         fault = m["fault"] or ("engine_stalled" if m["engine_stalled"] else "")

@@ -315,7 +315,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ctl = make_controller(name, rig, lam=args.lam, horizon=args.horizon,
                               pi_model=bench_model(name, rig, truth))
         result = simulate(rig, ctl, ref, duration=duration, name=entry(name).label,
-                          true_rig=truth, seed=seed)
+                          truth=truth, seed=seed)
     law = getattr(ctl, "law", None)
     if law is not None:
         result = dataclasses.replace(

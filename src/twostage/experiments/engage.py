@@ -59,7 +59,7 @@ def fault_cases(rig: RigParams) -> dict[str, tuple[str | None, float]]:
 def timeline_run(rig: RigParams, true_rig: RigParams | None = None) -> EngagementResult:
     """A full engagement to ``experiments.engage_target`` (4 kN), 0.3 s hold, release: the
     supervisor from ``rig``, the plant ``true_rig`` (default ``rig``)."""
-    return simulate_engagement(rig, rig.experiments.engage_target, plant_rig=true_rig,
+    return simulate_engagement(rig, rig.experiments.engage_target, truth=true_rig,
                                hold_time=0.3, release=True)
 
 
@@ -70,7 +70,7 @@ def grid_runs(rig: RigParams, true_rig: RigParams | None = None) -> list[dict[st
     base = rig if true_rig is None else true_rig
     for gap, scale in itertools.product(GAPS, STIFFNESS):
         true = with_contact_stiffness(base.replace_dotted({"load.gap": gap}), scale)
-        res = simulate_engagement(rig, rig.experiments.engage_target, plant_rig=true,
+        res = simulate_engagement(rig, rig.experiments.engage_target, truth=true,
                                   hold_time=0.1, release=True)
         rows.append({"gap_mm": gap * 1e3, "stiffness_scale": scale, **res.metrics()})
     return rows
@@ -116,7 +116,7 @@ def fault_runs(rig: RigParams, true_rig: RigParams | None = None
     base = rig if true_rig is None else true_rig
     for name, (injection, target) in fault_cases(rig).items():
         plant_rig, faults = inject(injection, base) if injection else (base, ())
-        out[name] = simulate_engagement(rig, target, plant_rig=plant_rig, faults=faults,
+        out[name] = simulate_engagement(rig, target, truth=plant_rig, faults=faults,
                                         hold_time=0.3, release=True)
     return out
 

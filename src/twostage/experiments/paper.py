@@ -112,7 +112,7 @@ def run_one(rig: RigParams, run: Run, true_rig: RigParams | None = None) -> SimR
     else:
         ctl = OpenLoop.from_rig(rig)
         name = "open loop"
-    return simulate(rig, ctl, run.reference, duration=run.duration, name=name, true_rig=truth)
+    return simulate(rig, ctl, run.reference, duration=run.duration, name=name, truth=truth)
 
 
 def run_all(rig: RigParams, progress: Callable[[int, int, Run], None] | None = None,

@@ -108,8 +108,11 @@ def dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     from dask.distributed import Client, LocalCluster
 
     if scheduler is None:
+        # the dashboard on a free port: dashboard_address=None does not turn it off, and a
+        # second cluster on 8787 warns and moves (dask/distributed#8136); ":0" is what
+        # distributed's own tests use
         cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=":0")
         return Client(cluster), cluster
     from distributed.comm.addressing import get_address_host_port
 

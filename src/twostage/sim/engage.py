@@ -28,7 +28,7 @@ from ..control.supervisor import PHASES, Fault, Supervisor, Transition
 from ..errors import Range, ScenarioError, check_range
 from ..limits import check_duration
 from ..linear import Array
-from ..params import RigParams
+from ..params import RigParams, truth_of
 from ..plant.actuator import TwoStagePlant
 from ..plant.sensor import LoadCell
 from .timing import IODelay, check_sample_time
@@ -317,7 +317,8 @@ class Application(Protocol):
         it), move ``sup``'s target or release it; True when the run may end."""
 
 
-def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigParams | None = None,
+def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams | None = None,
+                        plant_rig: RigParams | None = None,
                         hold_time: float = 0.3, release: bool = True,
                         command_time: float = 0.01, tail: float = 0.05,
                         max_duration: float = 5.0, seed: int | None = None,
@@ -337,8 +338,11 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
         the nominal rig, which the supervisor and its MPC are designed for
     target_force
         the clamp force to reach [N]
+    truth
+        the simulated truth (default ``rig``): the plant, the sensors, their noise and the
+        timing; e.g. another ``load.gap``
     plant_rig
-        the true rig (default ``rig``): e.g. another ``load.gap``
+        the older name of ``truth`` (give one)
     hold_time
         time to stay in HOLD before the release [s]
     release
@@ -370,7 +374,7 @@ def simulate_engagement(rig: RigParams, target_force: float, *, plant_rig: RigPa
     check_duration("max_duration", max_duration, dt, ScenarioError, shortest=max(0.01, 2 * dt))
     check_range("target_force", target_force, Range(0.0, None, lo_open=True, unit="N"),
                 ScenarioError)
-    truth = plant_rig or rig
+    truth = truth_of(rig, truth, plant_rig, "plant_rig")
     check_sample_time(rig, truth)
     plant = TwoStagePlant(truth)
     cell = LoadCell.from_rig(truth)

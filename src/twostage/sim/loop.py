@@ -12,7 +12,7 @@ from ..control.protocols import AnyController
 from ..errors import Range, ScenarioError, check_range
 from ..limits import MAX_FORCE, check_duration
 from ..linear import Array
-from ..params import RigParams
+from ..params import RigParams, truth_of
 from ..plant import HystereticPlant, LinearPlant, LoadCell, StateSensor
 from .references import Reference, as_reference
 from .result import SimResult
@@ -74,7 +74,7 @@ def check_reference(reference: Reference, duration: float, dt: float,
 def simulate(rig: RigParams, controller: AnyController, reference: Reference, *,
              duration: float, plant: Plant | None = None, seed: int | None = None,
              name: str | None = None, time_steps: bool = False,
-             true_rig: RigParams | None = None) -> SimResult:
+             truth: RigParams | None = None, true_rig: RigParams | None = None) -> SimResult:
     """Run ``controller`` against the rig for ``duration`` seconds.
 
     Each sample k: read the load cell (the true force through the sensor chain, with
@@ -87,7 +87,7 @@ def simulate(rig: RigParams, controller: AnyController, reference: Reference, *,
     rig
         the nominal rig: what the controller and the state estimate believe (the
         measurement's force-to-state conversion), and the simulated truth unless
-        ``true_rig`` is given
+        ``truth`` is given
     controller
         a :class:`twostage.Controller` (``horizon``, ``reset()``, ``step(force,
         preview)``: the measured force [N] in), or a built-in controller
@@ -106,15 +106,17 @@ def simulate(rig: RigParams, controller: AnyController, reference: Reference, *,
         the controller's name in the result (default: its class name)
     time_steps
         time every ``controller.step`` call (``info["step_times_s"]``, (n,) [s])
-    true_rig
+    truth
         the simulated truth (plant, sensor chain, noise, ``timing.io_delay``);
         default ``rig``. Nothing of it reaches the controller but the measurements.
+    true_rig
+        the older name of ``truth`` (give one)
     """
     dt = rig.controller.dt
     n = check_duration("duration", duration, dt, ScenarioError)
     if seed is not None:
         check_range("seed", seed, Range(0, 2**63 - 1, integer=True), ScenarioError)
-    truth = rig if true_rig is None else true_rig
+    truth = truth_of(rig, truth, true_rig, "true_rig")
     check_sample_time(rig, truth)
     label = name or type(controller).__name__
     ctl = adapt(controller, rig, label)  # a controller of yours gets the force

@@ -421,7 +421,7 @@ def verify(d: Design, spec: SizingSpec) -> dict[str, Any]:
         if "supply" in over:
             over["motor.supply_voltage"] = over.pop("supply") * d.rig.motor.supply_voltage
         true = d.rig.replace_dotted({"load.gap": gap, **over})
-        res = simulate_engagement(d.rig, spec.clamp, plant_rig=true, hold_time=0.1,
+        res = simulate_engagement(d.rig, spec.clamp, truth=true, hold_time=0.1,
                                   release=True)
         m = res.metrics()
         rise = res.truth["winding_temperature"] - true.thermal.winding_temperature

@@ -48,7 +48,7 @@ import numpy as np
 from ..control.supervisor import Supervisor
 from ..errors import Range, ScenarioError, check_range
 from ..linear import Array
-from ..params import RigParams
+from ..params import RigParams, truth_of
 from ..plant.actuator import TwoStagePlant
 from ..sim.engage import EngagementResult, application_columns, simulate_engagement
 from .tyre import ROADS, Burckhardt, MagicFormula, peak, tyre
@@ -488,11 +488,12 @@ class ABSResult:
 
 
 def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.6,
-                 plant_rig: RigParams | None = None, controller_factory: Any = None,
+                 truth: RigParams | None = None, plant_rig: RigParams | None = None,
+                 controller_factory: Any = None,
                  max_duration: float | None = None, seed: int | None = None) -> ABSResult:
     """Brake the quarter car from ``speed`` [m/s] to standstill with full ABS braking on
     ``road``: the supervisor and the slip controller from the nominal ``rig``; the
-    actuator's plant, the car, its pads and the tyre model from ``plant_rig`` (default
+    actuator's plant, the car, its pads and the tyre model from ``truth`` (default
     ``rig``).
 
     The brake is commanded 10 ms into the run; the supervisor engages to the top of its
@@ -509,8 +510,11 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
         mu-jump).
     speed : float
         Initial speed [m/s].
+    truth : RigParams, optional
+        The simulated truth (default ``rig``): the actuator, its sensors, the car, its
+        pads and the tyre.
     plant_rig : RigParams, optional
-        The simulated truth (default ``rig``).
+        The older name of ``truth`` (give one).
     controller_factory : callable, optional
         Builds the force-phase controller from the nominal rig at the hand-over (default:
         the paper's MPC); a :class:`twostage.Controller` of yours too.
@@ -522,7 +526,7 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
     check_range("speed", speed * 3.6, Range(0.0, 400.0, lo_open=True, unit="km/h"),
                 ScenarioError)
     vp = rig.vehicle  # the slip controller's (nominal) values
-    truth = plant_rig or rig  # the car, its brake pads and the road are the truth
+    truth = truth_of(rig, truth, plant_rig, "plant_rig")  # the car, pads and road too
     tv = truth.vehicle
     rd = Road(name=road, model=tv.tyre, jump_time=tv.mu_jump_time,
               rolling=tv.rolling_resistance)
@@ -539,7 +543,7 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
     if max_duration is None:  # the longest plausible stop: at the locked wheel's friction
         t_stop = 2.0 * rd.locked_distance(speed) / speed
         max_duration = min(600.0, 1.5 * t_stop + 2.0)
-    eng = simulate_engagement(rig, 0.999 * hi * 1e3, plant_rig=plant_rig, hold_time=1e9,
+    eng = simulate_engagement(rig, 0.999 * hi * 1e3, truth=truth, hold_time=1e9,
                               release=False, command_time=command, tail=0.02,
                               max_duration=max_duration, controller_factory=controller_factory,
                               application=app, seed=seed)

@@ -43,7 +43,7 @@ import numpy as np
 
 from ..control.supervisor import Supervisor
 from ..linear import Array
-from ..params import RigParams
+from ..params import RigParams, truth_of
 from ..plant.actuator import TwoStagePlant
 from ..sim.engage import EngagementResult, application_columns, simulate_engagement
 
@@ -334,21 +334,25 @@ class LaunchResult:
         return launch_timeline(self)
 
 
-def simulate_launch(rig: RigParams, *, plant_rig: RigParams | None = None,
+def simulate_launch(rig: RigParams, *, truth: RigParams | None = None,
+                    plant_rig: RigParams | None = None,
                     controller_factory: Any = None, max_duration: float = 10.0,
                     seed: int | None = None) -> LaunchResult:
     """Launch the car from rest: the launch is commanded 10 ms into the run (the governor
     goes to the launch speed, the actuator engages), the controller closes the slip, and
     the run ends ``AFTER_LOCK`` after the lock-up (or at a stall or a fault). The
     supervisor and the launch controller from the nominal ``rig``; the actuator's plant,
-    the engine, clutch and car from ``plant_rig`` (default ``rig``).
+    the engine, clutch and car from ``truth`` (default ``rig``).
 
     Parameters
     ----------
     rig : RigParams
         The nominal rig (the clutch preset's ``[launch]`` car and engine).
+    truth : RigParams, optional
+        The simulated truth (default ``rig``): the actuator, its sensors, the engine,
+        clutch and car.
     plant_rig : RigParams, optional
-        The simulated truth (default ``rig``).
+        The older name of ``truth`` (give one).
     controller_factory : callable, optional
         Builds the force-phase controller from the nominal rig at the hand-over (default:
         the paper's MPC); a :class:`twostage.Controller` of yours too.
@@ -357,9 +361,10 @@ def simulate_launch(rig: RigParams, *, plant_rig: RigParams | None = None,
     seed : int, optional
         Seed of the sensors' noise (default ``rig.simulation.seed``).
     """
-    lp = (plant_rig or rig).launch
+    truth = truth_of(rig, truth, plant_rig, "plant_rig")
+    lp = truth.launch
     dt = rig.controller.dt
-    line = Driveline(plant_rig or rig)  # the engine, clutch and car are the truth
+    line = Driveline(truth)  # the engine, clutch and car are the truth
     # the launch controller knows the nominal driveline only
     app = Launch(line=line, controller=LaunchController(rig=rig, model=Driveline(rig)),
                  substeps=lp.substeps, dt=dt, command_time=0.01)
@@ -367,7 +372,7 @@ def simulate_launch(rig: RigParams, *, plant_rig: RigParams | None = None,
     lo, hi = sup.force_range(rig.load.preload)
     first = min(hi, max(lo, app.controller.force(0.0, line)))
     app.controller.start = None  # the plan starts at the hand-over
-    eng = simulate_engagement(rig, first, plant_rig=plant_rig, hold_time=1e9, release=False,
+    eng = simulate_engagement(rig, first, truth=truth, hold_time=1e9, release=False,
                               command_time=0.01, tail=0.0, max_duration=max_duration,
                               controller_factory=controller_factory, application=app,
                               seed=seed)
