@@ -9,17 +9,20 @@ writes files or plots (see :mod:`twostage.report`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..control import MPC, OpenLoop
+from .. import rows
 from ..params import RigParams
-from ..sim import SimResult, simulate
+from ..sim import SimResult
+from ..sim import scenario as scn
 from ..sim.metrics import METRIC_NAMES, SETTLING_BAND, overshoot_pct, settling_time
-from ..sim.references import Reference, Sine, Square, Step
+from ..sim.references import Reference, Step
 
 LAMBDAS = (0.00025, 0.0005, 0.001)  #: the paper's lambda values (Fig. 10-15)
 BEST_LAM = 0.0005  #: the paper's choice
@@ -41,59 +44,72 @@ FIG8_OVERSHOOT_PCT = 1.0
 
 @dataclass(frozen=True, kw_only=True)
 class Run:
-    """One simulation of the report."""
+    """One simulation of the report: a scenario table (:mod:`twostage.sim.scenario`, its
+    levels at the rig's) and its reference on the rig the runs were made for."""
 
     key: str
     label: str
     controller: str  # "mpc" or "open-loop"
+    scenario: dict[str, Any]
     reference: Reference
-    duration: float
     lam: float | None = None
     plant: str = "rig"  # "rig", "linear" (the exact linear model) or "ideal-amplifier"
 
+    @property
+    def duration(self) -> float:
+        """The run's length [s] (its table's)."""
+        return scn.duration(self.scenario)
+
 
 def paper_runs(rig: RigParams) -> list[Run]:
-    """Every run behind Fig. 8-16, on forces relative to ``rig``'s preload."""
+    """Every run behind Fig. 8-16, on forces relative to ``rig``'s preload: tables of the
+    scenario model at the paper's levels, mapped to ``rig``'s class."""
     pre = rig.load.preload
     volts = rig.force_per_volt
-    f, a = rig.experiments.force, rig.experiments.span  # the paper's levels, mapped
-    fig8_square = Square(low=pre - 200.0 * volts, high=pre + 900.0 * volts, freq=1.0)
+
+    def run(key: str, label: str, controller: str, table: dict[str, Any],
+            **options: Any) -> Run:
+        at_rig = scn.mapped(table, rig)
+        return Run(key=key, label=label, controller=controller, scenario=at_rig,
+                   reference=scn.reference(at_rig, rig), **options)
+
+    # Fig. 8: open-loop square wave of voltage, -200 <-> 900 V after the preload (levels in
+    # volts of the rig: not mapped)
+    fig8 = {"kind": "square", "low_kN": (pre - 200.0 * volts) / 1e3,
+            "high_kN": (pre + 900.0 * volts) / 1e3, "freq": 1.0, "duration": 2.0}
+    fig8_run = Run(key="fig08_openloop_square", label="open loop, -200 <-> 900 V",
+                   controller="open-loop", scenario=fig8, reference=scn.reference(fig8, rig))
     runs = [
-        # Fig. 8: open-loop square wave of voltage, -200 <-> 900 V after the preload.
-        Run(key="fig08_openloop_square", label="open loop, -200 <-> 900 V",
-            controller="open-loop", duration=2.0, reference=fig8_square),
-        Run(key="fig08_openloop_square_ideal_amp", label="same, ideal amplifier",
-            controller="open-loop", duration=2.0, plant="ideal-amplifier",
-            reference=fig8_square),
+        fig8_run,
+        dataclasses.replace(fig8_run, key="fig08_openloop_square_ideal_amp",
+                            label="same, ideal amplifier", plant="ideal-amplifier"),
         # Fig. 9: open-loop sine "to track a sinusoidal reference force", 1 Hz.
-        Run(key="fig09_openloop_sine_1hz", label="open loop, 1 Hz", controller="open-loop",
-            duration=2.0, reference=Sine(mean=f(3000.0), amplitude=a(1000.0), freq=1.0)),
+        run("fig09_openloop_sine_1hz", "open loop, 1 Hz", "open-loop",
+            {"kind": "sine", "freq": 1.0, "duration": 2.0}),
     ]
     for lam in LAMBDAS:
-        runs.append(Run(key=f"step_lam{lam:g}", label=f"lambda = {lam:g}", controller="mpc",
-                        lam=lam, duration=0.5,
-                        reference=Step(initial=pre, final=f(3500.0), t_step=0.05)))
+        runs.append(run(f"step_lam{lam:g}", f"lambda = {lam:g}", "mpc",
+                        {"kind": "step", "duration": 0.5}, lam=lam))
     for freq, duration in ((1.0, 2.0), (10.0, 1.0)):
         for lam in LAMBDAS:
-            runs.append(Run(key=f"sine{freq:g}hz_lam{lam:g}",
-                            label=f"lambda = {lam:g}, {freq:g} Hz",
-                            controller="mpc", lam=lam, duration=duration,
-                            reference=Sine(mean=f(3000.0), amplitude=a(1000.0), freq=freq)))
+            runs.append(run(f"sine{freq:g}hz_lam{lam:g}", f"lambda = {lam:g}, {freq:g} Hz",
+                            "mpc", {"kind": "sine", "freq": freq, "duration": duration},
+                            lam=lam))
     # The same 10 Hz case on the exact linear plant: what the cost alone costs.
-    runs.append(Run(key=f"sine10hz_lam{BEST_LAM:g}_linear",
-                    label=f"lambda = {BEST_LAM:g}, 10 Hz, linear plant", controller="mpc",
-                    lam=BEST_LAM, duration=1.0, plant="linear",
-                    reference=Sine(mean=f(3000.0), amplitude=a(1000.0), freq=10.0)))
+    runs.append(run(f"sine10hz_lam{BEST_LAM:g}_linear",
+                    f"lambda = {BEST_LAM:g}, 10 Hz, linear plant", "mpc",
+                    {"kind": "sine", "freq": 10.0, "duration": 1.0}, lam=BEST_LAM,
+                    plant="linear"))
     # Fig. 16's condition in open loop: the loop width at 10 Hz without feedback.
-    runs.append(Run(key="fig16_openloop_sine_10hz", label="open loop, 10 Hz",
-                    controller="open-loop", duration=1.0,
-                    reference=Sine(mean=f(3000.0), amplitude=a(1000.0), freq=10.0)))
+    runs.append(run("fig16_openloop_sine_10hz", "open loop, 10 Hz", "open-loop",
+                    {"kind": "sine", "freq": 10.0, "duration": 1.0}))
     return runs
 
 
 def run_one(rig: RigParams, run: Run, true_rig: RigParams | None = None) -> SimResult:
-    """Simulate one run: the controller from ``rig`` (nominal), the plant ``true_rig``
-    (default ``rig``), with the nominal seed."""
+    """Simulate one run with the one row runner (:func:`twostage.rows.run`): the controller
+    from ``rig`` (nominal), the plant ``true_rig`` (default ``rig``), with the nominal
+    seed."""
     truth = rig if true_rig is None else true_rig
     if run.plant == "linear":
         rig = rig.replace_dotted({"simulation.plant": "linear"})
@@ -101,18 +117,20 @@ def run_one(rig: RigParams, run: Run, true_rig: RigParams | None = None) -> SimR
     elif run.plant == "ideal-amplifier":
         rig = rig.replace_dotted({"amplifier.enabled": False})
         truth = truth.replace_dotted({"amplifier.enabled": False})
+    lam = None
     if run.controller == "mpc":
         # The paper's lambda for the paper's forces: on a rig whose forces are force_scale
         # times the clutch's, the same closed loop in volts is force_scale^2 lambda.
         scale = rig.experiments.force_scale**2
         lam = None if run.lam is None else run.lam * scale
-        ctl: MPC | OpenLoop = MPC.from_rig(rig, lam=lam)
-        name = f"MPC (lambda = {run.lam:g}, N = {ctl.horizon})" if scale == 1.0 else \
-            f"MPC (lambda = {run.lam:g} x {scale:g}, N = {ctl.horizon})"
+        horizon = rig.controller.horizon
+        name = f"MPC (lambda = {run.lam:g}, N = {horizon})" if scale == 1.0 else \
+            f"MPC (lambda = {run.lam:g} x {scale:g}, N = {horizon})"
     else:
-        ctl = OpenLoop.from_rig(rig)
         name = "open loop"
-    return simulate(rig, ctl, run.reference, duration=run.duration, name=name, truth=truth)
+    result: SimResult = rows.run(run.scenario, run.controller, rig, truth,
+                                 rig.simulation.seed, lam=lam, name=name).result
+    return result
 
 
 def run_all(rig: RigParams, progress: Callable[[int, int, Run], None] | None = None,

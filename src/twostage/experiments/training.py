@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 
 from ..params import RigParams
+from ..sim import scenario as scn
 from ..sim import simulate
-from ..sim.references import Reference, Sine, Step
+from ..sim.references import Reference, Step
 
 #: The requirement every tuned setting must meet on every training rig.
 OVERSHOOT_MAX_PCT = 5.0
@@ -43,24 +44,32 @@ VARIATIONS = ((1.0, 1.0), (0.9, 1.1), (1.1, 0.9))
 
 @dataclass(frozen=True, kw_only=True)
 class TrainingScenario:
-    """A training reference (forces relative to the rig's preload where it says so)."""
+    """A training scenario: a table of the scenario model (:mod:`twostage.sim.scenario`)
+    at the paper's levels, mapped to each rig's class; a step starts at the rig's preload."""
 
     key: str
     label: str
-    duration: float
-    make: Callable[[RigParams], Reference]
+    table: dict[str, Any]
+
+    @property
+    def duration(self) -> float:
+        """Its run length [s]."""
+        return scn.duration(self.table)
+
+    def make(self, rig: RigParams) -> Reference:
+        """Its reference on ``rig`` [N]."""
+        return scn.reference(scn.mapped(self.table, rig), rig)
 
 
 TRAINING_SCENARIOS: tuple[TrainingScenario, ...] = (
-    TrainingScenario(key="train_step", label="step preload -> 3.0 kN", duration=0.5,
-                     make=lambda r: Step(initial=r.load.preload,
-                                         final=r.experiments.force(3000.0), t_step=0.05)),
-    TrainingScenario(key="train_sine2", label="sine 2 Hz, 2.75 +- 0.75 kN", duration=1.5,
-                     make=lambda r: Sine(mean=r.experiments.force(2750.0),
-                                         amplitude=r.experiments.span(750.0), freq=2.0)),
-    TrainingScenario(key="train_sine7", label="sine 7 Hz, 2.75 +- 0.75 kN", duration=1.0,
-                     make=lambda r: Sine(mean=r.experiments.force(2750.0),
-                                         amplitude=r.experiments.span(750.0), freq=7.0)),
+    TrainingScenario(key="train_step", label="step preload -> 3.0 kN",
+                     table={"kind": "step", "final_kN": 3.0, "duration": 0.5}),
+    TrainingScenario(key="train_sine2", label="sine 2 Hz, 2.75 +- 0.75 kN",
+                     table={"kind": "sine", "mean_kN": 2.75, "amplitude_kN": 0.75,
+                            "freq": 2.0, "duration": 1.5}),
+    TrainingScenario(key="train_sine7", label="sine 7 Hz, 2.75 +- 0.75 kN",
+                     table={"kind": "sine", "mean_kN": 2.75, "amplitude_kN": 0.75,
+                            "freq": 7.0, "duration": 1.0}),
 )
 
 

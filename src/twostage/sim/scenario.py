@@ -173,22 +173,26 @@ def engage_target(s: Mapping[str, Any], nominal: RigParams) -> float:
         nominal.experiments.engage_target
 
 
-def builtin(nominal: RigParams) -> dict[str, dict[str, Any]]:
-    """:data:`BUILTIN` at ``nominal``'s levels: the paper's mapped by its ``[experiments]``
-    (the clutch's map is the identity; the brake's 3.5 kN + 2 F)."""
+def mapped(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:
+    """A table written at the paper's (clutch) levels, at ``nominal``'s: every level it
+    gives mapped by the rig's ``[experiments]`` (an amplitude by its ``span``, an
+    engagement's target to its ``engage_target``); the clutch's map is the identity, the
+    brake's 3.5 kN + 2 F."""
     ex = nominal.experiments
-    out = {}
-    for key, sc in BUILTIN.items():
-        mapped = dict(sc)
-        for name in _LEVELS:
-            if name in mapped:
-                mapped[name] = ex.force(mapped[name] * 1e3) / 1e3
-        if "amplitude_kN" in mapped:
-            mapped["amplitude_kN"] = ex.span(mapped["amplitude_kN"] * 1e3) / 1e3
-        if "target_kN" in mapped:
-            mapped["target_kN"] = ex.engage_target / 1e3
-        out[key] = mapped
+    out = dict(s)
+    for name in _LEVELS:
+        if name in out:
+            out[name] = ex.force(out[name] * 1e3) / 1e3
+    if "amplitude_kN" in out:
+        out["amplitude_kN"] = ex.span(out["amplitude_kN"] * 1e3) / 1e3
+    if "target_kN" in out:
+        out["target_kN"] = ex.engage_target / 1e3
     return out
+
+
+def builtin(nominal: RigParams) -> dict[str, dict[str, Any]]:
+    """:data:`BUILTIN` at ``nominal``'s levels (:func:`mapped`)."""
+    return {key: mapped(sc, nominal) for key, sc in BUILTIN.items()}
 
 
 def label(key: str, s: Mapping[str, Any]) -> str:
