@@ -12,8 +12,8 @@ run; the file reports each case's median and p99 over all its samples, and the
 the spread. ``--against`` reads another run's JSON and says, ratio by ratio, whether the two
 runs agree within the spread the earlier run reports.
 
-Sections (``harness.py`` times them, each ``sec_*.py`` is one, ``sections.py`` runs them in
-turn, ``docs_blocks.py`` renders them):
+Sections (in ``speed/``: ``harness.py`` times them, each ``sec_*.py`` is one, ``sections.py``
+runs them in turn, ``docs_blocks.py`` renders them):
 
 1. the paper's MPC step against the strongest numpy baseline (the same folded law as one
    precomputed coefficient row, the same ``step(x, r)``), a naive numpy step and OSQP;
@@ -44,11 +44,12 @@ import json
 import sys
 from pathlib import Path
 
-import docs_blocks
-import sections
-from harness import write_atomic
-
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent / "speed"))  # the harness, sections
+
+import docs_blocks  # noqa: E402
+import sections  # noqa: E402
+from harness import write_atomic  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

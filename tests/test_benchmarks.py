@@ -64,14 +64,15 @@ def speed(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-
     import sys
     import types
 
-    folder = str(Path(__file__).resolve().parents[1] / "benchmarks")
-    sys.path.insert(0, folder)
+    folder = Path(__file__).resolve().parents[1] / "benchmarks"
+    sys.path[:0] = [str(folder), str(folder / "speed")]
     try:
         import docs_blocks
         import harness
         import sec_controllers
     finally:
-        sys.path.remove(folder)
+        sys.path.remove(str(folder))
+        sys.path.remove(str(folder / "speed"))
     return types.SimpleNamespace(**{**vars(harness), **vars(docs_blocks),
                                     **vars(sec_controllers)})
 

@@ -35,7 +35,7 @@ def test_speed_blocks_are_the_generated_ones(monkeypatch: pytest.MonkeyPatch) ->
     import json
 
     root = README.parent
-    monkeypatch.syspath_prepend(str(root / "benchmarks"))
+    monkeypatch.syspath_prepend(str(root / "benchmarks" / "speed"))
     import docs_blocks as _speed
 
     results = json.loads((root / "docs" / "speed.json").read_text())

@@ -56,7 +56,8 @@ def _in_child(old: bool, runs: int) -> list[tuple[float, float]]:
     import json
     import sys
 
-    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import sec_single_run; "
+    code = ("import json, sys; sys.path[:0] = [sys.argv[1], sys.argv[1] + '/..']; "
+            "import sec_single_run; "
             "print(json.dumps(sec_single_run.one_second_times(sys.argv[3] == 'old', "
             "int(sys.argv[2]))))")
     out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(runs),

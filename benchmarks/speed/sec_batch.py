@@ -104,7 +104,7 @@ def sweep_10k_section(say: Say) -> dict[str, Any]:
     """``twostage sweep benchmarks/sweep_10k.toml --workers 2``, once."""
     from twostage.cli import main as cli
 
-    spec = Path(__file__).parent / "sweep_10k.toml"
+    spec = Path(__file__).resolve().parent.parent / "sweep_10k.toml"
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         cli(["sweep", str(spec), "--out", str(Path(tmp) / "out"), "--workers", "2", "-q"])
