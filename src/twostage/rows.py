@@ -54,7 +54,17 @@ def bench_model(controller: str, nominal: RigParams, truth: RigParams) -> Any:
     """The model ``controller`` needs identified on the bench (its entry's
     ``bench_model``), or None: the inverse-PI model from an open-loop run on ``truth``,
     the preload fitted from the data, the weights scaled by the nominal force per volt
-    (the controller's own model), never the truth's."""
+    (the controller's own model), never the truth's.
+
+    Parameters
+    ----------
+    controller : str
+        The catalog name.
+    nominal : RigParams
+        The rig the controller is designed from.
+    truth : RigParams
+        The bench the model is identified on.
+    """
     if not entry(controller).bench_model:
         return None
     from .control.compensation import identification_run, identify_pi
@@ -135,7 +145,13 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
 
 
 def force_row(res: SimResult) -> dict[str, Any]:
-    """The row of a force-phase result."""
+    """The row of a force-phase result.
+
+    Parameters
+    ----------
+    res : SimResult
+        The run.
+    """
     m = res.metrics()
     out: dict[str, Any] = {k: m[k] for k in scn.METRIC_KEYS}
     out["fault"] = ""
@@ -174,7 +190,23 @@ def row(s: Mapping[str, Any], controller: str, nominal: RigParams,
         truth: RigParams | Callable[[], RigParams], seed: int, **options: Any) -> dict[str, Any]:
     """:func:`run`'s row; an invalid combination of values (a :class:`TwostageError`,
     also from making ``truth`` when it is a callable) is the fault row ``{"fault":
-    "error: ...", "stable": False}``, never a failed sweep or study."""
+    "error: ...", "stable": False}``, never a failed sweep or study.
+
+    Parameters
+    ----------
+    s : mapping
+        The scenario table.
+    controller : str
+        The catalog name.
+    nominal : RigParams
+        The rig the controller is designed from.
+    truth : RigParams or callable
+        The rig simulated, or a function making it (a sample's, which may be invalid).
+    seed : int
+        The sensors' noise seed.
+    **options
+        :func:`run`'s keyword options.
+    """
     try:
         true = truth() if callable(truth) else truth
         return run(s, controller, nominal, true, seed, **options).row
@@ -185,7 +217,17 @@ def row(s: Mapping[str, Any], controller: str, nominal: RigParams,
 def batchable(controller: str, s: Mapping[str, Any], nominal: RigParams) -> bool:
     """Whether :func:`batch_rows` can run ``controller`` on ``s`` from ``nominal``: a
     ``batchable`` entry, a force-phase kind, the hysteretic plant and the 'difference'
-    state estimate."""
+    state estimate.
+
+    Parameters
+    ----------
+    controller : str
+        The catalog name.
+    s : mapping
+        The scenario table.
+    nominal : RigParams
+        The nominal rig.
+    """
     return entry(controller).batchable and scn.kind_of(s) in scn.FORCE_KINDS and \
         nominal.simulation.plant == "hysteretic" and \
         nominal.sensor.state_estimate == "difference"
@@ -196,7 +238,19 @@ def batch_rows(s: Mapping[str, Any], controller: str, nominals: Sequence[RigPara
     """The rows of :func:`row` for many (nominal, truth, seed), simulated together on the
     batch engine (:func:`twostage.sim.batch.simulate_batch`); None when it cannot run
     them (:func:`batchable`, a truth it does not vectorise) -- the caller then runs
-    :func:`row` one by one."""
+    :func:`row` one by one.
+
+    Parameters
+    ----------
+    s : mapping
+        The scenario table (a force-phase kind).
+    controller : str
+        The catalog name (a ``batchable`` entry).
+    nominals, truths : sequence of RigParams
+        Each row's nominal rig and truth.
+    seeds : sequence of int
+        Each row's noise seed.
+    """
     from .sim.batch import not_vectorised, simulate_batch
 
     if not nominals or not all(batchable(controller, s, n) for n in nominals):

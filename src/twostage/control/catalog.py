@@ -168,7 +168,13 @@ def entry(name: str) -> Entry:
 
 def hands_over(name: str) -> bool:
     """Whether controller ``name`` can take over the force phase from the stroke phase
-    (:attr:`Entry.hands_over`): engagement, ABS and clutch-launch scenarios need it."""
+    (:attr:`Entry.hands_over`): engagement, ABS and clutch-launch scenarios need it.
+
+    Parameters
+    ----------
+    name : str
+        The controller's name (a catalog name, a plug-in's, ``module:ClassOrFactory``).
+    """
     return entry(name).hands_over
 
 

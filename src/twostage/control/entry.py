@@ -23,7 +23,7 @@ Builder = Callable[[RigParams, "float | None", "int | None", Any], AnyController
 class Entry:
     """One controller of the catalog.
 
-    Attributes
+    Parameters
     ----------
     name
         the command-line name

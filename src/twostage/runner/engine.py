@@ -211,7 +211,33 @@ def run_job(job: Job, out: str | Path, *, backend: str = "local", workers: int =
             label: str = "sweep", then: Callable[[Path], None] | None = None) -> Path:
     """Run (or resume) ``job`` into ``out`` (locked and fingerprinted, :class:`JobFolder`);
     returns ``out/final_name``, written once every id is present. ``then(final)`` runs
-    after that, still holding the folder's lock (a study's summary and report)."""
+    after that, still holding the folder's lock (a study's summary and report).
+
+    Parameters
+    ----------
+    job : Job
+        The work (:class:`Job`).
+    out : str or Path
+        The folder (resumed when it holds finished parts of the same job).
+    backend : str
+        ``"local"`` or ``"dask"``.
+    workers : int
+        Processes (local) or Dask workers.
+    scheduler : str, optional
+        A Dask scheduler's address.
+    chunk : int, optional
+        Rows per part (default: the job's limit, or fewer to spread over the workers).
+    progress : bool
+        A progress line on stderr.
+    stop_after : int, optional
+        Stop after that many chunks (for tests: an interruption).
+    final_name : str
+        The merged table's file name.
+    label : str
+        The progress line's label.
+    then : callable, optional
+        Called with the final table's path, the lock still held.
+    """
     check_range("workers", workers, Range(1, None, integer=True))
     out = Path(out)
     with JobFolder(out, job.record()):
@@ -317,6 +343,13 @@ def worker_pool(workers: int, *, fork: bool = False) -> ProcessPoolExecutor:
     for a caller whose jobs are its own functions and data (``twostage reproduce``).
     Elsewhere ``fork`` is ignored (macOS's system libraries are not fork-safe; Windows
     cannot fork).
+
+    Parameters
+    ----------
+    workers : int
+        The processes.
+    fork : bool
+        Fork them (Linux) instead of spawning fresh interpreters.
     """
     import multiprocessing
 

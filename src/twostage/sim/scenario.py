@@ -10,17 +10,17 @@ studies, the training set and the paper's runs -- so adding a kind touches this 
 
 Kinds (:data:`KINDS`):
 
-==================  ==========================================  =========================
-kind                what runs                                   row metrics
-==================  ==========================================  =========================
-``step``            the force phase, a step (eq. (9)-(23))      :data:`METRIC_KEYS`
-``sine``            the force phase, a sine                     :data:`METRIC_KEYS`
-``square``          the force phase, a square wave              :data:`METRIC_KEYS`
-``ramp``            the force phase, a ramp (``simulate`` only)  :data:`METRIC_KEYS`
-``engage``          a whole engagement, RELEASED to RELEASED    :data:`ENGAGE_KEYS`
-``abs``             an ABS stop on the quarter car              :data:`ABS_KEYS`
-``clutch-launch``   a clutch launch on the driveline            :data:`LAUNCH_KEYS`
-==================  ==========================================  =========================
+=================  ===========================================  ===================
+kind               what runs                                    row metrics
+=================  ===========================================  ===================
+``step``           the force phase, a step (eq. (9)-(23))       :data:`METRIC_KEYS`
+``sine``           the force phase, a sine                      :data:`METRIC_KEYS`
+``square``         the force phase, a square wave               :data:`METRIC_KEYS`
+``ramp``           the force phase, a ramp (``simulate`` only)  :data:`METRIC_KEYS`
+``engage``         a whole engagement, RELEASED to RELEASED     :data:`ENGAGE_KEYS`
+``abs``            an ABS stop on the quarter car               :data:`ABS_KEYS`
+``clutch-launch``  a clutch launch on the driveline             :data:`LAUNCH_KEYS`
+=================  ===========================================  ===================
 
 Levels are in kN in the table (the file-format edge) and in N from :func:`reference` on.
 A level not given is the paper's clutch level (:data:`PAPER_LEVELS`) mapped to the nominal
@@ -106,7 +106,13 @@ def kind_of(s: Mapping[str, Any]) -> str:
 
 
 def keys_of(kind: str) -> tuple[str, ...]:
-    """The row metrics of a scenario ``kind``."""
+    """The row metrics of a scenario ``kind``.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    """
     return {"engage": ENGAGE_KEYS, "abs": ABS_KEYS, "clutch-launch": LAUNCH_KEYS}.get(
         kind, METRIC_KEYS)
 
@@ -147,7 +153,15 @@ def level(s: Mapping[str, Any], key: str, nominal: RigParams) -> float:
 
 
 def reference(s: Mapping[str, Any], nominal: RigParams) -> Reference:
-    """The reference [N] of a force-phase table (kind step, sine, square or ramp)."""
+    """The reference [N] of a force-phase table (kind step, sine, square or ramp).
+
+    Parameters
+    ----------
+    s : mapping
+        The scenario table (levels in kN).
+    nominal : RigParams
+        The nominal rig: its preload and its class's levels for what the table leaves out.
+    """
     kind = kind_of(s)
     if kind == "step":
         return Step(initial=level(s, "initial_kN", nominal), final=level(s, "final_kN", nominal),
@@ -177,7 +191,15 @@ def mapped(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:
     """A table written at the paper's (clutch) levels, at ``nominal``'s: every level it
     gives mapped by the rig's ``[experiments]`` (an amplitude by its ``span``, an
     engagement's target to its ``engage_target``); the clutch's map is the identity, the
-    brake's 3.5 kN + 2 F."""
+    brake's 3.5 kN + 2 F.
+
+    Parameters
+    ----------
+    s : mapping
+        The scenario table at the paper's levels [kN].
+    nominal : RigParams
+        The rig whose class the levels are mapped to.
+    """
     ex = nominal.experiments
     out = dict(s)
     for name in _LEVELS:
@@ -191,7 +213,13 @@ def mapped(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:
 
 
 def builtin(nominal: RigParams) -> dict[str, dict[str, Any]]:
-    """:data:`BUILTIN` at ``nominal``'s levels (:func:`mapped`)."""
+    """:data:`BUILTIN` at ``nominal``'s levels (:func:`mapped`).
+
+    Parameters
+    ----------
+    nominal : RigParams
+        The rig whose class the levels are mapped to.
+    """
     return {key: mapped(sc, nominal) for key, sc in BUILTIN.items()}
 
 
@@ -224,7 +252,21 @@ def check_table(data: Any, where: str, *, roads: tuple[str, ...], extra: tuple[s
     ``extra``, left as they are), ``road`` one of ``roads`` and ``road``/``speed_kmh`` on
     ``abs`` only, every other value a finite number (> 0 for :data:`POSITIVE`); a
     :class:`~twostage.errors.ParameterError` naming ``where``, the key and the accepted
-    values otherwise. The sweep's ``[scenario]`` and a set's ``[scenarios.*]`` both."""
+    values otherwise. The sweep's ``[scenario]`` and a set's ``[scenarios.*]`` both.
+
+    Parameters
+    ----------
+    data : mapping
+        The table as read from the file.
+    where : str
+        Its place in the file, for the messages (``[scenario]``).
+    roads : tuple of str
+        The accepted roads (:data:`twostage.vehicle.tyre.ROADS`).
+    extra : tuple of str
+        Further keys the caller accepts (kept as given).
+    default_kind : str or None
+        The kind of a table that names none; None: ``kind`` is required.
+    """
     import math
 
     from ..errors import ParameterError
@@ -264,7 +306,15 @@ def check_table(data: Any, where: str, *, roads: tuple[str, ...], extra: tuple[s
 
 def resolve(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:
     """The table with every default made explicit at ``nominal``'s levels [kN] (what a
-    report shows and a replay passes to ``twostage simulate``); it runs the same."""
+    report shows and a replay passes to ``twostage simulate``); it runs the same.
+
+    Parameters
+    ----------
+    s : mapping
+        The scenario table.
+    nominal : RigParams
+        The nominal rig the defaults are taken at.
+    """
     kind = kind_of(s)
     out: dict[str, Any] = {"kind": kind}
     if kind in FORCE_KINDS:
@@ -280,7 +330,13 @@ def resolve(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:
 
 
 def simulate_args(s: Mapping[str, Any]) -> list[str]:
-    """The ``twostage simulate`` options that run table ``s`` (its keys as given)."""
+    """The ``twostage simulate`` options that run table ``s`` (its keys as given).
+
+    Parameters
+    ----------
+    s : mapping
+        The scenario table.
+    """
     kind = kind_of(s)
     args = ["--scenario", kind]
     keys = (("duration",) if kind in FORCE_KINDS else ()) + OPTIONS[kind]
