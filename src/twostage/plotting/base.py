@@ -1,0 +1,64 @@
+"""The figure class, a new figure, PNG bytes, and the helpers the domains share."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    pass
+
+
+#: The shade of each supervisor phase in the engagement figures.
+PHASE_COLOURS = {"RELEASED": "#ffffff", "STROKE": "#dbe9f6", "FORCE": "#fde7c8",
+                  "HOLD": "#d8f0d2", "RELEASE": "#eadcf2", "FAULT": "#f6caca"}
+
+
+class ResultFigure(Figure):
+    """A matplotlib :class:`~matplotlib.figure.Figure` that displays itself in Jupyter."""
+
+    def _repr_png_(self) -> bytes:
+        return to_png(self)
+
+
+def new_figure(width: float, height: float) -> ResultFigure:
+    """A new figure [inches] with constrained layout, not registered with pyplot."""
+    return ResultFigure(figsize=(width, height), layout="constrained")
+
+
+def to_png(fig: Figure, dpi: int = 110) -> bytes:
+    """The figure as PNG bytes (rendered by Agg, whatever the backend)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def _shade_phases(ax: Any, t: Any, phase: Any) -> None:
+    """Shade each run of equal phase over the time axis."""
+    start = 0
+    for k in range(1, len(phase) + 1):
+        if k == len(phase) or phase[k] != phase[start]:
+            end = t[k] if k < len(phase) else t[-1]
+            colour = PHASE_COLOURS.get(str(phase[start]), "#eeeeee")
+            if colour != "#ffffff":
+                ax.axvspan(t[start], end, color=colour, lw=0, zorder=0)
+            start = k
+
+
+def _phase_band(ax: Any, t: Any, phase: Any) -> None:
+    """Shade the actuator's stroke phase."""
+    stroke = phase == "STROKE"
+    if stroke.any():
+        ax.axvspan(t[stroke][0], t[stroke][-1], color="0.9", lw=0)
+
+
+def _force_panel(ax: Any, c: Mapping[str, Any]) -> None:
+    """The clamp force and its reference [kN] against time."""
+    ax.plot(c["t_s"], c["clamp_force_reference_kN"], "k--", lw=1, label="reference")
+    ax.plot(c["t_s"], c["clamp_force_kN"], lw=1.2, label="clamp force")
+    ax.set_ylabel("force [kN]")
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=8)
