@@ -131,7 +131,7 @@ def _ranges() -> list[tuple[str, str, Any]]:
     """(section, key, strategy of values in its accepted range) of every numeric key."""
     import dataclasses
 
-    from twostage.params import _SECTIONS
+    from twostage.params import SECTIONS as _SECTIONS
 
     out = []
 

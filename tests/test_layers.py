@@ -12,7 +12,8 @@ The layers, lowest first (a module may import its own layer and those below):
 layer  modules
 =====  ==========================================================================
 0      ``_version``, ``errors``, ``units``, ``limits``, ``textfiles``
-1      ``params``, ``presets``, ``files`` (the atomic writers)
+1      ``params`` and ``config`` (the rig's parameters), ``presets``, ``files`` (the atomic
+       writers)
 2      ``linear``, ``hysteresis``, ``plant``
 3      ``control``
 4      ``sim``, ``runner``, ``plotting``, ``htmlpage`` (rendering primitives)
@@ -35,7 +36,7 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "twostage"
 LAYERS = [("_version", "errors", "units", "limits", "textfiles"),
-          ("params", "presets", "files"), ("linear", "hysteresis", "plant"), ("control",),
+          ("params", "config", "presets", "files"), ("linear", "hysteresis", "plant"), ("control",),
           ("sim", "runner", "plotting", "htmlpage"), ("vehicle",), ("rows",),
           ("sweep", "robust", "experiments", "ident", "sizing", "export", "analysis", "io"),
           ("report",), ("pipelines",), ("cli", "")]
