@@ -13,6 +13,7 @@ import io
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -331,17 +332,29 @@ def test_application_parts_merge_into_one_run() -> None:
             np.testing.assert_array_equal(merged.abs_kept[label].series[key], column)
 
 
-@pytest.mark.heavy
-def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
-    """render_report with a process pool (reproduce --workers) gives every file, figure
-    PNGs included, byte for byte as drawn here, in the same order."""
+@pytest.fixture(scope="module")
+def three_parts() -> tuple[Any, dict[str, bytes]]:
+    """The paper's figures, the engagement and the classes, run and drawn in this process
+    (reproduce without the comparison and the application): what the pooled paths must
+    give byte for byte. Shared by the tests below (their xdist group keeps them on one
+    worker)."""
     from twostage.pipelines.reproduce import reproduce
     from twostage.report import render_report
-    from twostage.sweep.run import worker_pool
 
-    rep = reproduce(ts.RigParams(), comparison=False, classes=False, application=False,
-                    realistic=False)
-    here = render_report(rep)
+    rep = reproduce(ts.RigParams(), comparison=False, application=False, realistic=False)
+    return rep, render_report(rep)
+
+
+@pytest.mark.heavy
+@pytest.mark.xdist_group("three-parts")
+def test_the_report_drawn_in_a_pool_is_the_same_bytes(
+        three_parts: tuple[Any, dict[str, bytes]]) -> None:
+    """render_report with a process pool (reproduce --workers) gives every file, figure
+    PNGs included, byte for byte as drawn here, in the same order."""
+    from twostage.report import render_report
+    from twostage.runner import worker_pool
+
+    rep, here = three_parts
     with worker_pool(2) as pool:
         pooled = render_report(rep, executor=pool)
     assert list(pooled) == list(here)
@@ -349,18 +362,20 @@ def test_the_report_drawn_in_a_pool_is_the_same_bytes() -> None:
 
 
 @pytest.mark.heavy
-def test_parts_run_and_drawn_in_workers_give_the_same_report() -> None:
+@pytest.mark.xdist_group("three-parts")
+def test_parts_run_and_drawn_in_workers_give_the_same_report(
+        three_parts: tuple[Any, dict[str, bytes]]) -> None:
     """reproduce --workers (reproduce_drawn: every part a job in a forked pool, drawn in the
     worker that ran it) writes the files of the one-process path, byte for byte, in the
     same order."""
-    from twostage.pipelines.reproduce import reproduce, reproduce_drawn
+    from twostage.pipelines.reproduce import reproduce_drawn
     from twostage.report import render_report
-    from twostage.sweep.run import worker_pool
+    from twostage.runner import worker_pool
 
-    parts = {"comparison": False, "application": False, "realistic": False}
-    here = render_report(reproduce(ts.RigParams(), **parts))
+    _, here = three_parts
     with worker_pool(2, fork=True) as pool:
-        rep, drawn = reproduce_drawn(ts.RigParams(), executor=pool, **parts)
+        rep, drawn = reproduce_drawn(ts.RigParams(), executor=pool, comparison=False,
+                                     application=False, realistic=False)
     assert sorted(drawn) == ["classes", "engagement", "paper"]
     pooled = render_report(rep, drawn=drawn)
     assert list(pooled) == list(here)

@@ -216,6 +216,7 @@ def test_the_row_layout_is_controller_then_scenario_then_sample() -> None:
 
 
 @pytest.mark.heavy
+@pytest.mark.xdist_group("study")  # one study fixture: on one worker
 def test_study_rows_equal_single_runs_and_the_summary_is_deterministic(tmp_path: Path,
                                                                        study: Path) -> None:
     from twostage.robust.report import run_study
@@ -246,6 +247,7 @@ def test_study_rows_equal_single_runs_and_the_summary_is_deterministic(tmp_path:
 
 
 @pytest.mark.heavy
+@pytest.mark.xdist_group("study")  # one study fixture: on one worker
 def test_a_killed_study_resumes_to_the_same_rows(tmp_path: Path, study: Path) -> None:
     path = _set(tmp_path)
     out = tmp_path / "killed"
@@ -272,6 +274,7 @@ def test_a_killed_study_resumes_to_the_same_rows(tmp_path: Path, study: Path) ->
 
 
 @pytest.mark.heavy
+@pytest.mark.xdist_group("study")  # one study fixture: on one worker
 @pytest.mark.parametrize("pick", [("mpc", "sine10"), ("pid", "engage"), ("pid", "step")])
 def test_a_replayed_row_through_twostage_simulate_gives_its_metrics(
         study: Path, pick: tuple[str, str], capsys: pytest.CaptureFixture[str]) -> None:
@@ -345,6 +348,7 @@ def test_bad_command_lines_are_one_line(tmp_path: Path, args: list[str], message
 
 
 @pytest.mark.heavy
+@pytest.mark.xdist_group("study")  # one study fixture: on one worker
 def test_a_dask_study_gives_the_local_rows(tmp_path: Path, study: Path) -> None:
     # The same rows through a Dask local cluster of 2 workers (the sweep engine's backend),
     # chunked differently from the one-process run. With numba: bit for bit (the compiled

@@ -198,3 +198,27 @@ def test_compare_designs_the_kalman_filter_from_the_nominal_noise() -> None:
     for key in scn.METRIC_KEYS:
         _same(quiet[key], expected[key], key)
     assert quiet["rms_error_pct"] != pytest.approx(designed_quiet["rms_error_pct"], rel=1e-6)
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("name", [n for n in NAMES if CATALOG[n].hands_over])
+def test_compare_applications_are_the_row_runners(name: str) -> None:
+    """compare's ABS stop (brake preset, dry, 100 km/h) and clutch launch (clutch preset):
+    the row runner's rows for the same tables, rigs and seeds."""
+    from twostage.experiments.application import run_applications
+    from twostage.experiments.compare import paper_lam
+    from twostage.presets import rig_from_preset
+    from twostage.rows import row
+
+    runs = run_applications(names=[name], roads=("dry",))
+    brake, clutch = rig_from_preset("brake"), rig_from_preset("clutch")
+    stop = row({"kind": "abs", "road": "dry"}, name, brake, brake, brake.simulation.seed,
+               lam=paper_lam(name, brake))
+    launch = row({"kind": "clutch-launch"}, name, clutch, clutch, clutch.simulation.seed,
+                 lam=paper_lam(name, clutch))
+    (compared_stop,) = runs.abs_rows
+    (compared_launch,) = runs.launch_rows
+    for key in scn.ABS_KEYS:
+        _same(compared_stop[key], stop[key], f"abs {key}")
+    for key in scn.LAUNCH_KEYS:
+        _same(compared_launch[key], launch[key], f"launch {key}")

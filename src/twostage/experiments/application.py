@@ -19,20 +19,24 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..control.catalog import hands_over
-from .compare import COMPARED, controllers
+from ..control.catalog import entry, hands_over
+from ..rows import run
+from .compare import COMPARED, paper_lam
 
-#: The roads every controller stops on, and those only the paper's MPC does.
+#: The roads every controller stops on, and those only the reference row (the paper's MPC,
+#: :data:`LONG_ROAD_CONTROLLERS`) does: snow and mu-jump take 20-30 s of braking each.
 ROADS = ("dry", "wet", "mu-split-free")
 LONG_ROADS = ("snow", "mu-jump")
+LONG_ROAD_CONTROLLERS = ("mpc",)
 #: The compared controllers that can take over from the stroke phase.
 APPLIED = tuple(n for n in COMPARED if hands_over(n))
-#: The ABS and launch metrics of the tables.
-ABS_KEYS = ("stopping_distance_m", "ideal_stopping_distance_m", "locked_wheel_distance_m",
-            "stop_ratio_to_ideal", "braking_distance_m", "mean_deceleration_mps2", "slip_rms",
-            "wheel_locked_s", "actuator_cycles", "actuator_limited", "fault")
-LAUNCH_KEYS = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J", "engine_stalled",
-               "min_engine_speed_rad_s", "energy_balance_J", "fault")
+#: The report tables' columns: the scenario model's row metrics
+#: (:data:`twostage.sim.scenario.ABS_KEYS`, ``LAUNCH_KEYS``) and what the tables add.
+ABS_COLUMNS = ("stopping_distance_m", "ideal_stopping_distance_m", "locked_wheel_distance_m",
+               "stop_ratio_to_ideal", "braking_distance_m", "mean_deceleration_mps2",
+               "slip_rms", "wheel_locked_s", "actuator_cycles", "actuator_limited", "fault")
+LAUNCH_COLUMNS = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J",
+                  "engine_stalled", "min_engine_speed_rad_s", "energy_balance_J", "fault")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,33 +85,37 @@ class ApplicationRuns:
 
 
 def run_applications(progress: Callable[[str], None] | None = None, *,
-                     names: Sequence[str] = APPLIED) -> ApplicationRuns:
-    """Every controller of ``names`` in the ABS stops and the launch (module docstring)."""
+                     names: Sequence[str] = APPLIED,
+                     roads: Sequence[str] | None = None) -> ApplicationRuns:
+    """Every controller of ``names`` in the ABS stops and the launch (module docstring),
+    each run the one row runner's (:func:`twostage.rows.run`) at compare's lambda, the
+    shipped preset both the nominal rig and the truth, its own seed; ``roads``: only
+    these (default :data:`ROADS`, and :data:`LONG_ROADS` for
+    :data:`LONG_ROAD_CONTROLLERS`)."""
     from ..presets import rig_from_preset
-    from ..vehicle.abs import simulate_abs
-    from ..vehicle.launch import simulate_launch
 
     say = progress or (lambda text: None)
     brake, clutch = rig_from_preset("brake"), rig_from_preset("clutch")
     abs_rows, launch_rows, abs_kept, launch_kept = [], [], {}, {}
     notes: dict[str, list[str]] = {}
-    # compare's factories (the paper's rows at its lambda x force_scale^2); none of APPLIED
-    # identifies a model, so the rig they are made from does not matter
-    makers = controllers(brake, names)
-    for name, (label, make) in zip(names, makers.items()):
+    for name in names:
+        label = entry(name).label
         say(label)
-        roads = ROADS + (LONG_ROADS if name == "mpc" else ())
-        for road in roads:
-            res = simulate_abs(brake, road=road, controller_factory=make)
+        chosen = roads if roads is not None else \
+            ROADS + (LONG_ROADS if name in LONG_ROAD_CONTROLLERS else ())
+        for road in chosen:
+            res = run({"kind": "abs", "road": road}, name, brake, brake,
+                      brake.simulation.seed, lam=paper_lam(name, brake)).result
             m = res.metrics()
             abs_rows.append({"controller": label, "road": road,
-                             **{k: m[k] for k in ABS_KEYS}})
+                             **{k: m[k] for k in ABS_COLUMNS}})
             notes[road] = m["actuator_notes"]
             if road == "dry":
                 abs_kept[label] = res
-        res_l = simulate_launch(clutch, controller_factory=make)
+        res_l = run({"kind": "clutch-launch"}, name, clutch, clutch, clutch.simulation.seed,
+                    lam=paper_lam(name, clutch)).result
         ml = res_l.metrics()
-        launch_rows.append({"controller": label, **{k: ml[k] for k in LAUNCH_KEYS}})
+        launch_rows.append({"controller": label, **{k: ml[k] for k in LAUNCH_COLUMNS}})
         launch_kept[label] = res_l
     return ApplicationRuns(abs_rows=abs_rows, launch_rows=launch_rows, abs_kept=abs_kept,
                            launch_kept=launch_kept, notes=notes)

@@ -29,7 +29,7 @@ TRACKING = (("sine1", 1.0, 2.0), ("sine10", 10.0, 1.0))
 #: The tracking metrics shown.
 TRACKING_KEYS = ("rms_error_pct", "rms_error_kN", "max_error_kN", "hysteresis_width_pct")
 #: The engagement metrics shown.
-ENGAGE_KEYS = ("apply_time_s", "preload_kN", "preload_error_pct", "force_overshoot_pct",
+ENGAGE_COLUMNS = ("apply_time_s", "preload_kN", "preload_error_pct", "force_overshoot_pct",
                "peak_current_A", "motor_energy_J", "release_time_s", "fault")
 
 
@@ -81,6 +81,6 @@ def run_classes(progress: Callable[[str], None] | None = None) -> ClassRuns:
                 kept[name] = res
         eng = simulate_engagement(rig, ex.engage_target, hold_time=0.1, release=True)
         m = eng.metrics()
-        row.update({f"engage_{k}": m[k] for k in ENGAGE_KEYS})
+        row.update({f"engage_{k}": m[k] for k in ENGAGE_COLUMNS})
         rows.append(row)
     return ClassRuns(rows=rows, kept=kept)

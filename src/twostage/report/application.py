@@ -19,17 +19,17 @@ def _cell(value: Any, digits: int = 4) -> str:
 
 def section(runs: ApplicationRuns) -> tuple[str, dict[str, bytes], dict[str, Any]]:
     """The section's HTML, its figures and its JSON block."""
-    from ..experiments.application import ABS_KEYS, LAUNCH_KEYS
+    from ..experiments.application import ABS_COLUMNS, LAUNCH_COLUMNS
 
-    abs_head = "".join(f"<th>{esc(k)}</th>" for k in ABS_KEYS)
+    abs_head = "".join(f"<th>{esc(k)}</th>" for k in ABS_COLUMNS)
     abs_rows = "".join(
         f"<tr><td class='l'>{esc(r['controller'])}</td><td class='l'>{esc(r['road'])}</td>"
-        + "".join(f"<td>{_cell(r[k])}</td>" for k in ABS_KEYS) + "</tr>"
+        + "".join(f"<td>{_cell(r[k])}</td>" for k in ABS_COLUMNS) + "</tr>"
         for r in runs.abs_rows)
-    launch_head = "".join(f"<th>{esc(k)}</th>" for k in LAUNCH_KEYS)
+    launch_head = "".join(f"<th>{esc(k)}</th>" for k in LAUNCH_COLUMNS)
     launch_rows = "".join(
         f"<tr><td class='l'>{esc(r['controller'])}</td>"
-        + "".join(f"<td>{_cell(r[k])}</td>" for k in LAUNCH_KEYS) + "</tr>"
+        + "".join(f"<td>{_cell(r[k])}</td>" for k in LAUNCH_COLUMNS) + "</tr>"
         for r in runs.launch_rows)
     notes = "".join(f"<li>{esc(n)}</li>" for ns in runs.notes.values() for n in ns)
     abs_png = plotting.to_png(plotting.application_overlay(
