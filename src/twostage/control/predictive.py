@@ -237,11 +237,14 @@ class PredictiveMPC:
             dd0 = dd1 = 0.0
         self._d = (d0, d1)
         u = self._u
-        z = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0], dtype=float)
-                       ).tolist()
-        du = float(z[0]) / self._du_scale
-        if self.constrained and (self.qp_every_step or max(z) > 1.0 or min(z) < -1.0):
-            du = self.solve_qp(np.array(z[:self.horizon]) / self._du_scale)  # a bound acts
+        zv = self._M.dot(np.array(r + [x0, x1, u, d0, d1, dd0, dd1, 1.0], dtype=float))
+        if self.qp_every_step and self.constrained:  # the plain QP, no shortcut
+            du = self.solve_qp(zv[:self.horizon] / self._du_scale)
+        else:
+            z = zv.tolist()
+            du = float(z[0]) / self._du_scale
+            if self.constrained and (max(z) > 1.0 or min(z) < -1.0):  # a bound acts: the QP
+                du = self.solve_qp(np.array(z[:self.horizon]) / self._du_scale)
         # The paper clips the unconstrained move; the QP meets its bounds only to rounding:
         # either way the voltage itself never leaves the rails.
         u = min(max(u + du, self.law.u_min), self.law.u_max)
