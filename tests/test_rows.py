@@ -203,16 +203,18 @@ def test_compare_designs_the_kalman_filter_from_the_nominal_noise() -> None:
 @pytest.mark.heavy
 @pytest.mark.parametrize("name", [n for n in NAMES if CATALOG[n].hands_over])
 def test_compare_applications_are_the_row_runners(name: str) -> None:
-    """compare's ABS stop (brake preset, dry, 100 km/h) and clutch launch (clutch preset):
-    the row runner's rows for the same tables, rigs and seeds."""
+    """compare's ABS stop (brake preset, dry; from 40 km/h here, 100 km/h in the report) and
+    clutch launch (clutch preset): the row runner's rows for the same tables, rigs and
+    seeds."""
     from twostage.experiments.application import run_applications
     from twostage.experiments.compare import paper_lam
     from twostage.presets import rig_from_preset
     from twostage.rows import row
 
-    runs = run_applications(names=[name], roads=("dry",))
+    runs = run_applications(names=[name], roads=("dry",), speed_kmh=40.0)
     brake, clutch = rig_from_preset("brake"), rig_from_preset("clutch")
-    stop = row({"kind": "abs", "road": "dry"}, name, brake, brake, brake.simulation.seed,
+    stop = row({"kind": "abs", "road": "dry", "speed_kmh": 40.0}, name, brake, brake,
+               brake.simulation.seed,
                lam=paper_lam(name, brake))
     launch = row({"kind": "clutch-launch"}, name, clutch, clutch, clutch.simulation.seed,
                  lam=paper_lam(name, clutch))

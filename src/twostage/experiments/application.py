@@ -86,12 +86,14 @@ class ApplicationRuns:
 
 def run_applications(progress: Callable[[str], None] | None = None, *,
                      names: Sequence[str] = APPLIED,
-                     roads: Sequence[str] | None = None) -> ApplicationRuns:
+                     roads: Sequence[str] | None = None,
+                     speed_kmh: float | None = None) -> ApplicationRuns:
     """Every controller of ``names`` in the ABS stops and the launch (module docstring),
     each run the one row runner's (:func:`twostage.rows.run`) at compare's lambda, the
     shipped preset both the nominal rig and the truth, its own seed; ``roads``: only
     these (default :data:`ROADS`, and :data:`LONG_ROADS` for
-    :data:`LONG_ROAD_CONTROLLERS`)."""
+    :data:`LONG_ROAD_CONTROLLERS`); ``speed_kmh``: the stops' initial speed (default the
+    scenario model's, 100 km/h)."""
     from ..presets import rig_from_preset
 
     say = progress or (lambda text: None)
@@ -104,7 +106,9 @@ def run_applications(progress: Callable[[str], None] | None = None, *,
         chosen = roads if roads is not None else \
             ROADS + (LONG_ROADS if name in LONG_ROAD_CONTROLLERS else ())
         for road in chosen:
-            res = run({"kind": "abs", "road": road}, name, brake, brake,
+            table = {"kind": "abs", "road": road,
+                     **({} if speed_kmh is None else {"speed_kmh": speed_kmh})}
+            res = run(table, name, brake, brake,
                       brake.simulation.seed, lam=paper_lam(name, brake)).result
             m = res.metrics()
             abs_rows.append({"controller": label, "road": road,
