@@ -28,9 +28,9 @@ from hypothesis import strategies as st
 from twostage.cli import main
 from twostage.params import RigParams, to_dict
 
-#: The whole campaign is the heavy tier, in one process (its last test counts the cases of
-#: the others: .ci/run's --dist loadgroup keeps the group together).
-pytestmark = [pytest.mark.heavy, pytest.mark.xdist_group("campaign")]
+#: The whole campaign is the heavy tier; its families spread over the workers (the size
+#: test reads their declared sizes, so nothing needs them in one process).
+pytestmark = pytest.mark.heavy
 
 COUNTS: dict[str, int] = {}
 #: ``TWOSTAGE_CAMPAIGN_EXPLORE=1`` draws new random cases (not the fixed CI set), for
