@@ -114,16 +114,13 @@ def _table(args: argparse.Namespace, rig: RigParams) -> dict[str, Any]:
     """The scenario table of the options (:mod:`twostage.sim.scenario`): the levels given, or
     their defaults -- the paper's, mapped to the rig's class -- recorded in
     ``args.defaults_used``."""
-    kN = 1e3
-    ex = rig.experiments
-    mapped = {"final_kN": ex.force, "mean_kN": ex.force, "low_kN": ex.force,
-              "high_kN": ex.force, "amplitude_kN": ex.span}
     table: dict[str, Any] = {"kind": args.scenario}
     for _, dest, default, scenarios, _ in SCENARIO_OPTIONS:
         if args.scenario not in scenarios:
             continue
-        value = _option(args, dest, default if dest not in mapped or default is None
-                        else mapped[dest](default * kN) / kN)
+        if default is not None and dest.endswith("_kN"):  # a paper level, at the rig's class
+            default = scenario.mapped({dest: default}, rig)[dest]
+        value = _option(args, dest, default)
         if value is not None:
             table[dest] = value
     return table

@@ -30,16 +30,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from .._version import __version__
-from ..control.catalog import CATALOG, NAMES
 from ..errors import TwostageError
 from ..rows import batch_rows, batchable
 from ..rows import row as score_row
 from ..sim import scenario as scn
 from .uncertainty import UncertaintySet, draw, sample_seed, true_rig
 
-#: Controllers that cannot take over from the stroke phase (no ``reset(u_prev=...)``):
-#: the catalog's capability (:attr:`twostage.control.entry.Entry.hands_over`), listed.
-NO_HANDOVER = tuple(n for n in NAMES if not CATALOG[n].hands_over)
 #: The reference rows' controller and scenario (Fig. 16's open loop).
 REFERENCE_CONTROLLER, REFERENCE_SCENARIO = "open-loop", "sine1"
 

@@ -90,19 +90,15 @@ def batchable(spec: SweepSpec) -> bool:
     """Whether the sweep's scenarios can run on the batch engine (force phase, hysteretic
     plant, the 'difference' state estimate, one horizon, nothing
     :func:`~twostage.sim.batch.not_vectorised` names)."""
-    from ..control.catalog import entry
-
-    if scn.kind_of(spec.scenario) not in scn.FORCE_KINDS or \
-            not entry(spec.controller).batchable:  # the batch engine: the paper's MPC only
+    base = RigParams().replace_dotted(spec.base) if spec.base else RigParams()
+    if not rows.batchable(spec.controller, spec.scenario, base):  # controller, kind, plant
         return False
     keys = {a.key for a in spec.axes}
     if keys & {"controller.horizon", "controller.dt", "simulation.substeps"}:
         return False
     from ..sim.batch import NOT_VECTORISED_KEYS, not_vectorised
 
-    base = RigParams().replace_dotted(spec.base) if spec.base else RigParams()
-    return base.simulation.plant == "hysteretic" and base.sensor.state_estimate == "difference" \
-        and not_vectorised(base) is None \
+    return not_vectorised(base) is None \
         and not any(k.startswith(("simulation.plant", "sensor.state_estimate",
                                   *NOT_VECTORISED_KEYS)) for k in keys)
 
@@ -149,7 +145,7 @@ def run_chunk(spec: SweepSpec, chunk: Sequence[Scenario],
 
 
 def _columns(spec: SweepSpec) -> list[str]:
-    keys = keys_of(spec.scenario.get("kind", "step"))
+    keys = keys_of(scn.kind_of(spec.scenario))
     return ["id", "seed", *[a.key for a in spec.axes], *keys, "fault", "stable", "meets_spec"]
 
 
