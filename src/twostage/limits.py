@@ -51,7 +51,7 @@ def check_duration(name: str, duration: float, dt: float, error: type[TwostageEr
     if isinstance(duration, (int, float)) and duration == duration and duration > 0:
         samples = duration / dt
         if samples > MAX_SAMPLES:
-            note = (f" ({samples:.3g} samples at dt = {dt:g} s, {run_cost(samples)}; at most "
+            note = (f" ({samples:.4g} samples at dt = {dt:g} s, {run_cost(samples)}; at most "
                     f"{MAX_SAMPLES:.0e} samples)")
     check_range(name, duration, accepted, error, note=note)
     return int(round(duration / dt))

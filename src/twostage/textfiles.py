@@ -32,16 +32,20 @@ def _not_utf8(path: Path, data: bytes, exc: UnicodeDecodeError) -> str:
 def read_text(path: str | Path, error: type[TwostageError]) -> str:
     """The file's text (UTF-8), at most :data:`MAX_TEXT_BYTES`; ``error`` otherwise."""
     path = Path(path)
+    too_large = (f"{str(path)!r}: larger than {MAX_TEXT_BYTES // 2**20} MiB, too large for a "
+                 f"configuration: accepted up to {MAX_TEXT_BYTES // 2**20} MiB")
     try:
-        size = path.stat().st_size
-        if size > MAX_TEXT_BYTES:
-            raise error(f"{str(path)!r}: {size / 2**20:.1f} MiB is too large for a "
-                        f"configuration: accepted up to {MAX_TEXT_BYTES // 2**20} MiB")
-        data = path.read_bytes()
+        # Read at most one byte past the limit whatever the file claims: a device
+        # (/dev/zero), a pipe (/dev/stdin fed by `yes`) or a growing file has no size
+        # up front, and its st_size of 0 must not let it be read whole.
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_TEXT_BYTES + 1)
     except OSError as exc:
         raise error(f"{str(path)!r}: cannot read: {exc.strerror}") from None
     except ValueError as exc:  # a NUL byte in the name
         raise error(f"{str(path)!r}: cannot read: {exc}") from None
+    if len(data) > MAX_TEXT_BYTES:
+        raise error(too_large)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

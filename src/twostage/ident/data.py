@@ -15,10 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DataError
+from ..limits import MAX_SAMPLES
 from ..linear import Array
 
 MIN_SAMPLES = 50  #: the shortest record a fit accepts
 JITTER_TOL = 0.01  #: relative spread of the sampling interval tolerated without resampling
+#: The longest interval between two samples, in median intervals, that resampling bridges:
+#: a longer one is missing data, and a straight line across it would be invented data.
+MAX_GAP = 10.0
 
 
 class ResampleWarning(UserWarning):
@@ -102,6 +106,17 @@ def prepare_log(columns: dict[str, Array], *, source: str = "<data>") -> TestLog
     jitter = float((dt.max() - dt.min()) / step)
     resampled = False
     if jitter > JITTER_TOL:
+        k = int(np.argmax(dt))
+        if dt[k] > MAX_GAP * step:
+            raise DataError(f"{source}: {dt[k]:.6g} s without a sample after data row {k + 1} "
+                            f"(t = {float(t[k])!r} s), {dt[k] / step:.3g} times the median interval "
+                            f"{step:.3g} s: accepted up to {MAX_GAP:g} times (the log has "
+                            f"missing samples; cut it there)")
+        samples = (t[-1] - t[0]) / step + 1.0  # checked before the grid is allocated
+        if samples > MAX_SAMPLES:
+            raise DataError(f"{source}: {samples:.3g} samples on a uniform {step:.3g} s grid "
+                            f"over its {t[-1] - t[0]:.6g} s: accepted up to "
+                            f"{MAX_SAMPLES:.0e} samples (resample or split the log)")
         grid = t[0] + step * np.arange(int(np.floor((t[-1] - t[0]) / step + 1e-9)) + 1)
         warnings.warn(f"{source}: sampling interval varies by {100 * jitter:.1f} % "
                       f"({dt.min():.3g} to {dt.max():.3g} s); resampled onto a uniform "

@@ -54,7 +54,11 @@ def sweep_histograms(table: Any, keys: Any) -> Figure:
     for ax, key in zip(axes[0], keys):
         v = np.asarray(table.column(key).to_pylist(), dtype=float)
         v = v[np.isfinite(v)]
-        ax.hist(v, bins=30, color="C0")
+        try:
+            ax.hist(v, bins=30, color="C0")
+        except ValueError:  # a spread below the values' precision: "Too many bins"
+            ax.cla()
+            ax.hist(v, bins=1, color="C0")
         ax.set_xlabel(key)
         ax.set_ylabel("scenarios")
         ax.grid(True, alpha=0.3)

@@ -294,7 +294,9 @@ def _scenario(key: str, data: Any, nominal: RigParams) -> dict[str, Any]:
     where = f"[scenarios.{key}]"
     from ..vehicle.tyre import ROADS
 
-    return scn.resolve(scn.check_table(data, where, roads=ROADS, default_kind=None), nominal)
+    table = scn.check_table(data, where, roads=ROADS, default_kind=None)
+    scn.check_scenario(table, where, nominal)  # the sweep's checks, in the same words
+    return scn.resolve(table, nominal)
 
 
 def parse_set(data: Mapping[str, Any], source: str = "<set>") -> UncertaintySet:

@@ -61,6 +61,12 @@ ABS_KEYS = ("stopping_distance_m", "ideal_stopping_distance_m", "stop_ratio_to_i
 #: The row metrics of a clutch launch (:mod:`twostage.vehicle.launch`).
 LAUNCH_KEYS = ("engagement_time_s", "peak_jerk_mps3", "friction_energy_J",
                "min_engine_speed_rad_s")
+#: The two metrics a summary shows first, per kind: the headline (a sweep's heatmap) and
+#: the second histogram.
+HEADLINES = {"force": ("rms_error_pct", "settling_time_s"),
+             ENGAGE_KIND: ("preload_kN", "engagement_time_s"),
+             "abs": ("stop_ratio_to_ideal", "stopping_distance_m"),
+             "clutch-launch": ("engagement_time_s", "peak_jerk_mps3")}
 #: Every row metric, each once, in this order.
 ALL_KEYS = tuple(dict.fromkeys((*METRIC_KEYS, *ENGAGE_KEYS, *ABS_KEYS, *LAUNCH_KEYS)))
 
@@ -115,6 +121,17 @@ def keys_of(kind: str) -> tuple[str, ...]:
     """
     return {"engage": ENGAGE_KEYS, "abs": ABS_KEYS, "clutch-launch": LAUNCH_KEYS}.get(
         kind, METRIC_KEYS)
+
+
+def headlines(kind: str) -> tuple[str, str]:
+    """The headline metric and the second one of ``kind``'s summaries (:data:`HEADLINES`).
+
+    Parameters
+    ----------
+    kind : str
+        A scenario kind (:data:`KINDS`).
+    """
+    return HEADLINES["force" if kind in FORCE_KINDS else kind]
 
 
 def option(s: Mapping[str, Any], key: str) -> Any:
@@ -302,6 +319,54 @@ def check_table(data: Any, where: str, *, roads: tuple[str, ...], extra: tuple[s
                                      "(0, inf)")
             out[key] = float(value)
     return out
+
+
+#: The fastest ABS stop's initial speed [km/h] (:func:`twostage.simulate_abs`'s range).
+MAX_SPEED_KMH = 400.0
+
+
+def check_scenario(s: Mapping[str, Any], where: str, nominal: RigParams) -> None:
+    """Refuse a checked table (:func:`check_table`) that the runs could not follow, before
+    any of them: the limits of ``docs/limits.md`` on the nominal rig's sample time, in the
+    same words for a sweep's ``[scenario]`` and a set's ``[scenarios.*]``.
+
+    A force-phase run's length (``duration``: at least two samples, at most
+    :data:`~twostage.limits.MAX_SAMPLES`), checked before its reference is sampled; then
+    the reference (:func:`~twostage.sim.loop.check_reference`: a frequency below Nyquist,
+    a step inside the run, every level in [0, :data:`~twostage.limits.MAX_FORCE`] N); an
+    engagement's target (at most ``MAX_FORCE``) and hold (at most the longest run); an ABS
+    stop's speed (at most :data:`MAX_SPEED_KMH`). A
+    :class:`~twostage.errors.ParameterError` naming ``where`` and the key otherwise.
+
+    Parameters
+    ----------
+    s : mapping
+        The table, as :func:`check_table` returned it.
+    where : str
+        Its place in the file, for the messages (``[scenario]``).
+    nominal : RigParams
+        The rig whose sample time and levels the table is run at.
+    """
+    from ..errors import ParameterError, Range, TwostageError, check_range
+    from ..limits import MAX_FORCE, MAX_SAMPLES, check_duration
+
+    kind, dt = kind_of(s), nominal.controller.dt
+    if kind in FORCE_KINDS:
+        length = check_duration(f"{where} duration", duration(s), dt, ParameterError)
+        from .loop import check_reference
+
+        try:
+            check_reference(reference(s, nominal), length * dt, dt)
+        except TwostageError as exc:
+            raise ParameterError(f"{where}: {exc}") from None
+    elif kind == ENGAGE_KIND:
+        check_range(f"{where} target_kN", engage_target(s, nominal) / 1e3,
+                    Range(0.0, MAX_FORCE / 1e3, lo_open=True, unit="kN"), ParameterError)
+        check_range(f"{where} hold_s", float(option(s, "hold_s")),
+                    Range(0.0, MAX_SAMPLES * dt, lo_open=True, unit="s"), ParameterError)
+    elif kind == "abs":
+        check_range(f"{where} speed_kmh", float(option(s, "speed_kmh")),
+                    Range(0.0, MAX_SPEED_KMH, lo_open=True, unit="km/h"), ParameterError)
 
 
 def resolve(s: Mapping[str, Any], nominal: RigParams) -> dict[str, Any]:

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError, Range, TwostageError
+from ..errors import ParameterError, Range
 from ..limits import MAX_SCENARIOS, SECONDS_PER_SAMPLE
 from ..params import RigParams, check_dotted, inert_reason
 from ..sim import scenario as scn
@@ -326,13 +326,7 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
                      scenario=sc, criteria=criteria, base=dict(base), engine=engine, **ints)
     _check_size(spec, rig.controller.dt)
     _check_corners(spec, rig)
-    if kind in ("step", "sine", "square"):  # the reference the base rig would follow
-        from ..sim.loop import check_reference
-
-        try:
-            check_reference(scn.reference(sc, rig), scn.duration(sc), rig.controller.dt)
-        except TwostageError as exc:
-            raise ParameterError(f"[scenario]: {exc}") from None
+    scn.check_scenario(sc, "[scenario]", rig)  # what the base rig's runs could follow
     return spec
 
 

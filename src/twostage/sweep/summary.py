@@ -2,8 +2,9 @@
 
 - the fraction of stable runs and of runs meeting ``[criteria]``;
 - per swept parameter value (grid) or bin (random / lhs): the mean RMS error;
-- a heatmap of the RMS error over the first two swept parameters;
-- histograms of the settling time (force phase) or of the preload (engagement).
+- a heatmap of the headline metric over the first two swept parameters;
+- histograms of the kind's two headline metrics (:data:`twostage.sim.scenario.HEADLINES`:
+  RMS error and settling time of the force phase, the preload of an engagement, ...).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..sim import scenario as scn
 from .spec import SweepSpec
 
 
@@ -24,7 +26,7 @@ def summarise(spec: SweepSpec, table: Any) -> dict[str, Any]:
     out: dict[str, Any] = {"scenarios": n,
                            "stable_fraction": float(np.mean(cols["stable"].astype(bool))),
                            "meets_spec_fraction": float(np.mean(cols["meets_spec"].astype(bool)))}
-    for key in ("rms_error_pct", "settling_time_s", "preload_kN", "engagement_time_s"):
+    for key in scn.headlines(spec.scenario["kind"]):
         if key in cols:
             v = cols[key].astype(float)
             v = v[np.isfinite(v)]
@@ -43,14 +45,13 @@ def summary_files(spec: SweepSpec, table: Any) -> dict[str, bytes]:
     head = summarise(spec, table)
     files["summary.json"] = json_text({"name": spec.name, **head}).encode("utf-8")
     imgs = []
-    metric = "rms_error_pct" if "rms_error_pct" in table.column_names else "preload_kN"
+    metric, second = scn.headlines(spec.scenario["kind"])
     if len(spec.axes) >= 2:
         png = plotting.to_png(plotting.sweep_heatmap(table, spec.axes[0].key, spec.axes[1].key,
                                                      metric))
         files["figures/heatmap.png"] = png
         imgs.append(("heatmap", png))
-    hist_key = "settling_time_s" if "settling_time_s" in table.column_names else "preload_kN"
-    png = plotting.to_png(plotting.sweep_histograms(table, [metric, hist_key]))
+    png = plotting.to_png(plotting.sweep_histograms(table, [metric, second]))
     files["figures/histograms.png"] = png
     imgs.append(("histograms", png))
     import base64
