@@ -109,6 +109,15 @@ def shown(value: Any, most: int = 40) -> str:
     return text[:most - 3] + "..."
 
 
+def check_int(name: str, value: Any, lo: int, hi: int | None = None) -> int:
+    """An integer in [``lo``, ``hi``]; :class:`ParameterError` naming ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo or \
+            (hi is not None and value > hi):
+        accepted = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ParameterError(f"{name} = {value!r}: expected an integer {accepted}")
+    return value
+
+
 def check_range(name: str, value: Any, accepted: Range,
                 error: type[TwostageError] = ParameterError, *, note: str = "") -> Any:
     """``value`` if it is a number in ``accepted``; otherwise ``error``, naming all three.

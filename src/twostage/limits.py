@@ -17,6 +17,11 @@ MAX_SAMPLES = 2_000_000
 MAX_HORIZON = 500
 #: Scenarios of one sweep.
 MAX_SCENARIOS = 1_000_000
+#: The largest seed of a sweep or a robustness set: each run's noise seed is derived as
+#: ``seed * 1_000_003 + index``, which must stay an int64 (2**63 - 1) for every index.
+MAX_SEED = 2**32 - 1
+#: The fastest ABS stop's initial speed [km/h], beyond any road car.
+MAX_SPEED_KMH = 400.0
 #: The largest reference force [N]: 1 MN, far beyond any brake or clutch.
 MAX_FORCE = 1e6
 #: What one sample of a closed-loop run costs: memory [bytes] and time [s] (measured).

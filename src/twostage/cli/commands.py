@@ -32,9 +32,9 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
+    from ..errors import check_int
     from ..pipelines.reproduce import reproduce, reproduce_drawn
     from ..report import render_report
-    from ..robust.uncertainty import check_int
     from ..runner import worker_pool
 
     check_int("--workers", args.workers, 1)
@@ -273,7 +273,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     percentiles, claims and worst cases; or ``--print-set`` / ``--replay ID``."""
     from dataclasses import replace
 
-    from ..robust.uncertainty import check_int, default_set_text, load_set
+    from ..errors import check_int
+    from ..robust.uncertainty import default_set_text, load_set
 
     if args.print_set:
         if args.set:
@@ -295,7 +296,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             entry(name)
         uset = replace(uset, controllers=tuple(dict.fromkeys(args.controller)))
     if args.samples is not None:
-        uset = uset.with_samples(check_int("--samples", args.samples, 1))
+        from ..limits import MAX_SCENARIOS
+
+        uset = uset.with_samples(check_int("--samples", args.samples, 1, MAX_SCENARIOS))
     if args.seed is not None:
         uset = replace(uset, seed=check_int("--seed", args.seed, 0))
     if "engage" in uset.scenarios:

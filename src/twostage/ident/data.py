@@ -108,10 +108,10 @@ def prepare_log(columns: dict[str, Array], *, source: str = "<data>") -> TestLog
     if jitter > JITTER_TOL:
         k = int(np.argmax(dt))
         if dt[k] > MAX_GAP * step:
-            raise DataError(f"{source}: {dt[k]:.6g} s without a sample after data row {k + 1} "
-                            f"(t = {float(t[k])!r} s), {dt[k] / step:.3g} times the median interval "
-                            f"{step:.3g} s: accepted up to {MAX_GAP:g} times (the log has "
-                            f"missing samples; cut it there)")
+            raise DataError(f"{source}: {dt[k]:.6g} s without a sample after data row "
+                            f"{k + 1} (t = {float(t[k])!r} s), {dt[k] / step:.3g} times the "
+                            f"median interval {step:.3g} s: accepted up to {MAX_GAP:g} times "
+                            "(the log has missing samples; cut it there)")
         samples = (t[-1] - t[0]) / step + 1.0  # checked before the grid is allocated
         if samples > MAX_SAMPLES:
             raise DataError(f"{source}: {samples:.3g} samples on a uniform {step:.3g} s grid "

@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError, Range
+from ..errors import ParameterError, Range, check_int
 from ..params import RigParams, check_dotted, inert_reason
 from ..sim import scenario as scn
 from ..textfiles import parse_toml, read_text
@@ -177,15 +177,10 @@ class UncertaintySet:
         """The same set with another number of samples."""
         from dataclasses import replace
 
-        check_int("samples", samples, 1)
+        from ..limits import MAX_SCENARIOS
+
+        check_int("samples", samples, 1, MAX_SCENARIOS)
         return replace(self, samples=samples)
-
-
-def check_int(name: str, value: Any, lo: int) -> int:
-    """An integer >= ``lo``; ParameterError naming ``name`` otherwise."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-        raise ParameterError(f"{name} = {value!r}: expected an integer >= {lo}")
-    return value
 
 
 def _number(where: str, value: Any) -> float:
@@ -315,12 +310,10 @@ def parse_set(data: Mapping[str, Any], source: str = "<set>") -> UncertaintySet:
     sampling = s.get("sampling", "lhs")
     if sampling not in SAMPLINGS:
         raise ParameterError(f"[set] sampling = {sampling!r}: accepted " + ", ".join(SAMPLINGS))
-    samples = check_int("[set] samples", s.get("samples", 100), 1)
-    seed = check_int("[set] seed", s.get("seed", 0), 0)
-    from ..limits import MAX_SCENARIOS
+    from ..limits import MAX_SCENARIOS, MAX_SEED
 
-    if samples > MAX_SCENARIOS:
-        raise ParameterError(f"[set] samples = {samples}: accepted up to {MAX_SCENARIOS}")
+    samples = check_int("[set] samples", s.get("samples", 100), 1, MAX_SCENARIOS)
+    seed = check_int("[set] seed", s.get("seed", 0), 0, MAX_SEED)
     from ..presets import expand_preset
 
     rig_table = data.get("rig", {})

@@ -321,10 +321,6 @@ def check_table(data: Any, where: str, *, roads: tuple[str, ...], extra: tuple[s
     return out
 
 
-#: The fastest ABS stop's initial speed [km/h] (:func:`twostage.simulate_abs`'s range).
-MAX_SPEED_KMH = 400.0
-
-
 def check_scenario(s: Mapping[str, Any], where: str, nominal: RigParams) -> None:
     """Refuse a checked table (:func:`check_table`) that the runs could not follow, before
     any of them: the limits of ``docs/limits.md`` on the nominal rig's sample time, in the
@@ -335,7 +331,7 @@ def check_scenario(s: Mapping[str, Any], where: str, nominal: RigParams) -> None
     the reference (:func:`~twostage.sim.loop.check_reference`: a frequency below Nyquist,
     a step inside the run, every level in [0, :data:`~twostage.limits.MAX_FORCE`] N); an
     engagement's target (at most ``MAX_FORCE``) and hold (at most the longest run); an ABS
-    stop's speed (at most :data:`MAX_SPEED_KMH`). A
+    stop's speed (at most :data:`~twostage.limits.MAX_SPEED_KMH`). A
     :class:`~twostage.errors.ParameterError` naming ``where`` and the key otherwise.
 
     Parameters
@@ -348,7 +344,7 @@ def check_scenario(s: Mapping[str, Any], where: str, nominal: RigParams) -> None
         The rig whose sample time and levels the table is run at.
     """
     from ..errors import ParameterError, Range, TwostageError, check_range
-    from ..limits import MAX_FORCE, MAX_SAMPLES, check_duration
+    from ..limits import MAX_FORCE, MAX_SAMPLES, MAX_SPEED_KMH, check_duration
 
     kind, dt = kind_of(s), nominal.controller.dt
     if kind in FORCE_KINDS:

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError, Range
-from ..limits import MAX_SCENARIOS, SECONDS_PER_SAMPLE
+from ..limits import MAX_SCENARIOS, MAX_SEED, SECONDS_PER_SAMPLE
 from ..params import RigParams, check_dotted, inert_reason
 from ..sim import scenario as scn
 from ..textfiles import parse_toml, read_text
@@ -279,12 +279,12 @@ def parse_spec(data: dict[str, Any], rig: RigParams | None = None,
     sampling = sw.get("sampling", "grid")
     if sampling not in SAMPLINGS:
         raise ParameterError(f"[sweep] sampling = {sampling!r}: accepted " + ", ".join(SAMPLINGS))
-    ints = {}
-    for key, default, lo in (("samples", 100, 1), ("repetitions", 1, 1), ("seed", 0, 0)):
-        v = sw.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise ParameterError(f"[sweep] {key} = {v!r}: expected an integer >= {lo}")
-        ints[key] = v
+    from ..errors import check_int
+
+    ints = {key: check_int(f"[sweep] {key}", sw.get(key, default), lo, hi)
+            for key, default, lo, hi in (("samples", 100, 1, MAX_SCENARIOS),
+                                         ("repetitions", 1, 1, MAX_SCENARIOS),
+                                         ("seed", 0, 0, MAX_SEED))}
     from ..presets import expand_preset
 
     base = data.get("rig", {})

@@ -47,6 +47,7 @@ import numpy as np
 
 from ..control.supervisor import Supervisor
 from ..errors import Range, ScenarioError, check_range
+from ..limits import MAX_SPEED_KMH
 from ..linear import Array
 from ..params import RigParams, truth_of
 from ..plant.actuator import TwoStagePlant
@@ -523,7 +524,7 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
     seed : int, optional
         Seed of the sensors' noise (default ``rig.simulation.seed``).
     """
-    check_range("speed", speed * 3.6, Range(0.0, 400.0, lo_open=True, unit="km/h"),
+    check_range("speed", speed * 3.6, Range(0.0, MAX_SPEED_KMH, lo_open=True, unit="km/h"),
                 ScenarioError)
     vp = rig.vehicle  # the slip controller's (nominal) values
     truth = truth_of(rig, truth, plant_rig, "plant_rig")  # the car, pads and road too

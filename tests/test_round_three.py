@@ -1,0 +1,218 @@
+"""The held-out campaign's third round (issue 31): its reproducers, class by class, each one
+line and exit 2 (or a fault with exit 3, or the correct result), never a traceback.
+
+The reproducers are the campaign's own inputs; what makes them independent of the code
+under test is that each expected outcome is stated from the limit table (docs/limits.md)
+or from arithmetic on the input (a gap's length, a grid's size), not from a run.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from twostage.cli import main
+from twostage.errors import DataError, ParameterError
+from twostage.limits import MAX_SAMPLES, MAX_SCENARIOS, MAX_SEED
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
+    code = main(list(args))
+    return code, capsys.readouterr().err
+
+
+def _one_line(err: str) -> str:
+    lines = [line for line in err.strip().splitlines() if ": warning: " not in line]
+    assert len(lines) == 1 and lines[0].startswith("twostage"), err
+    assert ": error: " in lines[0] and "Traceback" not in err, err
+    return lines[0]
+
+
+# --- 1. unbounded memory from one value ---------------------------------------------------
+@pytest.mark.parametrize("command", [
+    ["simulate", "--config", "/dev/zero"],
+    ["sweep", "/dev/zero"],
+    ["robustness", "--set", "/dev/zero"],
+])
+def test_a_device_is_read_only_to_the_size_limit(command: list[str], tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """/dev/zero says its size is 0; it used to be read whole (24 GB). At most 16 MiB + 1
+    bytes are read (``MAX_TEXT_BYTES``), and it is refused in one line."""
+    code, err = _cli(capsys, *command, "--out", str(tmp_path / "o")) if command[0] != \
+        "simulate" else _cli(capsys, *command)
+    assert code == 2
+    assert "larger than 16 MiB" in _one_line(err)
+
+
+def test_a_pipe_that_never_ends_is_refused(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """``yes | twostage simulate --config /dev/stdin`` hung: a FIFO fed forever by a
+    thread is refused after the limit, and the writer sees the pipe close."""
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+
+    def feed() -> None:
+        try:
+            with open(fifo, "wb") as fh:
+                while True:
+                    fh.write(b"y\n" * 65536)
+        except (BrokenPipeError, OSError):
+            return
+
+    writer = threading.Thread(target=feed, daemon=True)
+    writer.start()
+    code, err = _cli(capsys, "simulate", "--config", str(fifo))
+    writer.join(timeout=10)
+    assert code == 2 and "larger than 16 MiB" in _one_line(err)
+    assert not writer.is_alive()
+
+
+def _log(t: np.ndarray) -> dict[str, np.ndarray]:
+    u = np.where(t > 0.05, 10.0, 0.0)
+    return {"t": t, "voltage": u, "force": 100.0 * u}
+
+
+def test_a_gap_in_a_log_is_missing_data_not_resampled() -> None:
+    """A last time stamp of 1e6 s after 200 samples at 1 ms asked for a 1e9-point grid
+    (23.8 GB): the gap (1e6 s, 1e9 median intervals, after data row 200) is refused."""
+    from twostage.ident.data import prepare_log
+
+    t = np.append(np.arange(200) * 1e-3, 1e6)
+    with pytest.raises(DataError, match=r"1e\+06 s without a sample after data row 200 "
+                                         r"\(t = 0.199 s\), 1e\+09 times the median"):
+        prepare_log(_log(t))
+
+
+def test_a_resampled_grid_is_held_to_the_longest_run_before_it_is_made() -> None:
+    """Gaps of 9.9 median intervals (bridged) over 5e5 samples: the grid would be
+    0.6 n + 0.4 n x 9.9 = 4.56 n = 2.28e6 points > MAX_SAMPLES (2e6): refused."""
+    from twostage.ident.data import prepare_log
+
+    n = 500_000
+    steps = np.where(np.arange(n - 1) % 5 < 3, 1e-3, 9.9e-3)  # 60 % at 1 ms: the median
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    expected = (t[-1] - t[0]) / 1e-3 + 1
+    assert expected > MAX_SAMPLES
+    with pytest.raises(DataError, match=r"2\.2\de\+06 samples on a uniform 0\.001 s grid"):
+        prepare_log(_log(t))
+
+
+# --- 1 and 2. one check for a sweep's and a set's scenarios --------------------------------
+SCENARIOS = [  # (table, the words of the refusal): the limits of docs/limits.md
+    ('kind = "step"\nduration = 1e7', "duration = 10000000.0 is out of range: accepted "
+                                      "[0.002, 2000] s"),
+    ('kind = "step"\nduration = 1e300', "duration = 1e+300 is out of range"),
+    ('kind = "step"\nduration = 2001', "duration = 2001.0 is out of range"),
+    ('kind = "sine"\nfreq = 600.0', "freq = 600.0 is out of range: accepted (0, 500] Hz"),
+    ('kind = "sine"\nmean_kN = -5.0', "the reference is -6000 N at t = 0 s"),
+    ('kind = "sine"\nmean_kN = 1e9', "the reference is 1e+12 N at t = 0 s"),
+    ('kind = "step"\nfinal_kN = -1.0', "the reference is -1000 N at t = 0.05 s"),
+    ('kind = "engage"\ntarget_kN = 1e9', "target_kN = 1000000000.0 is out of range: "
+                                         "accepted (0, 1000] kN"),
+    ('kind = "abs"\nspeed_kmh = 1e9', "speed_kmh = 1000000000.0 is out of range: "
+                                      "accepted (0, 400] km/h"),
+]
+
+
+@pytest.mark.parametrize(("table", "words"), SCENARIOS)
+def test_sweep_and_robustness_refuse_the_same_scenarios_in_the_same_words(
+        table: str, words: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``robustness`` used to score a 600 Hz sine, a -5 kN mean and a -1 kN step that
+    ``sweep`` refused; a 1e7 s duration allocated 74.5 GiB. Both now refuse each with the
+    same sentence (only the table's name differs)."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[sweep]\nname = "x"\nsampling = "random"\nsamples = 2\n[parameters]\n'
+                    '"piezo.wn" = { low = 900.0, high = 1100.0 }\n[scenario]\n' + table + "\n")
+    uset = tmp_path / "set.toml"
+    uset.write_text('[set]\nname = "x"\nsamples = 2\ncontrollers = ["mpc"]\nscenarios = ["s"]'
+                    '\n[scenarios.s]\n' + table + '\n[parameters]\n'
+                    '"piezo.wn" = { dist = "uniform", relative = 0.1 }\n')
+    code, err = _cli(capsys, "sweep", str(spec), "--out", str(tmp_path / "sw"))
+    swept = _one_line(err)
+    assert code == 2 and "[scenario]" in swept
+    code, err = _cli(capsys, "robustness", "--set", str(uset), "--out", str(tmp_path / "ro"))
+    studied = _one_line(err)
+    assert code == 2 and "[scenarios.s]" in studied
+    assert words in swept and words in studied
+    assert swept.replace("[scenario]", "") == studied.replace("[scenarios.s]", "")
+    assert not (tmp_path / "sw").exists() and not (tmp_path / "ro").exists()
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--samples", "99999999999"], f"--samples = 99999999999: expected an integer in "
+                                   f"[1, {MAX_SCENARIOS}]"),
+    (["--samples", str(MAX_SCENARIOS + 1)], f"--samples = {MAX_SCENARIOS + 1}"),
+])
+def test_robustness_samples_are_held_to_the_limit(args: list[str], words: str, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """``--samples 99999999999`` was a 745 GiB traceback and 1000001 was accepted past the
+    documented 1e6."""
+    code, err = _cli(capsys, "robustness", *args, "--out", str(tmp_path / "o"))
+    assert code == 2 and words in _one_line(err)
+
+
+@pytest.mark.parametrize("where", ["sweep", "set"])
+def test_a_seed_past_the_limit_is_refused(where: str, tmp_path: Path) -> None:
+    """``[set] seed = 2**64`` was an OverflowError: each run's seed is seed x 1000003 +
+    index, which must stay below 2**63; MAX_SEED (2**32 - 1) keeps it there:"""
+    assert MAX_SEED * 1_000_003 + MAX_SCENARIOS * 2 < 2**63 - 1
+    if where == "sweep":
+        from twostage.sweep.spec import parse_spec
+
+        data: dict[str, Any] = {"sweep": {"seed": 2**64, "samples": 2, "sampling": "random"},
+                                "parameters": {"piezo.wn": {"low": 900.0, "high": 1100.0}}}
+        with pytest.raises(ParameterError, match=r"\[sweep\] seed = 18446744073709551616: "
+                                                 r"expected an integer in \[0, 4294967295\]"):
+            parse_spec(data)
+    else:
+        from twostage.robust.uncertainty import parse_set
+
+        with pytest.raises(ParameterError, match=r"\[set\] seed = 18446744073709551616"):
+            parse_set({"set": {"seed": 2**64}})
+
+
+# --- 3. an application sweep's summary -------------------------------------------------------
+def _table(kind_keys: dict[str, list[float]]) -> Any:
+    import pyarrow as pa
+
+    n = len(next(iter(kind_keys.values())))
+    return pa.table({"id": list(range(n)), "stable": [True] * n, "meets_spec": [True] * n,
+                     "piezo.wn": [900.0 + k for k in range(n)],
+                     "piezo.zeta": [0.1 + 0.01 * k for k in range(n)], **kind_keys})
+
+
+@pytest.mark.parametrize(("kind", "columns"), [
+    ("abs", {"stop_ratio_to_ideal": [1.1, 1.2, 1.15], "stopping_distance_m": [40., 41., 42.]}),
+    ("clutch-launch", {"engagement_time_s": [1.18, 1.19, 1.2],
+                       "peak_jerk_mps3": [88.0, 90.0, 91.0]}),
+    ("step", {"rms_error_pct": [1.0, 1.0 + 1e-15, 1.0], "settling_time_s": [0.02] * 3}),
+])
+def test_every_kind_of_sweep_gets_its_summary(kind: str, columns: dict[str, list[float]]
+                                              ) -> None:
+    """Every ``abs`` and ``clutch-launch`` sweep ended in a ValueError in the summary's
+    histograms, and a metric with a spread below its precision ("Too many bins") too: a
+    table written here (not by the simulator) gets its summary, and the headline is the
+    median of the column as numpy computes it."""
+    from twostage.sim import scenario as scn
+    from twostage.sweep.spec import parse_spec
+    from twostage.sweep.summary import summary_files
+
+    spec = parse_spec({"sweep": {"samples": 3, "sampling": "random"},
+                       "parameters": {"piezo.wn": {"low": 900.0, "high": 1100.0},
+                                      "piezo.zeta": {"low": 0.1, "high": 0.2}},
+                       "scenario": {"kind": kind}})
+    files = summary_files(spec, _table(columns))
+    import json
+
+    head = json.loads(files["summary.json"])
+    first, second = scn.headlines(kind)
+    assert set(columns) == {first, second}
+    assert head[first]["median"] == float(np.median(columns[first]))
+    assert head[second]["max"] == max(columns[second])
+    assert files["figures/histograms.png"].startswith(b"\x89PNG")
+    assert files["figures/heatmap.png"].startswith(b"\x89PNG")
