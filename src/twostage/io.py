@@ -25,7 +25,7 @@ from .files import remove_temporaries as remove_temporaries
 from .files import write_csv as write_csv
 from .files import write_json as write_json
 from .sim.references import Tabulated
-from .textfiles import csv_rows
+from .textfiles import MAX_CSV_ROWS, csv_rows
 
 LOG_COLUMNS = {
     "t": ("t", "time"),
@@ -91,8 +91,32 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
             raise DataError(f"--units {q}={u}: unknown unit; accepted "
                             + ", ".join(LOG_UNITS[q]))
     kind = LOG_FORMATS.get(path.suffix.lower(), "csv")
+    if kind != "csv":  # read whole by their libraries: a regular file, of a bounded size
+        _check_binary_log(path)
     reader = {"csv": _csv_log, "mat": _mat_log, "mdf": _mdf_log}[kind]
     return prepare_log(reader(path, units), source=str(path))
+
+
+#: The largest MAT or MDF4 log read [bytes]: scipy and asammdf read a file whole, and
+#: 2e6 samples (MAX_CSV_ROWS) of a few dozen float64 channels are below 1 GiB.
+MAX_LOG_BYTES = 2**30
+
+
+def _check_binary_log(path: Path) -> None:
+    """Refuse a MAT or MDF4 log that is not a regular file (a device or a pipe has no
+    size to check) or is larger than :data:`MAX_LOG_BYTES`."""
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise DataError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
+    import stat
+
+    if not stat.S_ISREG(info.st_mode):
+        raise DataError(f"{str(path)!r}: not a regular file (a folder, device or pipe); a "
+                        f"{path.suffix} log is read whole, so give a file")
+    if info.st_size > MAX_LOG_BYTES:
+        raise DataError(f"{str(path)!r}: {info.st_size / 2**30:.3g} GiB: accepted up to "
+                        f"{MAX_LOG_BYTES // 2**30} GiB (split the log, or export fewer channels)")
 
 
 def _pick(path: Path, heads: list[str], units: dict[str, str],
@@ -158,8 +182,10 @@ def _mat_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
     except NotImplementedError:  # scipy reads v4 to v7; v7.3 is HDF5
         raise DataError(f"{str(path)!r}: a MAT v7.3 (HDF5) file; save it with "
                         "save(..., '-v7') in MATLAB, or export CSV") from None
-    except (ValueError, TypeError, OSError) as exc:
-        raise DataError(f"{str(path)!r}: not a readable MAT file ({exc})") from None
+    except Exception as exc:  # scipy raises many kinds on a damaged file (MatReadError,
+        # zlib.error on a truncated compressed variable, ValueError, OSError, ...)
+        raise DataError(f"{str(path)!r}: not a readable MAT file "
+                        f"({type(exc).__name__}: {exc})") from None
     heads = [k for k in data if not k.startswith("__")]
     picked = _pick(path, heads, units)
     out = {}
@@ -168,8 +194,39 @@ def _mat_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
         if value.dtype.kind not in "fiu" or value.ndim != 1:
             raise DataError(f"{str(path)!r}: variable {heads[i]!r} is a {value.dtype} array "
                             f"of shape {value.shape}; expected a numeric vector")
+        if len(value) > MAX_CSV_ROWS:
+            raise DataError(f"{str(path)!r}: variable {heads[i]!r} has {len(value)} samples: "
+                            f"accepted up to {MAX_CSV_ROWS} (split the log, or resample it)")
         out[q] = value.astype(float) * factor
     return out
+
+
+def _open_mdf(mdf_class: Any, path: Path) -> tuple[Any, str]:
+    """``(MDF(path), "")``, or ``(None, why)`` for a damaged file. asammdf raises many kinds
+    of error on one, and then its half-made object's ``__del__`` raises again (an
+    AttributeError printed as "Exception ignored in ..." after the clean error): that
+    one is collected here, with asammdf's unraisable errors silenced while it is."""
+    import gc
+    import sys
+
+    problem = ""
+    hook = sys.unraisablehook
+
+    def quiet(unraisable: Any) -> None:
+        if "asammdf" not in str(getattr(unraisable.object, "__module__", "")) and \
+                "asammdf" not in repr(unraisable.object):
+            hook(unraisable)
+
+    sys.unraisablehook = quiet
+    try:
+        try:
+            return mdf_class(str(path)), ""
+        except Exception as exc:  # noqa: BLE001 -- every kind is the same answer here
+            problem = str(exc) or type(exc).__name__
+        gc.collect()  # the half-made object, now, while its __del__ is silenced
+    finally:
+        sys.unraisablehook = hook
+    return None, problem
 
 
 def _mdf_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
@@ -183,10 +240,9 @@ def _mdf_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
                         "pip install 'twostage[mdf]'") from None
     if not path.is_file():
         raise DataError(f"{str(path)!r}: no such file")
-    try:
-        mdf = MDF(str(path))
-    except Exception as exc:  # asammdf raises many kinds on a damaged file
-        raise DataError(f"{str(path)!r}: not a readable MDF file ({exc})") from None
+    mdf, problem = _open_mdf(MDF, path)
+    if mdf is None:
+        raise DataError(f"{str(path)!r}: not a readable MDF file ({problem})")
     try:
         names = [n for n in mdf.channels_db if n not in ("t", "time")]
         signals = [mdf.get(n) for n in names]

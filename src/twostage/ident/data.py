@@ -101,7 +101,7 @@ def prepare_log(columns: dict[str, Array], *, source: str = "<data>") -> TestLog
     if len(back):
         k = int(back[0]) + 1
         raise DataError(f"{source}: time is not strictly increasing at data row {k + 1} "
-                        f"(t = {t[k]!r} s after {t[k - 1]!r} s)")
+                        f"(t = {float(t[k])!r} s after {float(t[k - 1])!r} s)")
     step = float(np.median(dt))
     jitter = float((dt.max() - dt.min()) / step)
     resampled = False
