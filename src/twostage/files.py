@@ -91,7 +91,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         if st is not None:
             os.fchmod(fd, stat.S_IMODE(st.st_mode))  # the mode it had, whatever the umask
     except OSError as exc:
-        raise TwostageError(f"cannot write {str(path)!r}: {exc.strerror}") from None
+        raise TwostageError(f"cannot write {str(path)!r}: {exc.strerror}"
+                            f"{os_error_why(exc)}") from None
     except ValueError as exc:  # a NUL byte in the name
         raise TwostageError(f"cannot write {str(path)!r}: {exc}") from None
     try:
@@ -100,10 +101,23 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:  # a full disk, `ulimit -f`: nothing is left, the error names it
+        Path(tmp).unlink(missing_ok=True)
+        raise TwostageError(f"cannot write {str(path)!r}: {exc.strerror or exc}"
+                            f"{os_error_why(exc)}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def os_error_why(exc: OSError) -> str:
+    """What an errno means for the user, when it is a resource limit."""
+    import errno
+
+    return {errno.ENOSPC: " (the disk is full)", errno.EFBIG: " (a file-size limit: ulimit -f)",
+            errno.EDQUOT: " (the disk quota is used up)",
+            errno.EROFS: " (a read-only file system)"}.get(exc.errno or 0, "")
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -34,6 +34,18 @@ from .simulate import FAULT_EXIT
 __all__ = ["FAULT_EXIT", "build_parser", "load_rig", "main", "write_files"]
 
 
+def os_error_text(exc: OSError) -> str:
+    """One line for an operating-system error: the path(s) it names and the system's words
+    (``'out/run.csv': File too large``)."""
+    words = exc.strerror or str(exc) or type(exc).__name__
+    paths = [repr(str(p)) for p in (exc.filename, exc.filename2) if p is not None]
+    where = " -> ".join(paths)
+    from ..files import os_error_why
+
+    words += os_error_why(exc)
+    return f"{where}: {words}" if where else words
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``twostage`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -45,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except TwostageError as exc:
         print(f"twostage: error: {in_option_terms(exc, args, argv)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a full disk, `ulimit -f`, a read-only or vanished folder: the
+        # writers are atomic (files.py), so what was written before is whole or absent
+        print(f"twostage: error: {os_error_text(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("twostage: interrupted", file=sys.stderr)

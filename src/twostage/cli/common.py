@@ -200,6 +200,8 @@ def check_outputs(args: argparse.Namespace) -> None:
             if _same(path, source_path):
                 raise OptionError(f"{flag} {path!r} is the input {source}: give a folder for "
                                   "the results")
+        if Path(path).exists() and not Path(path).is_dir():
+            raise OptionError(f"{flag} {path!r} is a file, not a folder for the results")
 
 
 def write_file(path: str | Path, data: bytes | str, *, protect: Sequence[Path] = ()) -> None:
