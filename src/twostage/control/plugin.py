@@ -32,7 +32,7 @@ from collections.abc import Callable, Sequence
 from functools import cache
 from typing import Any
 
-from ..errors import ParameterError, shown
+from ..errors import ParameterError, TwostageError, shown
 from ..params import RigParams
 from ..plant.sensor import StateSensor
 from .entry import Entry
@@ -164,11 +164,69 @@ def adapt(controller: Any, rig: RigParams, name: str) -> StateController:
 
 
 def _check_horizon(obj: Any, name: str) -> int:
+    from ..limits import MAX_HORIZON
+
     horizon = getattr(obj, "horizon", None)
-    if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+    if isinstance(horizon, bool) or not isinstance(horizon, int) or not \
+            1 <= horizon <= MAX_HORIZON:
         raise ParameterError(f"controller {name!r}: horizon = {shown(horizon)}: expected an "
-                             "integer >= 1 (how many future reference samples step() takes)")
+                             f"integer in [1, {MAX_HORIZON}] (how many future reference samples "
+                             "step() takes; docs/limits.md)")
     return horizon
+
+
+def _what(exc: BaseException) -> str:
+    """``RuntimeError: my bug``, or ``sys.exit(0)`` for a SystemExit."""
+    if isinstance(exc, SystemExit):
+        return f"SystemExit (sys.exit({exc.code!r}))"
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+class Guarded:
+    """Your controller, with what its ``step`` and ``reset`` raise made the package's error.
+
+    An exception of your code (a ``SystemExit`` too) becomes a
+    :class:`~twostage.errors.ScenarioError` naming the controller and what it raised: one
+    line from a command, a fault row in a sweep or a study (whose other rows are kept),
+    exactly as a NaN command is (:func:`check_command`). ``KeyboardInterrupt`` and
+    ``MemoryError`` pass. Every other attribute is your controller's.
+
+    Parameters
+    ----------
+    inner : Controller
+        Your controller.
+    name : str
+        What error messages call it (its ``module:attr``).
+    """
+
+    def __init__(self, inner: Any, name: str) -> None:
+        self.inner, self.name = inner, name
+
+    def __getattr__(self, attr: str) -> Any:
+        if attr in ("inner", "name"):  # not yet set (an object being unpickled)
+            raise AttributeError(attr)
+        value = getattr(self.inner, attr)
+        if attr in ("step", "reset") and callable(value):
+            return self._guarded(attr, value)
+        return value
+
+    def _guarded(self, member: str, method: Callable[..., Any]) -> Callable[..., Any]:
+        import functools
+
+        @functools.wraps(method)  # the signature stays yours (reset(u_prev=...) or not)
+        def call(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return method(*args, **kwargs)
+            except (KeyboardInterrupt, MemoryError, TwostageError):
+                raise
+            except BaseException as exc:  # noqa: BLE001 -- your code's error, SystemExit too
+                from ..errors import ScenarioError
+
+                raise ScenarioError(f"controller {self.name!r}: its {member}() raised "
+                                    f"{_what(exc)}") from None
+
+        return call
 
 
 def check_command(u: Any, controller: str, k: int, t: float) -> float:
@@ -266,12 +324,17 @@ def plugin_entry(spec: str) -> Entry:
         except TypeError as exc:
             raise ParameterError(f"controller {spec!r}: {label}(rig) failed: {exc} (a class or "
                                  "factory called with the nominal RigParams)") from exc
+        except (KeyboardInterrupt, MemoryError, TwostageError):
+            raise
+        except BaseException as exc:  # noqa: BLE001 -- your code's error, SystemExit too
+            raise ParameterError(f"controller {spec!r}: {label}(rig) raised "
+                                 f"{_what(exc)}") from None
         for member in ("reset", "step"):
             if not callable(getattr(obj, member, None)):
                 raise ParameterError(f"controller {spec!r}: {type(obj).__name__} has no "
                                      f"{member}() (see twostage.Controller)")
         _check_horizon(obj, spec)
-        return obj
+        return Guarded(obj, spec)
 
     doc = (inspect.getdoc(factory) or "").strip().splitlines()
     return Entry(name=spec, label=label, summary=doc[0] if doc else f"your controller {spec}",
