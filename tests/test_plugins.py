@@ -100,7 +100,7 @@ def test_names_load_by_module_and_refuse_clearly(in_repo: Path, rig: ts.RigParam
             ("no-such-plugin", "accepted mpc, mpc-no-preview"),
             ("bad_ctl:no_step", "object has no reset()"),
             ("bad_ctl:NUMBER", "int is not a class or a factory"),
-            ("bad_ctl:Bad", "horizon = 0: expected an integer >= 1"),
+            ("bad_ctl:Bad", "horizon = 0: expected an integer in [1, 500]"),
             ("examples.my_controller:RigParams", "RigParams(rig) failed")):
         with pytest.raises(ParameterError) as info:
             make_controller(name, rig)

@@ -334,7 +334,7 @@ def test_print_set_prints_the_shipped_set(capsys: pytest.CaptureFixture[str]) ->
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--samples", "0"], "--samples = 0: expected an integer >= 1"),
+    (["--samples", "0"], "--samples = 0: expected an integer in [1, 1000000]"),
     (["--seed", "-1"], "--seed = -1: expected an integer >= 0"),
     (["--workers", "0"], "--workers = 0: expected an integer >= 1"),
     (["--replay", "99999"], "does not exist"),

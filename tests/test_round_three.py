@@ -216,3 +216,275 @@ def test_every_kind_of_sweep_gets_its_summary(kind: str, columns: dict[str, list
     assert head[second]["max"] == max(columns[second])
     assert files["figures/histograms.png"].startswith(b"\x89PNG")
     assert files["figures/heatmap.png"].startswith(b"\x89PNG")
+
+
+# --- 4. damaged logs ----------------------------------------------------------------------
+def _mat_bytes(tmp_path: Path) -> bytes:
+    import scipy.io
+
+    t = np.arange(500) * 1e-3
+    u = np.where(t > 0.05, 10.0, 0.0)
+    scipy.io.savemat(tmp_path / "whole.mat", {"time_s": t, "voltage_V": u,
+                                              "force_kN": 0.03 * u}, do_compression=True)
+    return (tmp_path / "whole.mat").read_bytes()
+
+
+@pytest.mark.parametrize("cut", [0, 10, 100, 0.5, 0.9])
+def test_an_empty_or_truncated_mat_log_is_one_line(cut: float, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """An empty or truncated .mat gave MatReadError and zlib.error tracebacks. The bytes
+    are scipy's own file cut short (not the simulator's)."""
+    data = _mat_bytes(tmp_path)
+    n = int(cut * len(data)) if isinstance(cut, float) else cut
+    log = tmp_path / "cut.mat"
+    log.write_bytes(data[:n])
+    code, err = _cli(capsys, "identify", "--step", str(log), "--out", str(tmp_path / "o"))
+    assert code == 2 and "not a readable MAT file" in _one_line(err)
+
+
+def test_a_damaged_mdf4_log_is_one_line_with_nothing_after_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A truncated .mf4 gave a clean error and then asammdf's "Exception ignored in
+    MDF4.__del__" traceback; now the one line is all. The file is asammdf's own."""
+    asammdf = pytest.importorskip("asammdf")
+    t = np.arange(500) * 1e-3
+    u = np.where(t > 0.05, 10.0, 0.0)
+    mdf = asammdf.MDF(version="4.10")
+    mdf.append([asammdf.Signal(u, t, name="voltage_V"),
+                asammdf.Signal(0.03 * u, t, name="force_kN")])
+    mdf.save(tmp_path / "whole.mf4", overwrite=True)
+    mdf.close()
+    data = (tmp_path / "whole.mf4").read_bytes()
+    log = tmp_path / "cut.mf4"
+    log.write_bytes(data[:len(data) // 2])
+    import gc
+
+    code, err = _cli(capsys, "identify", "--step", str(log), "--out", str(tmp_path / "o"))
+    gc.collect()
+    err += capsys.readouterr().err
+    assert code == 2 and "not a readable MDF file" in _one_line(err)
+
+
+@pytest.mark.parametrize("name", ["a.mat", "a.mf4"])
+def test_a_binary_log_must_be_a_regular_file(name: str, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """scipy and asammdf read a log whole: /dev/zero behind a .mat name is refused before."""
+    link = tmp_path / name
+    link.symlink_to("/dev/zero")
+    code, err = _cli(capsys, "identify", "--step", str(link), "--out", str(tmp_path / "o"))
+    assert code == 2 and "not a regular file" in _one_line(err)
+
+
+# --- 5. disk and folder errors ------------------------------------------------------------
+def _file_size_limit(limit: int) -> Any:
+    import contextlib
+    import resource
+
+    @contextlib.contextmanager
+    def cap() -> Any:
+        soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))
+        try:
+            yield
+        finally:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+
+    return cap()
+
+
+def test_a_file_size_limit_is_one_line_and_leaves_no_file(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``ulimit -f``: a write past it fails with EFBIG (Python ignores SIGXFSZ). The CSV
+    of a 20 s run (about 2 MB) under a 100 kB limit: one line naming the file and the
+    limit, and neither the file nor a temporary left."""
+    out = tmp_path / "run.csv"
+    with _file_size_limit(100_000):
+        code, err = _cli(capsys, "simulate", "--duration-s", "20", "--csv", str(out), "-q")
+    line = _one_line(err)
+    assert code == 2 and f"cannot write {str(out)!r}: File too large" in line
+    assert "ulimit -f" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [["sweep", "SPEC"], ["robustness", "--samples", "2"]])
+def test_an_out_that_is_a_file_is_refused_before_any_work(
+        command: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """sweep and robustness died in NotADirectoryError ('afile/parts')."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[sweep]\nname = "x"\nsampling = "random"\nsamples = 2\n[parameters]\n'
+                    '"piezo.wn" = { low = 900.0, high = 1100.0 }\n')
+    afile = tmp_path / "afile"
+    afile.write_text("mine\n")
+    args = [str(spec) if a == "SPEC" else a for a in command]
+    code, err = _cli(capsys, *args, "--out", str(afile))
+    assert code == 2 and "is a file, not a folder for the results" in _one_line(err)
+    assert afile.read_text() == "mine\n"
+
+
+def test_an_os_error_anywhere_is_one_line_naming_its_path() -> None:
+    """What main() prints for an OSError no writer caught: the path and the words."""
+    import errno
+
+    from twostage.cli import os_error_text
+
+    exc = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "/x/y.parquet")
+    assert os_error_text(exc) == "'/x/y.parquet': No space left on device (the disk is full)"
+
+
+# --- 7. plug-in controllers ----------------------------------------------------------------
+PLUGIN = '''
+import sys
+class Raises:
+    horizon = 1
+    def __init__(self, rig):
+        self.n = 0
+    def reset(self):
+        self.n = 0
+    def step(self, force, reference):
+        self.n += 1
+        if self.n > 20:
+            raise RuntimeError("my bug")
+        return 1.0
+class Exits(Raises):
+    def step(self, force, reference):
+        sys.exit(0)
+class Huge(Raises):
+    horizon = 10**7
+class Born:
+    horizon = 1
+    def __init__(self, rig):
+        raise KeyError("no such table")
+'''
+
+
+@pytest.fixture
+def plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    (tmp_path / "round3_plugin.py").write_text(PLUGIN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return tmp_path
+
+
+@pytest.mark.parametrize(("name", "words"), [
+    ("Raises", "its step() raised RuntimeError: my bug"),
+    ("Exits", "its step() raised SystemExit (sys.exit(0))"),
+    ("Huge", "horizon = 10000000: expected an integer in [1, 500]"),
+    ("Born", "Born(rig) raised KeyError: 'no such table'"),
+])
+def test_a_plugin_that_raises_or_exits_is_one_line(name: str, words: str, plugin: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """An exception in a plug-in was a traceback; ``sys.exit(0)`` inside one exited 0 with
+    no output; a horizon of 10**7 ran past 120 s a step."""
+    code, err = _cli(capsys, "simulate", "--controller", f"round3_plugin:{name}", "-q")
+    assert code == 2 and words in _one_line(err)
+
+
+def test_a_sweep_keeps_its_rows_when_a_plugin_raises(plugin: Path, tmp_path: Path) -> None:
+    """The failing rows are faults naming the controller; the sweep finishes."""
+    import pyarrow.parquet as pq
+
+    from twostage.sweep.run import run_sweep
+    from twostage.sweep.spec import parse_spec
+
+    spec = parse_spec({"sweep": {"samples": 2, "sampling": "random"},
+                       "parameters": {"piezo.wn": {"low": 900.0, "high": 1100.0}},
+                       "scenario": {"kind": "step", "duration": 0.1,
+                                    "controller": "round3_plugin:Raises"}})
+    path = run_sweep(spec, tmp_path / "o", progress=False)
+    faults = pq.read_table(path).column("fault").to_pylist()
+    assert faults == ["error: controller 'Raises': its step() raised RuntimeError: my bug"] * 2
+
+
+def test_a_guarded_plugin_is_still_yours_and_pickles(plugin: Path) -> None:
+    """make_controller returns your object; the simulator's guard forwards every attribute,
+    keeps reset's signature and survives a pickle round trip (pools, Dask)."""
+    import inspect
+    import pickle
+
+    import round3_plugin  # type: ignore[import-not-found]
+
+    from twostage.control.catalog import make_controller
+    from twostage.control.plugin import Guarded
+    from twostage.params import RigParams
+
+    mine = make_controller("round3_plugin:Raises", RigParams())
+    assert type(mine) is round3_plugin.Raises
+    guarded = Guarded(mine, "x")
+    assert guarded.horizon == 1 and "u_prev" not in str(inspect.signature(guarded.reset))
+    again = pickle.loads(pickle.dumps(guarded))
+    assert again.step(0.0, [0.0]) == 1.0 and again.inner.n == 1
+
+
+# --- 8. locks and signals -------------------------------------------------------------------
+def _contend(folder: str, barrier: Any, results: Any) -> None:
+    import time
+
+    from twostage.errors import ScenarioError
+    from twostage.runner.folder import FolderLock
+
+    barrier.wait()
+    try:
+        with FolderLock(folder):
+            results.put("won")
+            time.sleep(0.05)
+    except ScenarioError:
+        results.put("refused")
+
+
+def test_two_runs_never_both_take_a_stale_lock(tmp_path: Path) -> None:
+    """Two processes released at once at a folder whose .lock a dead run left: 5 of 100
+    synchronised trials let both in before; with flock exactly one wins every trial (the
+    other is refused or, having started after the winner left, wins alone later -- never
+    two at the same time: the winner holds the lock for 50 ms)."""
+    import json
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    for trial in range(20):
+        folder = tmp_path / f"t{trial}"
+        folder.mkdir()
+        (folder / ".lock").write_text(json.dumps({"pid": 999999999, "host": "h"}))
+        barrier, results = ctx.Barrier(2), ctx.Queue()
+        procs = [ctx.Process(target=_contend, args=(str(folder), barrier, results))
+                 for _ in range(2)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(timeout=30)
+        got = sorted(results.get(timeout=5) for _ in procs)
+        assert got == ["refused", "won"], (trial, got)
+        assert not (folder / ".lock").exists()
+
+
+def test_sigterm_is_an_interrupt(tmp_path: Path) -> None:
+    """SIGTERM printed nothing and left the lock: now it is SIGINT's clean stop -- exit
+    130, ``interrupted``, the lock released (the command's subprocess smoke test)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "twostage.cli", "robustness", "--samples",
+                             "50", "--out", str(out), "-q"], stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / ".lock").exists():
+        time.sleep(0.05)
+    assert (out / ".lock").exists()
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "twostage: interrupted"
+    assert "Traceback" not in err and not (out / ".lock").exists()
+
+
+def test_reproduce_is_locked_like_the_others(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """A second ``reproduce`` into a folder another run is writing is refused up front."""
+    import fcntl
+
+    out = tmp_path / "report"
+    out.mkdir()
+    with open(out / ".lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        code, err = _cli(capsys, "reproduce", "--out", str(out))
+    assert code == 2 and "is being written by another twostage run" in _one_line(err)

@@ -261,25 +261,26 @@ def test_results_without_a_fingerprint_are_refused(tmp_path: Path) -> None:
 
 
 def test_a_second_writer_is_refused_and_a_dead_runs_lock_is_taken_over(tmp_path: Path) -> None:
+    """A live writer holds the flock on .lock: refused, naming its process. A lock file a
+    dead run left (its JSON names a pid that is gone; nobody holds the flock) is taken."""
+    import fcntl
     import json
     import socket
 
-    from twostage.runner.folder import start_time as _start_time
-
     lock = tmp_path / ".lock"
     tmp_path.mkdir(exist_ok=True)
-    me = {"pid": os.getpid(), "host": socket.gethostname(), "start": _start_time(os.getpid())}
-    lock.write_text(json.dumps(me))  # a live writer: this very process
-    with pytest.raises(ts.ScenarioError, match="being written by another sweep"):
-        run_sweep(parse_spec(_small()), tmp_path, progress=False)
+    with open(lock, "w") as held:  # a live writer: this process, through another open file
+        fcntl.flock(held, fcntl.LOCK_EX)
+        held.write(json.dumps({"pid": 4242, "host": socket.gethostname()}))
+        held.flush()
+        with pytest.raises(ts.ScenarioError, match=r"being written by another twostage run "
+                                                   r"\(process 4242 on host"):
+            run_sweep(parse_spec(_small()), tmp_path, progress=False)
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()  # its pid is now free
     lock.write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname(), "start": "1"}))
     assert run_sweep(parse_spec(_small()), tmp_path, progress=False).exists()
     assert not lock.exists()  # released at the end
-    # a live pid whose start time differs is another process that reused the id: stale
-    lock.write_text(json.dumps({**me, "start": "1"}))
-    assert run_sweep(parse_spec(_small()), tmp_path, progress=False).exists()
 
 
 def _tagged_processes(tag: str) -> list[int]:

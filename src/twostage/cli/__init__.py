@@ -24,7 +24,9 @@ engagement exits with 3.
 
 from __future__ import annotations
 
+import signal
 import sys
+from typing import Any
 
 from ..errors import TwostageError
 from .common import check_outputs, in_option_terms, load_rig, write_files
@@ -52,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = argv
+    previous = _terminate_as_interrupt()
     try:
         check_outputs(args)
         return int(args.func(args))
@@ -65,3 +68,25 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("twostage: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as an interrupt: the same clean stop (locks released, workers
+    ended, no half-written file), the same ``twostage: interrupted`` and exit 130."""
+
+
+def _terminate_as_interrupt() -> Any:
+    """Make SIGTERM raise :class:`Terminated` in the main thread; the handler it replaced
+    (None when not in the main thread, where no handler can be set)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated
+
+    return signal.signal(signal.SIGTERM, handler)

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from .. import __version__
-from ..params import dumps_toml, to_dict
+from ..params import RigParams, dumps_toml, to_dict
 from .common import (
     OptionError,
     input_paths,
@@ -33,13 +33,22 @@ def cmd_params(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``twostage reproduce``: every paper experiment, written as a report in --out."""
     from ..errors import check_int
-    from ..pipelines.reproduce import reproduce, reproduce_drawn
-    from ..report import render_report
-    from ..runner import worker_pool
 
     check_int("--workers", args.workers, 1)
     rig = load_rig(args)
     truth, _ = load_true_rig(args, rig)
+    from ..runner.folder import FolderLock
+
+    with FolderLock(args.out):  # a second reproduce into the folder is refused, as a sweep
+        return _reproduce(args, rig, truth)
+
+
+def _reproduce(args: argparse.Namespace, rig: RigParams, truth: RigParams) -> int:
+    """The run and the report of ``twostage reproduce``, its folder locked."""
+    from ..pipelines.reproduce import reproduce, reproduce_drawn
+    from ..report import render_report
+    from ..runner import worker_pool
+
     start = time.perf_counter()
     say = progress(args)
     if args.workers == 1:

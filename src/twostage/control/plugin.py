@@ -159,8 +159,10 @@ def adapt(controller: Any, rig: RigParams, name: str) -> StateController:
     (``measurement = "state"``: every built-in controller), else (a :class:`Controller`
     of yours) wrapped to receive the force (:class:`ForceMeasured`)."""
     if getattr(controller, "measurement", "force") == "state":
-        return controller  # type: ignore[no-any-return]
-    return ForceMeasured(controller, rig, name)
+        if type(controller).__module__.startswith("twostage."):
+            return controller  # type: ignore[no-any-return]
+        return Guarded(controller, name)
+    return ForceMeasured(Guarded(controller, name), rig, name)
 
 
 def _check_horizon(obj: Any, name: str) -> int:
@@ -202,17 +204,24 @@ class Guarded:
 
     def __init__(self, inner: Any, name: str) -> None:
         self.inner, self.name = inner, name
+        self.step = self._guarded("step", inner.step)
+        self.reset = self._guarded("reset", inner.reset)
 
     def __getattr__(self, attr: str) -> Any:
         if attr in ("inner", "name"):  # not yet set (an object being unpickled)
             raise AttributeError(attr)
-        value = getattr(self.inner, attr)
-        if attr in ("step", "reset") and callable(value):
-            return self._guarded(attr, value)
-        return value
+        return getattr(self.inner, attr)
+
+    def __getstate__(self) -> tuple[Any, str]:
+        return self.inner, self.name
+
+    def __setstate__(self, state: tuple[Any, str]) -> None:
+        self.__init__(*state)  # type: ignore[misc]
 
     def _guarded(self, member: str, method: Callable[..., Any]) -> Callable[..., Any]:
         import functools
+
+        name = self.name
 
         @functools.wraps(method)  # the signature stays yours (reset(u_prev=...) or not)
         def call(*args: Any, **kwargs: Any) -> Any:
@@ -223,7 +232,7 @@ class Guarded:
             except BaseException as exc:  # noqa: BLE001 -- your code's error, SystemExit too
                 from ..errors import ScenarioError
 
-                raise ScenarioError(f"controller {self.name!r}: its {member}() raised "
+                raise ScenarioError(f"controller {name!r}: its {member}() raised "
                                     f"{_what(exc)}") from None
 
         return call
@@ -334,7 +343,7 @@ def plugin_entry(spec: str) -> Entry:
                 raise ParameterError(f"controller {spec!r}: {type(obj).__name__} has no "
                                      f"{member}() (see twostage.Controller)")
         _check_horizon(obj, spec)
-        return Guarded(obj, spec)
+        return obj
 
     doc = (inspect.getdoc(factory) or "").strip().splitlines()
     return Entry(name=spec, label=label, summary=doc[0] if doc else f"your controller {spec}",

@@ -151,6 +151,9 @@ def exit_with_parent(parent: int) -> None:
     import signal
     import threading
 
+    # a forked worker inherits the command's SIGTERM-as-interrupt handler (cli.main): a
+    # worker is ended by SIGTERM at once, as the pool expects
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         import ctypes
 
@@ -357,5 +360,24 @@ def worker_pool(workers: int, *, fork: bool = False) -> ProcessPoolExecutor:
     # spawn: fresh interpreters that read the thread limits set before at import
     method = "fork" if fork and sys.platform.startswith("linux") else "spawn"
     context = multiprocessing.get_context(method)
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=exit_with_parent, initargs=(os.getpid(),))
+    return WorkerPool(max_workers=workers, mp_context=context,
+                      initializer=exit_with_parent, initargs=(os.getpid(),))
+
+
+class WorkerPool(ProcessPoolExecutor):
+    """A process pool that, left by an exception (an interrupt, SIGTERM, an error), stops
+    at once: the queued chunks cancelled and the workers ended, instead of
+    ``ProcessPoolExecutor``'s wait for every submitted chunk (40-50 s of a robustness
+    study after Ctrl-C, measured). What they had not returned is not written, so a
+    resume recomputes it; normally left, it waits as usual."""
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> bool | None:
+        if exc_type is None:
+            return super().__exit__(exc_type, exc, tb)
+        processes = list((getattr(self, "_processes", None) or {}).values())
+        self.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            proc.terminate()
+        for proc in processes:
+            proc.join(timeout=5)
+        return None

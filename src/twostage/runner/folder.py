@@ -8,9 +8,11 @@ Domain-free (a sweep, a robustness study and ``reproduce``'s parts share it).
   specification (another range, sample count, swept key, seed ...), engine or version is
   refused, naming what changed, so results of two sweeps are never mixed. Parts without
   a ``sweep.json`` (a folder of something else) are refused too.
-- **Lock.** While a sweep runs, ``DIR/.lock`` holds its process id, host and start
-  time; a second writer is refused. The lock of a run that died (killed, crashed) is
-  recognised -- its process is gone, or another process now has its id -- and taken over.
+- **Lock.** While a job runs it holds an exclusive ``flock`` on ``DIR/.lock`` (which
+  also names its process id, host and start time, for the message a second writer
+  gets); a second writer is refused. The kernel releases the lock of a run that died
+  (killed, crashed), so taking it over is the same atomic ``flock``: two runs that find
+  one stale lock at the same instant cannot both take it (:class:`FolderLock`).
 """
 
 from __future__ import annotations
@@ -72,14 +74,69 @@ def start_time(pid: int) -> str | None:
     return stat.rsplit(")", 1)[1].split()[19]
 
 
-def _alive(pid: int) -> bool:
+class FolderLock:
+    """An exclusive lock on a results folder while a job writes it (a context manager).
+
+    ``flock(LOCK_EX | LOCK_NB)`` on ``DIR/.lock``: refused at once, naming the holder,
+    while another process holds it; the kernel drops the lock of a process that died, so
+    a stale lock needs no guess about pids and no takeover race. On exit the file is
+    removed, then the lock dropped; a process that opened the old file meanwhile sees
+    that the path no longer names what it locked, and tries again.
+
+    Parameters
+    ----------
+    folder : path
+        The results folder (made if missing).
+    """
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        self._fd: int | None = None
+
+    def __enter__(self) -> FolderLock:
+        import fcntl
+
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self.folder / LOCK
+        me = {"pid": os.getpid(), "host": socket.gethostname(),
+              "start": start_time(os.getpid())}
+        for _ in range(100):
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                held = _holder(fd)
+                os.close(fd)
+                raise ScenarioError(
+                    f"{str(self.folder)!r} is being written by another twostage run ({held}): "
+                    "wait for it to finish, or use another --out") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:  # released (removed) between our open and our lock: again
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, json.dumps(me).encode("utf-8"))
+            self._fd = fd
+            return self
+        raise ScenarioError(f"{str(self.folder)!r}: cannot lock it ({path} keeps changing)")
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fd is not None:
+            (self.folder / LOCK).unlink(missing_ok=True)
+            os.close(self._fd)  # drops the lock
+            self._fd = None
+
+
+def _holder(fd: int) -> str:
+    """Who holds the lock, as its file says (``process 123 on host 'a'``)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process: alive
-        return True
-    return True
+        held = json.loads(os.pread(fd, 4096, 0).decode("utf-8"))
+        return f"process {int(held['pid'])} on host {str(held['host'])!r}"
+    except (OSError, ValueError, KeyError, TypeError):
+        return "a process that is starting"
 
 
 class JobFolder:
@@ -120,41 +177,13 @@ class JobFolder:
 
     # --- the lock ------------------------------------------------------------------
     def _lock(self) -> None:
-        path = self.out / LOCK
-        me = {"pid": os.getpid(), "host": socket.gethostname(),
-              "start": start_time(os.getpid())}
-        for _ in range(2):
-            try:
-                fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            except FileExistsError:
-                self._take_over_if_stale(path)
-                continue
-            with os.fdopen(fd, "w") as fh:
-                json.dump(me, fh)
-            self._locked = True
-            return
-        raise ScenarioError(f"{str(self.out)!r}: cannot lock it ({path} keeps appearing)")
-
-    def _take_over_if_stale(self, path: Path) -> None:
-        try:
-            held = json.loads(path.read_text())
-            pid, host, start = int(held["pid"]), str(held["host"]), held.get("start")
-        except (OSError, ValueError, KeyError, TypeError):
-            path.unlink(missing_ok=True)  # unreadable: a run died while writing it
-            return
-        if host != socket.gethostname():
-            raise ScenarioError(
-                f"{str(self.out)!r} is locked by process {pid} on host {host!r}: another sweep "
-                f"may be writing it; if that run is dead, remove {path}")
-        if _alive(pid) and (start is None or start_time(pid) in (None, start)):
-            raise ScenarioError(
-                f"{str(self.out)!r} is being written by another sweep (process {pid}): wait for "
-                "it to finish, or use another --out")
-        path.unlink(missing_ok=True)  # its process is gone: a stale lock
+        self._folder_lock = FolderLock(self.out)
+        self._folder_lock.__enter__()
+        self._locked = True
 
     def _unlock(self) -> None:
         if self._locked:
-            (self.out / LOCK).unlink(missing_ok=True)
+            self._folder_lock.__exit__(None, None, None)
             self._locked = False
 
     # --- the fingerprint -------------------------------------------------------------
