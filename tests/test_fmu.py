@@ -4,6 +4,7 @@ plant FMU under the Python controller against the Python plant, refusals, determ
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import subprocess
@@ -202,6 +203,57 @@ def test_the_plant_fmu_refuses_a_step_that_is_not_whole_substeps(
         slave.fmu.doStep(0.0003, 0.00015)
     slave.close()
     assert "whole number of integration substeps" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("key", "inputs"), [
+    ("plant", {"u_V": math.nan}), ("plant", {"u_V": math.inf}),
+    ("actuator", {"force_reference_kN": math.nan}), ("actuator", {"engage": math.nan}),
+    ("actuator", {"release": -math.inf})])
+def test_a_non_finite_input_is_refused_and_the_state_stays_finite(
+        fmus: dict[str, Path], key: str, inputs: dict[str, float],
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """The plant FMU took NaN with fmi2OK and gave NaN forever after; the actuator's NaN
+    inputs were silently ignored. Now fmi2SetReal refuses them (fmi2Error, the reason
+    logged), the input keeps its last value, and the next steps run on finite numbers."""
+    from fmpy.fmi1 import FMICallException
+
+    slave = Slave(fmus[key])
+    dt = 1e-3
+    name = next(iter(inputs))
+    before = slave.get(name)
+    with pytest.raises(FMICallException):
+        slave.set(inputs)
+    assert "is not a finite number; the input keeps its last value" in capsys.readouterr().out
+    assert slave.get(name) == before
+    for k in range(5):
+        slave.fmu.doStep(k * dt, dt)
+    assert math.isfinite(slave.get("force_kN"))
+    slave.close()
+
+
+@pytest.mark.parametrize(("key", "t", "h", "words"), [
+    ("actuator", math.nan, 1e-3, "both must be finite and the step > 0"),
+    ("actuator", 0.002, 1e-3, "the last step ended at 0.0030000000000000001 s"),  # frozen
+    ("actuator", 0.003, -1e-3, "both must be finite and the step > 0"),
+    ("plant", 0.003, 1e6, "communicationStepSize = 1000000 s: accepted up to 2000"),
+    ("controller", 0.0, 1e-3, "the last step ended at 0.0030000000000000001 s"),
+])
+def test_doStep_refuses_bad_time_stamps_and_an_unbounded_step(
+        fmus: dict[str, Path], key: str, t: float, h: float, words: str,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """The actuator FMU with NaN or frozen time stamps stayed in the stroke phase and raised
+    no fault; one 1e6 s plant doStep ran for over a minute. Three steps of 1 ms first; then
+    the bad one is fmi2Error with its reason, and the FMU still takes the right next step."""
+    from fmpy.fmi1 import FMICallException
+
+    slave = Slave(fmus[key])
+    for k in range(3):
+        slave.fmu.doStep(k * 1e-3, 1e-3)
+    with pytest.raises(FMICallException):
+        slave.fmu.doStep(t, h)
+    assert words in capsys.readouterr().out
+    slave.fmu.doStep(3e-3, 1e-3)
+    slave.close()
 
 
 def test_the_same_options_give_the_same_sources() -> None:

@@ -18,8 +18,15 @@
 #ifndef TWOSTAGE_FMI2_GLUE_H
 #define TWOSTAGE_FMI2_GLUE_H
 
+#include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* model_set_real's answer for a value that is NaN or infinite (it is not stored) */
+#ifndef MODEL_NOT_FINITE
+#define MODEL_NOT_FINITE (-2)
+#endif
 
 #include "fmi2Functions.h"
 
@@ -95,6 +102,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
     (void)tolerance;
     (void)stopTimeDefined;
     (void)stopTime;
+    if (!isfinite(startTime)) {
+        log_error((Instance *)c, "fmi2SetupExperiment: startTime is not a finite number");
+        return fmi2Error;
+    }
     ((Instance *)c)->time = startTime;
     return fmi2OK;
 }
@@ -159,11 +170,21 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        const fmi2Real value[])
 {
     size_t i;
-    for (i = 0; i < nvr; ++i)
-        if (model_set_real(&((Instance *)c)->model, vr[i], value[i]) != 0) {
+    char text[200];
+    for (i = 0; i < nvr; ++i) {
+        int refused = model_set_real(&((Instance *)c)->model, vr[i], value[i]);
+        if (refused == MODEL_NOT_FINITE) {  /* the input is left as it was */
+            snprintf(text, sizeof(text), "fmi2SetReal: value reference %u = %g is not a "
+                     "finite number; the input keeps its last value", (unsigned)vr[i],
+                     value[i]);
+            log_error((Instance *)c, text);
+            return fmi2Error;
+        }
+        if (refused != 0) {
             log_error((Instance *)c, "fmi2SetReal: not an input of this FMU");
             return fmi2Error;
         }
+    }
     return fmi2OK;
 }
 
@@ -310,8 +331,30 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
 {
     Instance *inst = (Instance *)c;
     const char *refused;
+    char text[240];
+    const double t = currentCommunicationPoint, h = communicationStepSize;
     (void)noSetFMUStatePriorToCurrentPoint;
-    refused = model_do_step(&inst->model, currentCommunicationPoint, communicationStepSize);
+    if (!(isfinite(t) && isfinite(h) && h > 0.0)) {
+        snprintf(text, sizeof(text), "fmi2DoStep: currentCommunicationPoint = %.17g s, "
+                 "communicationStepSize = %.17g s: both must be finite and the step > 0", t, h);
+        log_error(inst, text);
+        return fmi2Error;
+    }
+    if (!(fabs(t - inst->time) <= 1e-9 * fmax(1.0, fabs(t)))) {
+        snprintf(text, sizeof(text), "fmi2DoStep: currentCommunicationPoint = %.17g s, but "
+                 "the last step ended at %.17g s: each step starts where the last one ended "
+                 "(canGetAndSetFMUstate is false: no rollback, no repeated time)", t,
+                 inst->time);
+        log_error(inst, text);
+        return fmi2Error;
+    }
+    if (!(h <= FMU_MAX_STEP_S)) {
+        snprintf(text, sizeof(text), "fmi2DoStep: communicationStepSize = %.17g s: accepted "
+                 "up to %.17g s (2e6 samples, docs/limits.md)", h, (double)FMU_MAX_STEP_S);
+        log_error(inst, text);
+        return fmi2Error;
+    }
+    refused = model_do_step(&inst->model, t, h);
     if (refused != NULL) {
         log_error(inst, refused);
         return fmi2Error;

@@ -30,6 +30,8 @@
 #include <stdio.h>
 
 #include "fmi2TypesPlatform.h"
+
+#define MODEL_NOT_FINITE (-2)  /* as fmi2_glue.h: model_set_real's answer for NaN */
 #include "fmu_actuator_data.h"
 #include "actuator_plant.h"
 #include "actuator_supervisor.h"
@@ -50,6 +52,7 @@ static void model_reset(Model *m)
 
 static int model_set_real(Model *m, fmi2ValueReference vr, double v)
 {
+    if (vr <= 2 && !isfinite(v)) return MODEL_NOT_FINITE;  /* kept as it was */
     switch (vr) {
     case 0: m->reference_kN = v; return 0;
     case 1: m->engage = v; return 0;
@@ -116,4 +119,6 @@ static const char *model_do_step(Model *m, double t, double h)
     return NULL;
 }
 
+/* the longest communication step: 2e6 samples (docs/limits.md, MAX_SAMPLES) */
+#define FMU_MAX_STEP_S (2e6 * SUP_DT)
 #include "fmi2_glue.h"

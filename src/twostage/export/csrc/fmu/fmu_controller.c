@@ -85,4 +85,6 @@ static const char *model_do_step(Model *m, double t, double h)
     return NULL;
 }
 
+/* the longest communication step: 2e6 samples (docs/limits.md, MAX_SAMPLES) */
+#define FMU_MAX_STEP_S (2e6 * TSMPC_SAMPLE_TIME_S)
 #include "fmi2_glue.h"

@@ -17,6 +17,8 @@
 #include <stdio.h>
 
 #include "fmi2TypesPlatform.h"
+
+#define MODEL_NOT_FINITE (-2)  /* as fmi2_glue.h: model_set_real's answer for NaN */
 #include "fmu_plant_data.h"
 #include "piezo_stack.h"
 
@@ -34,8 +36,10 @@ static void model_reset(Model *m)
 
 static int model_set_real(Model *m, fmi2ValueReference vr, double v)
 {
-    if (vr == 0) { m->u = v; return 0; }
-    return -1;
+    if (vr != 0) return -1;
+    if (!isfinite(v)) return MODEL_NOT_FINITE;  /* a NaN command would stay in the state */
+    m->u = v;
+    return 0;
 }
 
 static int model_get_real(const Model *m, fmi2ValueReference vr, double *v)
@@ -74,4 +78,6 @@ static const char *model_do_step(Model *m, double t, double h)
     return NULL;
 }
 
+/* the longest communication step: 2e6 samples (docs/limits.md, MAX_SAMPLES) */
+#define FMU_MAX_STEP_S (2e6 * STACK_SAMPLE_TIME_S)
 #include "fmi2_glue.h"
