@@ -355,12 +355,42 @@ def test_the_replay_stops_with_an_error_on_a_malformed_row(tmp_path: Path) -> No
     folder = _export(tmp_path)
     exe = compile_c([folder / "main.c", folder / "twostage_mpc.c"], folder / "replay")
     good = ",".join(["0", "0"] + ["1.25"] * 10)
-    for bad, text in (("0,zero," + ",".join(["1.25"] * 10), "row 3: not two numbers"),
-                      ("0,0,1.25,1.25", "row 3: fewer than 10 references")):
+    for bad, text in (("0,zero," + ",".join(["1.25"] * 10), "line 3: not two numbers"),
+                      ("0,0,1.25,1.25", "line 3: fewer than 10 references")):
         (folder / "in.csv").write_text("header\n" + good + "\n" + bad + "\n" + good + "\n")
         proc = subprocess.run([str(exe), str(folder / "in.csv")], capture_output=True,
                               text=True, timeout=60)
         assert proc.returncode == 2 and text in proc.stderr, proc.stderr
+
+
+@needs_cc
+def test_the_replay_reads_a_file_as_its_lines_say(tmp_path: Path) -> None:
+    """Issue 31: the replay lost the first row of a CSV without a header, exited 0 on a
+    folder, and read a short row on into the next one (naming the wrong row). Here the
+    rows without a header give the same voltages as with one (and as many); a short row
+    or a long one is named at its own line; a folder is an error."""
+    folder = _export(tmp_path)
+    exe = compile_c([folder / "main.c", folder / "twostage_mpc.c"], folder / "replay")
+    rows = [",".join([f"{1e-6 * k:.17g}", "0"] + ["1.25"] * 10) for k in range(4)]
+
+    def replay(text: str) -> subprocess.CompletedProcess[str]:
+        (folder / "in.csv").write_text(text)
+        return subprocess.run([str(exe), str(folder / "in.csv")], capture_output=True,
+                              text=True, timeout=60)
+
+    with_header = replay("x_m,xdot_m_per_s,r...\n" + "\n".join(rows) + "\n")
+    without = replay("\n".join(rows) + "\n\n")
+    assert with_header.returncode == without.returncode == 0
+    assert with_header.stdout == without.stdout
+    assert len(without.stdout.splitlines()) == 1 + len(rows)
+    short = ",".join(["0", "0"] + ["1.25"] * 9)
+    proc = replay("\n".join([rows[0], short, rows[1]]) + "\n")
+    assert proc.returncode == 2 and proc.stderr.strip() == "line 2: fewer than 10 references"
+    proc = replay("\n".join([rows[0], rows[1] + ",7"]) + "\n")
+    assert proc.returncode == 2 and proc.stderr.startswith("line 2: more than 10 references")
+    proc = subprocess.run([str(exe), str(tmp_path)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and "cannot read" in proc.stderr
 
 
 def test_a_constrained_export_warns_when_its_worst_case_exceeds_the_sample_time(

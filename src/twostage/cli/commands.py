@@ -258,8 +258,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..sweep.spec import load_spec, with_controller
 
     try:
-        import pyarrow.parquet as pq
+        import pyarrow.parquet  # noqa: F401 -- the sweep extra: refused below if missing
 
+        from ..runner.engine import read_table
         from ..sweep.run import run_sweep
         from ..sweep.summary import summarise, summary_files
     except ImportError as exc:
@@ -271,7 +272,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     backend = "dask" if args.scheduler or args.dask else "local"
     final = run_sweep(spec, args.out, backend=backend, workers=args.workers,
                       scheduler=args.scheduler, progress=not args.quiet)
-    table = pq.read_table(final)
+    table = read_table(final)
     write_files(args.out, dict(summary_files(spec, table)), protect=input_paths(args))
     print_summary(args, summarise(spec, table))
     return 0
@@ -291,9 +292,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         print(default_set_text(), end="")
         return 0
     try:
-        import pyarrow.parquet as pq
+        import pyarrow.parquet  # noqa: F401 -- the sweep extra: refused below if missing
 
         from ..robust.report import run_study
+        from ..runner.engine import read_table
     except ImportError as exc:
         raise OptionError(f"twostage robustness needs pyarrow ({exc.name} is missing): "
                           "pip install 'twostage[sweep]'") from None
@@ -337,7 +339,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     assert data is not None
     say(f"{data['rows']} rows in {time.perf_counter() - t0:.1f} s; report: "
         f"{out / 'report.html'}")
-    table = pq.read_table(out / "robustness.parquet")
+    table = read_table(out / "robustness.parquet")
     head = {"rows": table.num_rows, "best_controller": data["best_controller"],
             "claims": {c: {k: round(v["fraction"], 4) for k, v in per.items()}
                        for c, per in data["claims"].items()}}
@@ -349,15 +351,14 @@ def _replay(args: argparse.Namespace, uset: object, out: Path) -> int:
     """``--replay ID``: the row's configs and its ``twostage simulate`` command."""
     import shlex
 
-    import pyarrow.parquet as pq
-
     from ..robust.replay import replay_files
+    from ..runner.engine import read_table
 
     path = out / "robustness.parquet"
     if not path.exists():
         raise OptionError(f"--replay {args.replay}: {str(path)!r} does not exist: run the "
                           "study into --out first")
-    rows = pq.read_table(path).to_pylist()
+    rows = read_table(path).to_pylist()
     if not 0 <= args.replay < len(rows):
         raise OptionError(f"--replay {args.replay} is out of range: accepted [0, "
                           f"{len(rows) - 1}] (the rows of {str(path)!r})")

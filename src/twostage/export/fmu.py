@@ -582,6 +582,9 @@ def compile_binary(what: str, files: dict[str, str]) -> bytes:
         if proc.returncode != 0:
             raise FMUBuildError(f"{cc} failed to build twostage_{what}{suffix}: "
                                 + (proc.stderr.strip() or proc.stdout.strip())[-2000:])
+        if not out.is_file() or out.stat().st_size == 0:
+            raise FMUBuildError(f"{cc} exited 0 but wrote no twostage_{what}{suffix} (is $CC "
+                                "a C compiler?)")
         return out.read_bytes()
 
 

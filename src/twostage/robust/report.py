@@ -213,10 +213,9 @@ def run_study(uset: UncertaintySet, out: str | Path, *, backend: str = "local",
     """
     import json
 
-    import pyarrow.parquet as pq
-
     from ..io import atomic_write_bytes, json_text, write_json
     from ..runner import fingerprint, run_job
+    from ..runner.engine import read_table
     from .worst import worst_cases
 
     job = StudyJob.from_set(uset)
@@ -225,7 +224,7 @@ def run_study(uset: UncertaintySet, out: str | Path, *, backend: str = "local",
 
     def finish(final: Path) -> None:  # inside the folder's lock
         nonlocal data
-        rows = pq.read_table(final).to_pylist()
+        rows = read_table(final).to_pylist()
         found = None
         if worst:
             key = fingerprint({**job.record(), "popsize": popsize, "maxiter": maxiter})

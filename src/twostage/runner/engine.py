@@ -46,13 +46,25 @@ def write_parquet(table: Any, path: Path) -> None:
     atomic_write_bytes(path, sink.getvalue().to_pybytes())
 
 
-def finished_ids(out: Path) -> set[int]:
-    """Ids already in the finished parts of ``out``."""
+def read_table(path: Path, columns: list[str] | None = None) -> Any:
+    """The Parquet file ``path`` as a pyarrow Table; a damaged or truncated file (a disk
+    that filled, a copy cut short) is a :class:`~twostage.errors.ScenarioError` naming it,
+    not pyarrow's traceback."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
+    try:
+        return pq.read_table(path, columns=columns)
+    except (pa.ArrowException, OSError) as exc:
+        raise ScenarioError(f"{str(path)!r}: not a readable Parquet file ({exc}); remove it "
+                            "and run again: what it held is computed again") from None
+
+
+def finished_ids(out: Path) -> set[int]:
+    """Ids already in the finished parts of ``out``."""
     done: set[int] = set()
     for part in sorted((out / "parts").glob("part-*.parquet")):
-        done.update(int(i) for i in pq.read_table(part, columns=["id"]).column("id").to_pylist())
+        done.update(int(i) for i in read_table(part, columns=["id"]).column("id").to_pylist())
     return done
 
 
@@ -256,7 +268,6 @@ def _run_locked(job: Job, out: Path, *, backend: str, workers: int, scheduler: s
                 chunk: int | None, progress: bool, stop_after: int | None, final_name: str,
                 label: str) -> Path:
     """:func:`run_job` inside its locked, fingerprinted folder."""
-    import pyarrow.parquet as pq
 
     total = job.size
     done = finished_ids(out)
@@ -317,7 +328,7 @@ def _run_locked(job: Job, out: Path, *, backend: str, workers: int, scheduler: s
     if present == expected:
         import pyarrow as pa
 
-        tables = [pq.read_table(p) for p in sorted((out / "parts").glob("part-*.parquet"))]
+        tables = [read_table(p) for p in sorted((out / "parts").glob("part-*.parquet"))]
         table = pa.concat_tables(tables).sort_by("id")
         ids = table.column("id").to_pylist()
         if len(ids) != len(set(ids)) or set(ids) != expected:

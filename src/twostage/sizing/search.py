@@ -371,14 +371,18 @@ def check_statics(d: Design, spec: SizingSpec) -> Design:
                   mass=mass)
 
 
-def candidates(base: RigParams, spec: SizingSpec) -> list[Design]:
-    """Every combination of the catalogue, with its statics (step 1 and 2)."""
+def candidates(base: RigParams, spec: SizingSpec,
+               refused: list[str] | None = None) -> list[Design]:
+    """Every combination of the catalogue, with its statics (step 1 and 2); ``refused``,
+    if given, collects why each combination that makes no valid rig does not."""
     out = []
     for motor, gear, screw, stack in itertools.product(MOTORS, GEARS, SCREWS, STACKS):
         for amp in _amplifiers_for(stack, base):
             try:
                 rig = design_rig(base, spec, motor, gear, screw, stack, amp)
-            except ParameterError:
+            except ParameterError as exc:
+                if refused is not None:
+                    refused.append(str(exc))
                 continue  # a combination outside the parameters' ranges is not a design
             d = Design(motor=motor, gear=gear, screw=screw, stack=stack, amplifier=amp,
                        rig=rig)
@@ -541,7 +545,12 @@ def size(spec: SizingSpec, base: RigParams, *, max_verify: int = 24,
     """
     say = progress or (lambda text: None)
     check_range("--max-verify", max_verify, Range(1, 10000), ParameterError)
-    designs = candidates(base, spec)
+    refused: list[str] = []
+    designs = candidates(base, spec, refused)
+    if not designs:  # the target itself puts every rig outside the parameters' ranges
+        raise ParameterError(
+            f"--clamp-kN {spec.clamp / 1e3:g} with --supply-V {spec.supply:g}: no combination "
+            f"of the catalogue makes a valid rig (e.g. {refused[0] if refused else 'none'})")
     passes = {k: sum(1 for d in designs if k not in d.failed)
               for k, _ in CONSTRAINTS if k != "verified"}
     good = [d for d in designs if not d.failed]
