@@ -488,3 +488,111 @@ def test_reproduce_is_locked_like_the_others(tmp_path: Path,
         fcntl.flock(held, fcntl.LOCK_EX)
         code, err = _cli(capsys, "reproduce", "--out", str(out))
     assert code == 2 and "is being written by another twostage run" in _one_line(err)
+
+
+# --- 8. the Dask scheduler lost mid-run ---------------------------------------------------
+@pytest.mark.heavy
+def test_a_lost_dask_scheduler_is_one_line_and_the_rows_written_are_kept(
+        tmp_path: Path) -> None:
+    """Killing the scheduler mid-sweep gave a FuturesCancelledError traceback (and the
+    client's reconnect traceback in the log). A real scheduler and worker here, killed
+    once the first part is written: exit 2, one line, and the parts kept for a resume."""
+    import shutil
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent))
+    if dask is None:
+        pytest.skip("no dask command (the sweep extra)")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                              "--no-dashboard"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        time.sleep(3)
+        worker = subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads",
+                                   "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        spec = tmp_path / "spec.toml"
+        spec.write_text('[sweep]\nname = "x"\nsampling = "random"\nsamples = 20000\n'
+                        '[parameters]\n"piezo.wn" = { low = 900.0, high = 1100.0 }\n'
+                        '[scenario]\nkind = "step"\nduration = 1.0\n'
+                        'controller = "constrained-mpc"\n')
+        out = tmp_path / "out"
+        run = subprocess.Popen([sys.executable, "-m", "twostage.cli", "sweep", str(spec),
+                                "--out", str(out), "--scheduler", address, "-q"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        deadline = time.time() + 120
+        while time.time() < deadline and not list((out / "parts").glob("part-*.parquet")):
+            time.sleep(0.1)
+        sched.send_signal(signal.SIGKILL)
+        _, err = run.communicate(timeout=120)
+    finally:
+        for proc in (sched, worker):
+            if proc is not None:
+                proc.kill()
+                proc.wait()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert run.returncode == 2 and len(lines) == 1, err
+    assert lines[0].startswith("twostage: error: the Dask scheduler") and "resume" in lines[0]
+    assert list((out / "parts").glob("part-*.parquet"))
+
+
+# --- 9. smaller ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("args", "words"), [
+    (["--clamp-kN", "1e-9"], "experiments.engage_target = 1.0000000000000002e-06 is out"),
+    (["--clamp-kN", "10", "--supply-V", "1e-9"], "motor.supply_voltage = 1e-09 is out of "),
+])
+def test_size_with_a_target_no_part_can_make_says_why(args: list[str], words: str,
+                                                      tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    """``size --clamp-kN 1e-9`` or ``--supply-V 1e-9`` (in range) gave ``max() arg is an
+    empty sequence``: no combination of the catalogue makes a valid rig; the first reason."""
+    code, err = _cli(capsys, "size", *args, "--apply-time-s", "0.2", "--out",
+                     str(tmp_path / "o"))
+    line = _one_line(err)
+    assert code == 2 and "no combination of the catalogue makes a valid rig" in line
+    assert words in line
+
+
+def test_a_damaged_parquet_is_one_line(tmp_path: Path) -> None:
+    """``--replay`` on a corrupt Parquet was an ArrowInvalid traceback; a damaged part on a
+    resume too. The bytes: a real Parquet file (pyarrow's), cut in half."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from twostage.errors import ScenarioError
+    from twostage.runner.engine import finished_ids, read_table
+
+    (tmp_path / "parts").mkdir()
+    whole = tmp_path / "whole.parquet"
+    pq.write_table(pa.table({"id": list(range(100))}), whole)
+    data = whole.read_bytes()
+    part = tmp_path / "parts" / "part-000000000-000000099.parquet"
+    part.write_bytes(data[:len(data) // 2])
+    with pytest.raises(ScenarioError, match="not a readable Parquet file"):
+        read_table(part)
+    with pytest.raises(ScenarioError, match=r"part-000000000-000000099.parquet'"):
+        finished_ids(tmp_path)
+    assert read_table(whole).num_rows == 100
+
+
+def test_export_fmu_with_a_compiler_that_writes_nothing(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    """A $CC that exits 0 and writes no library was a FileNotFoundError."""
+    fake = tmp_path / "fakecc"
+    fake.write_text("#!/bin/sh\nexit 0\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("CC", str(fake))
+    code, err = _cli(capsys, "export-fmu", "--what", "plant", "--out", str(tmp_path / "f"))
+    assert code == 2 and "exited 0 but wrote no twostage_plant" in _one_line(err)

@@ -26,7 +26,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import CancelledError, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -306,7 +306,14 @@ def _run_locked(job: Job, out: Path, *, backend: str, workers: int, scheduler: s
                 windowed(chunks(), lambda c: pool.submit(run_chunk_of, job, c),
                           lambda fs: wait(fs, return_when=FIRST_COMPLETED), window, store)
     elif backend == "dask":
+        import logging
+
+        # the client's own reconnect errors (a logged traceback when the scheduler is
+        # gone, from its thread): the loss is reported below, in one line
+        client_log = logging.getLogger("distributed.client")
+        level = client_log.level
         client, cluster = dask_client(scheduler, workers)
+        client_log.setLevel(logging.CRITICAL)
         try:
             from dask.distributed import wait as dask_wait
 
@@ -314,12 +321,24 @@ def _run_locked(job: Job, out: Path, *, backend: str, workers: int, scheduler: s
                 result = dask_wait(list(fs), return_when="FIRST_COMPLETED")
                 return set(result.done), set(result.not_done)
 
-            windowed(chunks(), lambda c: client.submit(run_chunk_of, job, c, pure=False),
-                      dask_some, window, store)
+            try:
+                windowed(chunks(), lambda c: client.submit(run_chunk_of, job, c, pure=False),
+                          dask_some, window, store)
+            except (CancelledError, OSError, TimeoutError) as exc:  # the scheduler went away
+                where = scheduler or "the local cluster"
+                words = " ".join(str(exc).split())[:160] or "its futures were cancelled"
+                raise ScenarioError(
+                    f"the Dask scheduler ({where}) stopped answering during the run "
+                    f"({type(exc).__name__}: {words}); the {len(finished_ids(out))} rows "
+                    "written are kept: run the same command again to resume") from None
         finally:
-            client.close()
+            import contextlib
+
+            with contextlib.suppress(Exception):  # a scheduler that is gone cannot be told
+                client.close(timeout=5)
             if cluster is not None:
                 cluster.close()
+            client_log.setLevel(level)
     else:
         raise ScenarioError(f"backend = {backend!r}: accepted 'local', 'dask'")
     final = out / final_name
