@@ -107,6 +107,8 @@ def _check_binary_log(path: Path) -> None:
     size to check) or is larger than :data:`MAX_LOG_BYTES`."""
     try:
         info = path.stat()
+    except FileNotFoundError:
+        raise DataError(f"{str(path)!r}: no such file") from None
     except OSError as exc:
         raise DataError(f"{str(path)!r}: cannot read: {exc.strerror}") from None
     import stat
@@ -204,17 +206,20 @@ def _mat_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
 def _open_mdf(mdf_class: Any, path: Path) -> tuple[Any, str]:
     """``(MDF(path), "")``, or ``(None, why)`` for a damaged file. asammdf raises many kinds
     of error on one, and then its half-made object's ``__del__`` raises again (an
-    AttributeError printed as "Exception ignored in ..." after the clean error): that
-    one is collected here, with asammdf's unraisable errors silenced while it is."""
+    AttributeError printed as "Exception ignored in ..." after the clean error) and its
+    temporary file is left open (a ResourceWarning): the object is collected here, with
+    those silenced while it is."""
     import gc
     import sys
 
     problem = ""
     hook = sys.unraisablehook
 
-    def quiet(unraisable: Any) -> None:
-        if "asammdf" not in str(getattr(unraisable.object, "__module__", "")) and \
-                "asammdf" not in repr(unraisable.object):
+    def quiet(unraisable: Any) -> None:  # its __del__'s error, its temporary file left open
+        ours = "asammdf" in str(getattr(unraisable.object, "__module__", "")) or \
+            "asammdf" in repr(unraisable.object) or \
+            issubclass(unraisable.exc_type, ResourceWarning)
+        if not ours:
             hook(unraisable)
 
     sys.unraisablehook = quiet
