@@ -547,20 +547,36 @@ def test_a_lost_dask_scheduler_is_one_line_and_the_rows_written_are_kept(
 
 # --- 9. smaller ---------------------------------------------------------------------------
 @pytest.mark.parametrize(("args", "words"), [
-    (["--clamp-kN", "1e-9"], "experiments.engage_target = 1.0000000000000002e-06 is out"),
-    (["--clamp-kN", "10", "--supply-V", "1e-9"], "motor.supply_voltage = 1e-09 is out of "),
+    (["--clamp-kN", "1e-9"], "is out of range: accepted [0.1, 10000] kN"),
+    (["--clamp-kN", "10", "--supply-V", "1e-9"],
+     "--supply-V = 1e-09 is out of range: accepted [1, 1000] V"),
 ])
-def test_size_with_a_target_no_part_can_make_says_why(args: list[str], words: str,
-                                                      tmp_path: Path,
-                                                      capsys: pytest.CaptureFixture[str]
-                                                      ) -> None:
-    """``size --clamp-kN 1e-9`` or ``--supply-V 1e-9`` (in range) gave ``max() arg is an
-    empty sequence``: no combination of the catalogue makes a valid rig; the first reason."""
+def test_size_refuses_a_target_below_any_part_up_front(args: list[str], words: str,
+                                                       tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    """``size --clamp-kN 1e-9`` or ``--supply-V 1e-9`` (then in range) gave ``max() arg is
+    an empty sequence`` after trying 7680 combinations: the ranges now end where the rig's
+    do (a clamp of at least 0.1 kN, a supply of at least 1 V), refused before the search."""
     code, err = _cli(capsys, "size", *args, "--apply-time-s", "0.2", "--out",
                      str(tmp_path / "o"))
-    line = _one_line(err)
-    assert code == 2 and "no combination of the catalogue makes a valid rig" in line
-    assert words in line
+    assert code == 2 and words in _one_line(err)
+
+
+def test_size_says_why_when_no_combination_makes_a_rig(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Should every combination still fall outside the rig's ranges, the search says so
+    with the first reason, not ``max()`` of nothing."""
+    from twostage.params import RigParams
+    from twostage.sizing import search
+
+    def refuse(*args: Any) -> Any:
+        raise ParameterError("load.preload = 0.5 is out of range")
+
+    monkeypatch.setattr(search, "design_rig", refuse)
+    spec = search.SizingSpec(clamp=10e3, apply_time=0.2, gaps=(2e-3, 3e-3), supply=48.0)
+    with pytest.raises(ParameterError, match=r"no combination of the catalogue makes a valid "
+                                             r"rig \(e.g. load.preload = 0.5 is out of range"):
+        search.size(spec, RigParams())
 
 
 def test_a_damaged_parquet_is_one_line(tmp_path: Path) -> None:

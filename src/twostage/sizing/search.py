@@ -158,7 +158,10 @@ class SizingSpec:
     supply: float
 
     def __post_init__(self) -> None:
-        check_range("--clamp-kN", self.clamp / 1e3, Range(0.0, 1e4, lo_open=True, unit="kN"),
+        # 0.1 kN: below any brake or clutch of this class (the catalogue's smallest stack
+        # blocks 6.25 kN); a smaller clamp only reaches the rig's ranges (engage target,
+        # preload) as a refusal after 7680 combinations
+        check_range("--clamp-kN", self.clamp / 1e3, Range(0.1, 1e4, unit="kN"),
                     ParameterError)
         check_range("--apply-time-s", self.apply_time, Range(0.0, 100.0, lo_open=True,
                                                              unit="s"), ParameterError)
@@ -168,8 +171,8 @@ class SizingSpec:
         if not lo <= hi:
             raise ParameterError(f"--gap-mm {lo * 1e3:g} {hi * 1e3:g}: the smallest gap must "
                                  "come first")
-        check_range("--supply-V", self.supply, Range(0.0, 1000.0, lo_open=True, unit="V"),
-                    ParameterError)
+        # 1 V: motor.supply_voltage accepts 0.1 V, but no catalogue motor turns below a few V
+        check_range("--supply-V", self.supply, Range(1.0, 1000.0, unit="V"), ParameterError)
 
 
 @dataclass(frozen=True, kw_only=True)
