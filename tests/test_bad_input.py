@@ -209,7 +209,7 @@ def test_axes_are_checked_together_not_against_each_others_default() -> None:
     ({"simulation.seed": {"values": [1.0, 2.0]}}, {}, "the noise seed is set per scenario"),
     ({"piezo.wn": {"low": 900.0, "high": 1000.0}}, {"sampling": "random",
                                                    "samples": 1_000_000_000},
-     "samples = 1000000000: accepted up to 1000000"),
+     "samples = 1000000000: expected an integer in [1, 1000000]"),
     ({"piezo.wn": {"low": 900.0, "high": 1000.0, "points": 10**10},
       "piezo.zeta": {"low": 0.5, "high": 0.9, "points": 10**10}}, {}, "'piezo.wn'.points = "
                                                                        "10000000000"),
