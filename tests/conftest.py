@@ -5,10 +5,29 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 import twostage as ts
+
+#: The address-space cap of the held-out campaign's cases [bytes] (issue 31's "done when").
+MEMORY_CAP = 8 * 2**30
+
+
+@pytest.fixture(scope="module")
+def memory_cap() -> Any:
+    """RLIMIT_AS at :data:`MEMORY_CAP` for one module's tests (``pytestmark =
+    pytest.mark.usefixtures("memory_cap")``): a regression that allocates without bound
+    fails there with a MemoryError instead of taking the machine. The soft limit only,
+    restored after the module (the sanitizer tests need more address space)."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    cap = MEMORY_CAP if hard == resource.RLIM_INFINITY else min(MEMORY_CAP, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    yield
+    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
 @pytest.fixture

@@ -26,25 +26,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_campaign import NUMBERS, SETTINGS, WORDS, _arg, _toml_value, run_case
 
-pytestmark = pytest.mark.heavy
+#: Heavy, and every case under the 8 GiB address-space cap (conftest.memory_cap).
+pytestmark = [pytest.mark.heavy, pytest.mark.usefixtures("memory_cap")]
 
 #: This module's own scratch folder (test_campaign.py removes its own when it ends).
 WORK = Path(tempfile.mkdtemp(prefix="twostage-held-out-"))
-#: The address-space cap of every case here [bytes]: the issue's "done when" (8 GiB).
-MEMORY_CAP = 8 * 2**30
 #: family -> outcome -> count: "clean error" (exit 2, one line), "result" (0 or 3), ...
 OUTCOMES: dict[str, dict[str, int]] = {}
 
 
 @pytest.fixture(autouse=True, scope="module")
-def _memory_cap() -> Any:
-    """RLIMIT_AS at :data:`MEMORY_CAP` for this module's cases (the soft limit, restored
-    after: the sanitizer tests elsewhere in the worker need more address space)."""
-    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    cap = MEMORY_CAP if hard == resource.RLIM_INFINITY else min(MEMORY_CAP, hard)
-    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+def _scratch() -> Any:
     yield
-    resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
     shutil.rmtree(WORK, ignore_errors=True)
 
 

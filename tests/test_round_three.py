@@ -20,6 +20,10 @@ from twostage.cli import main
 from twostage.errors import DataError, ParameterError
 from twostage.limits import MAX_SAMPLES, MAX_SCENARIOS, MAX_SEED
 
+#: Every reproducer under the 8 GiB address-space cap (conftest.memory_cap), as the issue's
+#: "done when" asks: one that allocated without bound fails instead of taking the machine.
+pytestmark = pytest.mark.usefixtures("memory_cap")
+
 
 def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
     code = main(list(args))
