@@ -222,6 +222,47 @@ def test_every_kind_of_sweep_gets_its_summary(kind: str, columns: dict[str, list
     assert files["figures/heatmap.png"].startswith(b"\x89PNG")
 
 
+# --- 4. degenerate logs -------------------------------------------------------------------
+def _csv(path: Path, t: np.ndarray, u: np.ndarray, f_kN: np.ndarray) -> Path:
+    path.write_text("time_s,voltage_V,force_kN\n" + "".join(
+        f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(t, u, f_kN)))
+    return path
+
+
+T = np.arange(1000) * 1e-3
+DEGENERATE = {  # (voltage, force [kN], the refusal's words), written here, not simulated
+    "constant": (np.full(1000, 5.0), np.full(1000, 1.0), "the voltage never changes (5 V"),
+    "0 V with force steps": (np.zeros(1000), np.where(T > 0.3, 2.0, 1.0),
+                             "the voltage never changes (0 V"),
+    "first 50 samples of a step": (np.where(T > 0.1, 10.0, 0.0)[:50],
+                                   np.where(T > 0.1, 0.3, 0.0)[:50],
+                                   "the voltage never changes (0 V"),
+    "a sine voltage, a constant force": (5 + 5 * np.sin(2 * np.pi * 5 * T), np.full(1000, 1.0),
+                                         "the force never changes (1000 N"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(DEGENERATE))
+@pytest.mark.parametrize("as_sine", [False, True])
+def test_a_degenerate_log_is_refused_not_fitted(case: str, as_sine: bool, tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """A constant log, 0 V with force steps and the first 50 samples of a step were
+    ZeroDivisionErrors; a constant ``--sine`` log was "a 99.99999998 % hysteresis fit". As
+    the step log and as the sine log (beside a fittable step log), each is one line saying
+    what does not change."""
+    u, f, words = DEGENERATE[case]
+    log = _csv(tmp_path / "log.csv", T[:len(u)], u, f)
+    if as_sine:  # beside a step log that is a plain step: the sine log is checked first
+        step = _csv(tmp_path / "step.csv", T, np.where(T > 0.1, 10.0, 0.0),
+                    np.where(T > 0.1, 0.3, 0.0))
+        args = ["identify", "--step", str(step), "--sine", str(log)]
+    else:
+        args = ["identify", "--step", str(log)]
+    code, err = _cli(capsys, *args, "--out", str(tmp_path / "o"))
+    line = _one_line(err)
+    assert code == 2 and words in line and "log.csv" in line
+
+
 # --- 4. damaged logs ----------------------------------------------------------------------
 def _mat_bytes(tmp_path: Path) -> bytes:
     import scipy.io
