@@ -363,6 +363,7 @@ def test_the_replay_stops_with_an_error_on_a_malformed_row(tmp_path: Path) -> No
         assert proc.returncode == 2 and text in proc.stderr, proc.stderr
 
 
+@pytest.mark.heavy  # a compile and five replays
 @needs_cc
 def test_the_replay_reads_a_file_as_its_lines_say(tmp_path: Path) -> None:
     """Issue 31: the replay lost the first row of a CSV without a header, exited 0 on a

@@ -190,6 +190,7 @@ def _table(kind_keys: dict[str, list[float]]) -> Any:
                      "piezo.zeta": [0.1 + 0.01 * k for k in range(n)], **kind_keys})
 
 
+@pytest.mark.heavy  # over a second each: the fast tier stays under 3 minutes
 @pytest.mark.parametrize(("kind", "columns"), [
     ("abs", {"stop_ratio_to_ideal": [1.1, 1.2, 1.15], "stopping_distance_m": [40., 41., 42.]}),
     ("clutch-launch", {"engagement_time_s": [1.18, 1.19, 1.2],
@@ -242,6 +243,7 @@ DEGENERATE = {  # (voltage, force [kN], the refusal's words), written here, not 
 }
 
 
+@pytest.mark.heavy  # over a second each: the fast tier stays under 3 minutes
 @pytest.mark.parametrize("case", sorted(DEGENERATE))
 @pytest.mark.parametrize("as_sine", [False, True])
 def test_a_degenerate_log_is_refused_not_fitted(case: str, as_sine: bool, tmp_path: Path,
@@ -287,6 +289,7 @@ def test_an_empty_or_truncated_mat_log_is_one_line(cut: float, tmp_path: Path,
     assert code == 2 and "not a readable MAT file" in _one_line(err)
 
 
+@pytest.mark.heavy  # over a second each: the fast tier stays under 3 minutes
 def test_a_damaged_mdf4_log_is_one_line_with_nothing_after_it(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A truncated .mf4 gave a clean error and then asammdf's "Exception ignored in
@@ -423,6 +426,7 @@ def test_a_plugin_that_raises_or_exits_is_one_line(name: str, words: str, plugin
     assert code == 2 and words in _one_line(err)
 
 
+@pytest.mark.heavy  # over a second each: the fast tier stays under 3 minutes
 def test_a_sweep_keeps_its_rows_when_a_plugin_raises(plugin: Path, tmp_path: Path) -> None:
     """The failing rows are faults naming the controller; the sweep finishes."""
     import pyarrow.parquet as pq
@@ -475,6 +479,7 @@ def _contend(folder: str, barrier: Any, results: Any) -> None:
         results.put("refused")
 
 
+@pytest.mark.heavy  # over a second each: the fast tier stays under 3 minutes
 def test_two_runs_never_both_take_a_stale_lock(tmp_path: Path) -> None:
     """Two processes released at once at a folder whose .lock a dead run left: 5 of 100
     synchronised trials let both in before; with flock exactly one wins every trial (the
@@ -500,6 +505,7 @@ def test_two_runs_never_both_take_a_stale_lock(tmp_path: Path) -> None:
         assert not (folder / ".lock").exists()
 
 
+@pytest.mark.heavy  # over a second each: the fast tier stays under 3 minutes
 def test_sigterm_is_an_interrupt(tmp_path: Path) -> None:
     """SIGTERM printed nothing and left the lock: now it is SIGINT's clean stop -- exit
     130, ``interrupted``, the lock released (the command's subprocess smoke test)."""
