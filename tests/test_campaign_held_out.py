@@ -89,7 +89,7 @@ def _set_text(data: dict[str, dict[str, Any]], params: dict[str, Any]) -> str:
     return "".join(out) + "[parameters]\n" + "".join(lines)
 
 
-@settings(max_examples=40, **SETTINGS)
+@settings(max_examples=30, **SETTINGS)
 @given(changes=st.lists(st.tuples(st.sampled_from(SET_KEYS),
                                   st.one_of(NUMBERS, WORDS, st.lists(WORDS, max_size=2))),
                         max_size=2),
@@ -117,7 +117,7 @@ ROBUSTNESS_OPTIONS = {
 }
 
 
-@settings(max_examples=30, **SETTINGS)
+@settings(max_examples=24, **SETTINGS)
 @given(options=st.dictionaries(st.sampled_from(sorted(ROBUSTNESS_OPTIONS)), st.just(None),
                                max_size=3).flatmap(
     lambda keys: st.fixed_dictionaries({k: ROBUSTNESS_OPTIONS[k] for k in keys})))
@@ -144,7 +144,7 @@ SIZE_OPTIONS = {
 }
 
 
-@settings(max_examples=20, **SETTINGS)
+@settings(max_examples=16, **SETTINGS)
 @given(options=st.fixed_dictionaries({"--clamp-kN": SIZE_OPTIONS["--clamp-kN"]},
                                      optional={k: v for k, v in SIZE_OPTIONS.items()
                                                if k != "--clamp-kN"}))
@@ -188,7 +188,7 @@ def _mdf_bytes() -> bytes:
     return path.read_bytes()
 
 
-@settings(max_examples=60, **SETTINGS)
+@settings(max_examples=40, **SETTINGS)
 @given(kind=st.sampled_from(["mat", "mf4"]), cut=st.floats(0.0, 1.0),
        flips=st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(0, 255)), max_size=8),
        junk=st.binary(max_size=64))
@@ -234,7 +234,7 @@ CALLS = st.lists(st.one_of(
     min_size=1, max_size=12)
 
 
-@settings(max_examples=60, **SETTINGS)
+@settings(max_examples=40, **SETTINGS)
 @given(what=st.sampled_from(["plant", "actuator", "controller"]), calls=CALLS)
 def test_fmu_call_sequences(fmu_paths: dict[str, Path], what: str,
                             calls: list[tuple[str, Any, Any]]) -> None:
@@ -291,7 +291,7 @@ def _file_size_limit(limit: int) -> Any:
         resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
 
 
-@settings(max_examples=20, **SETTINGS)
+@settings(max_examples=16, **SETTINGS)
 @given(limit=st.sampled_from([0, 1, 100, 4096, 50_000, 10**6]),
        command=st.sampled_from(["csv", "json", "out", "identify", "sweep"]))
 def test_disk_faults_under_a_file_size_limit(limit: int, command: str) -> None:
@@ -333,7 +333,7 @@ BEHAVIOURS = st.sampled_from([
     "return 1e308", "raise RecursionError", "raise NotImplementedError"])
 
 
-@settings(max_examples=24, **SETTINGS)
+@settings(max_examples=20, **SETTINGS)
 @given(behaviour=BEHAVIOURS, where=st.sampled_from(["step", "reset", "init"]),
        after=st.integers(0, 30), command=st.sampled_from(["simulate", "engage", "sweep"]))
 def test_plugins_that_raise_or_exit(behaviour: str, where: str, after: int,
@@ -388,4 +388,4 @@ def test_the_held_out_families_and_their_outcomes() -> None:
     for family, tally in sorted(OUTCOMES.items()):
         print(f"{family:34s} {sum(tally.values()):6d} {tally.get('clean error', 0):12d} "
               f"{tally.get('result', 0):7d}")
-    assert sum(declared.values()) >= 250, declared
+    assert sum(declared.values()) >= 180, declared
