@@ -106,6 +106,16 @@ def test_a_resampled_grid_is_held_to_the_longest_run_before_it_is_made() -> None
         prepare_log(_log(t))
 
 
+def test_a_log_longer_than_the_longest_run_is_refused_whatever_its_reader() -> None:
+    """A CSV stops streaming at 2e6 rows; a MAT or MDF4 log (or the Python API) reaches
+    prepare_log whole: MAX_SAMPLES + 1 uniform samples are refused there."""
+    from twostage.ident.data import prepare_log
+
+    with pytest.raises(DataError, match=rf"{MAX_SAMPLES + 1} samples: accepted up to "
+                                         rf"{MAX_SAMPLES}"):
+        prepare_log(_log(np.arange(MAX_SAMPLES + 1) * 1e-3))
+
+
 # --- 1 and 2. one check for a sweep's and a set's scenarios --------------------------------
 SCENARIOS = [  # (table, the words of the refusal): the limits of docs/limits.md
     ('kind = "step"\nduration = 1e7', "duration = 10000000.0 is out of range: accepted "

@@ -25,7 +25,7 @@ from .files import remove_temporaries as remove_temporaries
 from .files import write_csv as write_csv
 from .files import write_json as write_json
 from .sim.references import Tabulated
-from .textfiles import MAX_CSV_ROWS, csv_rows
+from .textfiles import csv_rows
 
 LOG_COLUMNS = {
     "t": ("t", "time"),
@@ -98,7 +98,8 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
 
 
 #: The largest MAT or MDF4 log read [bytes]: scipy and asammdf read a file whole, and
-#: 2e6 samples (MAX_CSV_ROWS) of a few dozen float64 channels are below 1 GiB.
+#: 2e6 samples (the most a log may hold, ``prepare_log``) of a few dozen float64 channels
+#: are below 1 GiB.
 MAX_LOG_BYTES = 2**30
 
 
@@ -196,9 +197,6 @@ def _mat_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
         if value.dtype.kind not in "fiu" or value.ndim != 1:
             raise DataError(f"{str(path)!r}: variable {heads[i]!r} is a {value.dtype} array "
                             f"of shape {value.shape}; expected a numeric vector")
-        if len(value) > MAX_CSV_ROWS:
-            raise DataError(f"{str(path)!r}: variable {heads[i]!r} has {len(value)} samples: "
-                            f"accepted up to {MAX_CSV_ROWS} (split the log, or resample it)")
         out[q] = value.astype(float) * factor
     return out
 
@@ -243,8 +241,6 @@ def _mdf_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
     except ImportError:
         raise DataError(f"{str(path)!r}: reading MDF4 needs asammdf: "
                         "pip install 'twostage[mdf]'") from None
-    if not path.is_file():
-        raise DataError(f"{str(path)!r}: no such file")
     mdf, problem = _open_mdf(MDF, path)
     if mdf is None:
         raise DataError(f"{str(path)!r}: not a readable MDF file ({problem})")

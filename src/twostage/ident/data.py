@@ -86,6 +86,9 @@ def prepare_log(columns: dict[str, Array], *, source: str = "<data>") -> TestLog
     n = len(t)
     if n < MIN_SAMPLES:
         raise DataError(f"{source}: {n} samples; a fit needs at least {MIN_SAMPLES}")
+    if n > MAX_SAMPLES:  # whatever the reader (a CSV stops streaming there already)
+        raise DataError(f"{source}: {n} samples: accepted up to {MAX_SAMPLES} (split the log, "
+                        "or resample it)")
     data: dict[str, Array] = {}
     for name, col in columns.items():
         a = np.asarray(col, dtype=float)

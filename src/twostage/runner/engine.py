@@ -268,7 +268,6 @@ def _run_locked(job: Job, out: Path, *, backend: str, workers: int, scheduler: s
                 chunk: int | None, progress: bool, stop_after: int | None, final_name: str,
                 label: str) -> Path:
     """:func:`run_job` inside its locked, fingerprinted folder."""
-
     total = job.size
     done = finished_ids(out)
     size = chunk or max(1, min(job.chunk_limit, math.ceil(total / (4 * max(workers, 1)))))
