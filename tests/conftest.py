@@ -30,6 +30,25 @@ def memory_cap() -> Any:
     resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
+@pytest.fixture(scope="session")
+def file_size_limit() -> Any:
+    """``with file_size_limit(n):`` -- RLIMIT_FSIZE at ``n`` bytes (``ulimit -f``) inside the
+    block, restored after; a write past it fails with EFBIG (Python ignores SIGXFSZ)."""
+    import contextlib
+    import resource
+
+    @contextlib.contextmanager
+    def cap(limit: int) -> Any:
+        soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))
+        try:
+            yield
+        finally:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+
+    return cap
+
+
 @pytest.fixture
 def rig() -> ts.RigParams:
     """The default rig (Table 1 and docs/parameters.md)."""

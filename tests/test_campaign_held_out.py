@@ -12,9 +12,7 @@ tests/test_campaign_held_out.py`` prints the table the closing note quotes.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import resource
 import shutil
 import tempfile
 from pathlib import Path
@@ -281,20 +279,11 @@ def test_fmu_call_sequences(fmu_paths: dict[str, Path], what: str,
 
 
 # --- disk faults ---------------------------------------------------------------------------
-@contextlib.contextmanager
-def _file_size_limit(limit: int) -> Any:
-    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))
-    try:
-        yield
-    finally:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
-
-
 @settings(max_examples=16, **SETTINGS)
 @given(limit=st.sampled_from([0, 1, 100, 4096, 50_000, 10**6]),
        command=st.sampled_from(["csv", "json", "out", "identify", "sweep"]))
-def test_disk_faults_under_a_file_size_limit(limit: int, command: str) -> None:
+def test_disk_faults_under_a_file_size_limit(file_size_limit: Any, limit: int,
+                                             command: str) -> None:
     """``ulimit -f`` at random sizes: each command finishes or says which file it could not
     write, and leaves no temporary (``.NAME.XXXXXXXX.part``) and no truncated file."""
     from twostage.files import TEMPORARY
@@ -315,7 +304,7 @@ def test_disk_faults_under_a_file_size_limit(limit: int, command: str) -> None:
             "out": ["simulate", "--duration-s", "0.2", "--out", str(out / "o")],
             "identify": ["identify", "--step", str(log), "--out", str(out / "id")],
             "sweep": ["sweep", str(spec), "--out", str(out / "sw"), "--workers", "1"]}[command]
-    with _file_size_limit(limit):
+    with file_size_limit(limit):
         case("disk fault (ulimit -f)", [*args, "-q"], [spec, log])
     left = [p for p in out.rglob("*") if TEMPORARY.match(p.name)]
     assert not left, left

@@ -334,29 +334,13 @@ def test_a_binary_log_must_be_a_regular_file(name: str, tmp_path: Path,
 
 
 # --- 5. disk and folder errors ------------------------------------------------------------
-def _file_size_limit(limit: int) -> Any:
-    import contextlib
-    import resource
-
-    @contextlib.contextmanager
-    def cap() -> Any:
-        soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))
-        try:
-            yield
-        finally:
-            resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
-
-    return cap()
-
-
 def test_a_file_size_limit_is_one_line_and_leaves_no_file(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], file_size_limit: Any) -> None:
     """``ulimit -f``: a write past it fails with EFBIG (Python ignores SIGXFSZ). The CSV
     of a 20 s run (about 2 MB) under a 100 kB limit: one line naming the file and the
     limit, and neither the file nor a temporary left."""
     out = tmp_path / "run.csv"
-    with _file_size_limit(100_000):
+    with file_size_limit(100_000):
         code, err = _cli(capsys, "simulate", "--duration-s", "20", "--csv", str(out), "-q")
     line = _one_line(err)
     assert code == 2 and f"cannot write {str(out)!r}: File too large" in line
