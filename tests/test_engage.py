@@ -271,7 +271,6 @@ def test_cli_fault_smoke() -> None:
 
 
 @pytest.mark.parametrize("args, text", [
-    ([], "--scenario engage needs --target-force-kN"),
     (["--target-force-kN", "-1"], "--target-force-kN = -1.0 is out of range: accepted (0, inf) "
                                   "kN"),
     (["--target-force-kN", "4", "--gap-mm", "200"], "--gap-mm = 200.0 is out of range"),
@@ -286,6 +285,18 @@ def test_cli_engage_bad_input(args: list[str], text: str,
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and text in lines[0], err
+
+
+def test_cli_engage_defaults_to_the_rigs_engagement_target(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Without --target-force-kN the engagement aims at the rig's experiments.engage_target
+    (the clutch's 4 kN: Table-free, the paper's "about 4 kN for a typical clutch")."""
+    out = tmp_path / "run.json"
+    code, _ = _cli(capsys, "simulate", "--scenario", "engage", "--hold-s", "0.02",
+                   "--json", str(out))
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["scenario"]["target_force_kN"] == 4.0 == data["metrics"]["target_kN"]
 
 
 def test_cli_engage_options_need_the_engage_scenario(

@@ -74,7 +74,7 @@ def test_brake_trip_current_and_squeeze_fit_the_48_V_supply_by_hand() -> None:
     lam = math.atan(4e-3 / (math.pi * 18e-3))
     phi = math.atan(0.15 / math.cos(math.radians(15.0)))
     eta_s = math.tan(lam) / math.tan(lam + phi)
-    force = 6000.0 + 50.0 + 2e3 * 2.5e-3
+    force = 6000.0 + 50.0 + 2e3 * 0.2e-3  # the return spring at the 0.2 mm clearance
     i_lim = force * 4e-3 / (2 * math.pi * eta_s * 0.81 * 14.0 * 0.0431)
     sup = Supervisor(BRAKE)
     assert sup.trip_current == pytest.approx(i_lim, rel=1e-12)
@@ -91,26 +91,33 @@ def test_the_clutch_cannot_clamp_10_kN_the_brake_can() -> None:
     assert lo < 1e4 < hi
 
 
-@pytest.mark.parametrize("gap", ["2.0", "2.5", "3.0"])
-def test_done_when_brake_engages_to_10_kN_holds_and_releases(
-        gap: str, tmp_path: Path) -> None:
-    """``twostage simulate --scenario engage --preset brake --target-force-kN 10 --gap-mm G``:
-    10 kN +-2 % reached and held (the apply time is when the force enters the band for good
-    before the release), no fault, RELEASED at the end, preload within +-5 % of 6 kN."""
+@pytest.mark.parametrize("preset, target, preload", [("brake", 10.0, 6.0),
+                                                     ("brake-front", 25.0, 20.9)])
+@pytest.mark.parametrize("gap", ["0.1", "0.2", "0.3"])
+def test_done_when_brakes_engage_at_their_running_clearance(
+        preset: str, target: float, preload: float, gap: str, tmp_path: Path) -> None:
+    """Issue 32's done-when: ``twostage simulate --scenario engage --preset P --gap-mm G``
+    at a disc brake's running clearance, the preset's own target (brake 10 kN, brake-front
+    25 kN): the target +-2 % reached and held with no fault, RELEASED at the end, the
+    preload within +-5 %, and no impact: the stroke phase's largest force at most 1.1 x the
+    preload (the first engagement after a reset: nothing learned, the clearance approached
+    slowly). The apply times are docs/parameters.md's table (checked against it)."""
     out = tmp_path / "run.json"
-    assert main(["simulate", "--scenario", "engage", "--preset", "brake",
-                 "--target-force-kN", "10", "--gap-mm", gap, "--json", str(out)]) == 0
+    assert main(["simulate", "--scenario", "engage", "--preset", preset, "--gap-mm", gap,
+                 "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     m = data["metrics"]
+    assert m["target_kN"] == target
     assert m["fault"] is None and m["final_phase"] == "RELEASED"
-    assert m["apply_time_s"] is not None and m["apply_time_s"] < 0.2
-    assert abs(m["preload_kN"] - 6.0) <= 0.3
+    assert m["apply_time_s"] is not None and m["apply_time_s"] <= 0.15
+    assert abs(m["preload_kN"] - preload) <= 0.05 * preload
+    assert m["stroke_peak_kN"] <= 1.1 * m["preload_kN"]
     assert m["force_overshoot_pct"] <= 2.0
     assert data["scenario"]["release"] is True and data["rig"]["motor"]["supply_voltage"] == 48
     # docs/parameters.md quotes these runs: its table must be what the command gives.
-    row = (f"| {gap} mm | {m['apply_time_s']:.3f} s | {m['preload_kN']:.3f} kN "
-           f"({m['preload_error_pct']:+.2f} %) | {1e3 * m['detection_delay_s']:.1f} ms | "
-           f"{m['release_time_s']:.3f} s |")
+    row = (f"| {preset} | {gap} mm | {m['apply_time_s']:.3f} s | {m['preload_kN']:.3f} kN "
+           f"({m['preload_error_pct']:+.2f} %) | {m['stroke_peak_kN'] / m['preload_kN']:.3f} | "
+           f"{1e3 * m['detection_delay_s']:.1f} ms | {m['release_time_s']:.3f} s |")
     assert row in DOCS.read_text(), row
 
 
@@ -201,7 +208,7 @@ def test_every_command_with_config_takes_preset() -> None:
     for name in with_config:
         flags = {s for a in sub.choices[name]._actions for s in a.option_strings}
         assert "--preset" in flags, name
-    assert set(RIG_PRESETS) == {"clutch", "brake"}
+    assert set(RIG_PRESETS) == {"clutch", "brake", "brake-front"}
 
 
 def test_a_whole_params_file_as_config_warns_of_nothing(

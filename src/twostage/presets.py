@@ -2,8 +2,9 @@
 
 :data:`RIG_PRESETS` are whole actuator designs, applied before ``--config``:
 ``clutch`` is the paper's rig (the defaults of :class:`~twostage.params.RigParams`);
-``brake`` is a 10 kN brake-class design on a 48 V supply, every value justified in
-``docs/parameters.md`` ("The brake preset"). :func:`rig_from_preset` builds one.
+``brake`` is a 10 kN disc brake at a 0.2 mm running clearance on a 48 V supply and
+``brake-front`` a 25 kN front-axle brake, every value justified in ``docs/parameters.md``
+("The brake preset", "The front-axle brake"). :func:`rig_from_preset` builds one.
 
 A *true rig* is the nominal rig with overrides: ``--true-config FILE.toml`` (any subset of
 ``twostage params``' keys) or ``--true-preset NAME``. The controllers, the state estimate
@@ -40,6 +41,15 @@ TRUE_PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
+#: The caliper-mounted stack's temperature model, both brakes (docs/parameters.md).
+_STACK_HEAT: dict[str, Any] = {
+    "piezo.temperature": 25.0,
+    "piezo.reference_temperature": 25.0,
+    "piezo.gain_tc": 0.002,
+    "piezo.capacitance_tc": 0.003,
+    "piezo.curie_temperature": 350.0,
+}
+
 #: Whole actuator designs: dotted overrides of the defaults (the clutch). Sources and the
 #: derivation of each brake value: docs/parameters.md, "The brake preset".
 RIG_PRESETS: dict[str, dict[str, Any]] = {
@@ -70,6 +80,11 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "piezo.blocked_force": 25e3,
         "piezo.capacitance": 10e-6,
         "amplifier.current_limit": 0.4,
+        # a caliper-mounted stack sees 25-150 degC: the datasheet's values at 25 degC
+        # (the nominal design), +0.2 %/K of gain (soft PZT), and the amplifier holding the
+        # negative rail at the hot stack's depoling limit (350 degC Curie temperature:
+        # -200 V x (1 - 125 / 150) = -33 V at 150 degC)
+        **_STACK_HEAT,
         # the caliper and the pads: twice the clutch's stiffness (twice the pad area)
         "load.preload": 6000.0,
         "load.pad_stiffness": 8e7,
@@ -78,10 +93,18 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "load.pad_thickness": 10e-3,
         # a load cell of twice the range, at the same relative noise
         "sensor.noise_std": 10.0,
-        # the engagement strategy (approach tuned by scripts/tune_apply_time.py)
+        # a disc brake's running clearance (0.1-0.3 mm per side): the release backs off
+        # that far from the contact found, the wear adjustment moving the home position
+        "load.gap": 0.2e-3,
+        "supervisor.home_gap": 0.2e-3,
+        # the approach to the learned kiss point: the first engagement (nothing learned)
+        # runs the whole clearance slowly -- 0.3 mm at 24 V's 25 mm/s is 12 ms, and a
+        # clearance of 0.05-3 mm (a new pad, a service) is found without an impact --,
+        # the next ones fast to 0.1 mm before the learned kiss point
         "supervisor.fast_voltage": 48.0,
         "supervisor.release_voltage": 48.0,
-        "supervisor.fast_travel": 1.4e-3,
+        "supervisor.fast_travel": 0.0,
+        "supervisor.kiss_margin": 0.1e-3,
         "supervisor.approach_voltage": 24.0,  # a hot winding brakes less: 30 V over-clamped
         "supervisor.force_rate": 400e3,
         "supervisor.settle_time": 0.01,
@@ -94,6 +117,33 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "experiments.force_scale": 2.0,
         "experiments.engage_target": 10e3,
     },
+}
+
+#: The front-axle brake: ``twostage size --clamp-kN 25 --apply-time-s 0.15 --gap-mm 0.1 0.3``
+#: on the brake (design 5 of its Pareto set: the lightest with the brake's stack), its
+#: values rounded; docs/parameters.md, "The front-axle brake".
+RIG_PRESETS["brake-front"] = {
+    **RIG_PRESETS["brake"],
+    # an RE 50-class 200 W motor, 48 V winding, and its driver (the class's 79 A peak)
+    "motor.resistance": 0.608,
+    "motor.inductance": 0.26e-3,
+    "motor.torque_constant": 0.0927,
+    "motor.inertia": 5.56e-5,          # rotor 54.2 g cm^2 + planetary + screw reflected
+    "motor.friction": 1.88e-5,         # no-load 105 mA
+    "motor.driver_current_limit": 79.0,
+    "thermal.thermal_resistance": 4.0,  # winding-housing 1.2 + housing-ambient 2.8 K/W
+    "thermal.time_constant": 71.0,
+    # 20:1 two-stage planetary, the brake's Tr20x4
+    "screw.gear_ratio": 20.0,
+    # 25 kN at 64 % of the brake's stack range above a 20.9 kN preload
+    "load.preload": 20900.0,
+    "supervisor.approach_voltage": 48.0,   # the 20.9 kN preload takes the full-speed impact
+    "supervisor.contact_current": 5.75,
+    "supervisor.squeeze_ramp": 0.015,
+    "supervisor.current_range": 158.0,
+    "supervisor.force_max": 75e3,
+    "experiments.force_offset": 18400.0,
+    "experiments.engage_target": 25e3,
 }
 
 

@@ -51,7 +51,8 @@ SCENARIO_OPTIONS: tuple[tuple[tuple[str, ...], str, Any, tuple[str, ...], str], 
 )
 #: simulate's engage options: (flags, destination, default, help); engage only.
 ENGAGE_OPTIONS: tuple[tuple[tuple[str, ...], str, Any, str], ...] = (
-    (("--target-force-kN",), "target_force_kN", None, "clamp force to reach [kN]"),
+    (("--target-force-kN",), "target_force_kN", None, "clamp force to reach [kN] (default: "
+                                                        "the rig's experiments.engage_target)"),
     (("--gap-mm",), "gap_mm", None, "the rig's true pad-rotor gap [mm] (the supervisor is "
                                     "not told; default: load.gap)"),
     (("--stiffness-scale",), "stiffness_scale", None,
@@ -197,10 +198,10 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
     """``twostage simulate --scenario engage``: a whole engagement, RELEASED to RELEASED."""
     from ..sim.engage import inject, with_contact_stiffness
 
-    if args.target_force_kN is None:
-        raise OptionError("--scenario engage needs --target-force-kN F (the clamp "
-                                  "force, kN)")
-    target = args.target_force_kN
+    # the rig's own engagement target when none is given (the preset's: brake 10 kN,
+    # brake-front 25 kN, the clutch 4 kN)
+    target = args.target_force_kN if args.target_force_kN is not None \
+        else rig.experiments.engage_target / 1e3
     truth, overrides = load_true_rig(args, rig)
     plant_rig = truth.replace_dotted({"load.gap": args.gap_mm * 1e-3}) \
         if args.gap_mm is not None else truth

@@ -28,8 +28,25 @@ class SupervisorParams(_Section):
     section: ClassVar[str] = "supervisor"
     fast_voltage: float = _spec(24.0, "V", 0.01, 1e3, "motor voltage of the fast approach")
     fast_travel: float = _spec(1.0e-3, "m", 0.0, 0.1,
-                               "estimated nut travel after which the approach slows down")
+                               "estimated nut travel after which the approach slows down "
+                               "(the learned approach: until a kiss point is learned)")
     approach_voltage: float = _spec(9.0, "V", 0.01, 1e3, "motor voltage of the slow approach")
+    approach: str = _spec("learned", "", None, None,
+                          "'learned': the fast step ends when the stop the eq. (2) speed "
+                          "estimate predicts (travel + (omega - omega_approach) tau_m) reaches "
+                          "the learned kiss point less kiss_margin (before a kiss point is "
+                          "learned: fast_travel), the kiss point and the pads' wear learned "
+                          "engagement by engagement; 'fixed': the paper's, fast until the "
+                          "estimated travel reaches fast_travel",
+                          choices=("learned", "fixed"))
+    kiss_margin: float = _spec(0.3e-3, "m", 0.0, 0.1,
+                               "learned approach: the fast step ends this far before the "
+                               "learned kiss point (at least 3 times the spread of the "
+                               "learned kiss point's prediction errors)")
+    kiss_gain: float = _spec(0.5, "", 0.0, 1.0,
+                             "learned approach: the weight of one engagement's prediction "
+                             "error in the learned wear drift per engagement (0: no drift "
+                             "learned)")
     contact_rise: float = _spec(0.1, "A", 1e-4, 1e3,
                                 "contact: filtered current this far above the running current "
                                 "of the slow approach")

@@ -43,6 +43,13 @@ class PiezoParams(_Section):
                            "kelvin (soft PZT: 0.1-0.5 %/K)")
     capacitance_tc: float = _spec(0.003, "1/K", -0.05, 0.05,
                                   "relative change of the stack capacitance per kelvin")
+    curie_temperature: float = _spec(350.0, "degC", 50.0, 1000.0,
+                                     "Curie temperature of the ceramic (soft PZT about "
+                                     "150-350 degC; 350: a multilayer actuator's ceramic at "
+                                     "the top of that range, check the datasheet): the "
+                                     "negative voltage the stack bears without depoling "
+                                     "shrinks from u_min at reference_temperature to 0 V at "
+                                     "half of it (depoling_voltage)")
 
     def _check_consistency(self) -> None:
         if not self.u_min < self.u_max:
@@ -68,6 +75,19 @@ class PiezoParams(_Section):
     def effective_free_stroke(self) -> float:
         """Free stroke at the stack's temperature [m]."""
         return self.free_stroke * self.gain_factor
+
+    @property
+    def depoling_voltage(self) -> float:
+        """The most negative voltage the stack bears at its temperature without depoling
+        [V]: ``u_min`` up to ``reference_temperature``, then linearly to 0 V at half the
+        Curie temperature (the coercive field falls with temperature; ``../shared/RIG.md``:
+        depolarisation near half the Curie temperature). The amplifier holds its output
+        above it (:class:`~twostage.plant.piezo.HystereticPlant`)."""
+        hot = self.temperature - self.reference_temperature
+        if hot <= 0.0:
+            return self.u_min
+        span = 0.5 * self.curie_temperature - self.reference_temperature
+        return self.u_min * max(0.0, 1.0 - hot / span) if span > 0.0 else 0.0
 
     @property
     def effective_capacitance(self) -> float:

@@ -176,6 +176,8 @@ class Supervisor:
         speed = self.motor.steady_speed(sp.approach_voltage, spring)
         #: Free-running current at the approach voltage, nominal model [A].
         self.running_current = (sp.approach_voltage - self.motor.K * speed) / self.motor.R
+        #: The approach's free-running speed, nominal model [rad/s].
+        self.approach_speed = speed
         # the parts (twostage.control.monitors)
         self.filter = CurrentFilter(sp.current_filter_hz, dt)
         self.travel_estimate = TravelEstimator(self.motor, self.screw.travel_per_rad, dt)
@@ -274,6 +276,20 @@ class Supervisor:
         self._tare_sum, self._tare_n = 0.0, 0
         #: the load cell's zero, measured while released [N]
         self.tare = 0.0
+        #: the learned approach (supervisor.approach = "learned"): the estimated travel from
+        #: home to the last engagement's contact [m]; the contact predicted for the next
+        #: engagement from its home [m]; the learned wear drift per engagement [m]; the spread
+        #: of the prediction errors [m]; engagements learned from. All None or 0 until the
+        #: first contact: reset() forgets them.
+        self.kiss_point: float | None = None
+        self.next_kiss: float | None = None
+        self.wear_drift = 0.0
+        self.kiss_spread = 0.0
+        self.kiss_learned = 0
+        self._contact_travel: float | None = None
+        self._learn_pending = False
+        #: where this engagement's fast step ends [m]
+        self.slow_point = self.sp.fast_travel
         #: the winding resistance measured in the last squeeze [Ohm], and its temperature
         #: [degC] (None before the first)
         self.winding_resistance: float | None = None
@@ -584,12 +600,63 @@ class Supervisor:
         self.filter.reset()
         self._false_contacts = 0
         self._backed_off = False
+        self._contact_travel = None
+        self._learn_pending = True
+        self.slow_point = self._slow_point()
         if not self._update_current(i_meas):
             return
         self._stroke_start = self._t
-        self._go(Phase.STROKE, "fast", f"engage to {self.target / 1e3:.4g} kN commanded")  # type: ignore[operator]
+        self._go(Phase.STROKE, "fast", f"engage to {self.target / 1e3:.4g} kN commanded; "
+                 f"fast to {self.slow_point * 1e3:.3g} mm"
+                 + (" (the learned kiss point less its margin)"
+                    if self.next_kiss is not None and self.sp.approach == "learned" else ""))  # type: ignore[operator]
         self.contact.start(slow=False)
         self._start_motor(self.sp.fast_voltage)
+
+    def _slow_point(self) -> float:
+        """Where the fast step ends [m]: the learned approach's predicted kiss point less
+        ``max(kiss_margin, 3 kiss_spread)`` (at least 0), or ``fast_travel`` (the fixed
+        approach, and the learned one before its first contact)."""
+        sp = self.sp
+        if sp.approach != "learned" or self.next_kiss is None:
+            return sp.fast_travel
+        return max(0.0, self.next_kiss - max(sp.kiss_margin, 3.0 * self.kiss_spread))
+
+    def _fast_done(self) -> bool:
+        """The fast step's end. Fixed, and learned before a kiss point is: the estimated
+        travel at ``fast_travel`` (the tuned prior). Learned: the
+        stop predicted from eq. (2)'s speed estimate -- at the approach voltage the motor
+        slows from omega to omega_approach over ``(omega - omega_approach) tau_m`` of angle
+        -- at the slow point, so that the nut enters the slow zone at the approach's speed
+        (bang-bang position control, time-optimal within the two voltages)."""
+        if self.sp.approach != "learned" or self.next_kiss is None:
+            return self.travel >= self.sp.fast_travel
+        excess = max(0.0, self.travel_estimate.speed - self.approach_speed)
+        ahead = excess * self.motor.mechanical_time_constant * self.screw.travel_per_rad
+        return self.travel + ahead >= self.slow_point
+
+    def _learn_kiss(self) -> None:
+        """At the hand-over: this engagement's contact travel against its prediction; the
+        wear drift and the spread follow the error (``kiss_gain``)."""
+        measured = self._contact_travel
+        if measured is None:
+            return
+        if self.next_kiss is not None:
+            error = measured - self.next_kiss
+            self.wear_drift += self.sp.kiss_gain * error
+            self.kiss_spread = abs(error) if self.kiss_learned <= 1 else \
+                0.7 * self.kiss_spread + 0.3 * abs(error)
+        self.kiss_point = measured
+        self.kiss_learned += 1
+        # until a release says where home is: this engagement's contact again
+        self.next_kiss = measured + self.wear_drift
+
+    def _released_home(self) -> None:
+        """RELEASED after a release: the next contact predicted from the new home."""
+        if self.kiss_point is None or self._contact_travel is None:
+            return
+        home = self.travel + self._coast()
+        self.next_kiss = max(0.0, self.kiss_point - home + self.wear_drift)
 
     def _approach(self, cause: str, *, standstill: bool = False) -> None:
         """The slow approach: its voltage, and contact detection from a fresh baseline."""
@@ -629,6 +696,7 @@ class Supervisor:
                 self._contact_by_force = by_force and not by_current
                 if not (self._backed_off and self.contact_time is not None):
                     self.contact_time = self._t  # (after a back-off: the first contact's)
+                    self._contact_travel = self.travel
                 self._back_off_to = self.travel - sp.home_gap
                 level = self.contact.level
                 text = "" if level is None else f", running current {level:.3g} A"
@@ -646,9 +714,11 @@ class Supervisor:
                     f"no contact after {what} (limits {sp.max_travel * 1e3:g} mm, "
                     f"{sp.stroke_timeout:g} s): pad missing or gap too large"))
                 return
-            if self.step_name == "fast" and self.travel >= sp.fast_travel:
-                self._approach(f"estimated travel {self.travel * 1e3:.3g} mm >= "
-                               f"{sp.fast_travel * 1e3:g} mm")
+            if self.step_name == "fast" and self._fast_done():
+                self._approach(f"estimated travel {self.travel * 1e3:.3g} mm "
+                               + (f">= {sp.fast_travel * 1e3:g} mm" if sp.approach != "learned"
+                                  else f"at {self.travel_estimate.speed:.4g} rad/s: stop "
+                                  f"predicted at the {self.slow_point * 1e3:.3g} mm slow point"))
         elif self.step_name == "brake":
             # the force squeeze measures the winding with the rotor held: the shorted
             # motor's current (-K omega / R) must have died out first (at most 5 brakes)
@@ -814,8 +884,16 @@ class Supervisor:
                     f"{f_meas / 1e3:.4g} kN of {self.planned_preload / 1e3:.4g} kN latched"))
             return
         sq["limited_since"] = -1.0
+        # damping: the speed from eq. (2) with the measured R, omega = (U - R i) / K
+        r = self.travel_estimate.motor.R
+        speed = 0.0 if self._applied is None else (self._applied - r * i_meas) / self.motor.K
+        damp = sp.squeeze_damping * self.motor.K / r * max(speed, 0.0)
         if sq["command"] >= self.backstop_current:
-            sq["backstop_count"] += 1.0
+            # at the backstop until the rotor has stopped: the damping lowers the current
+            # while the nut still moves (the force still rising)
+            self._u_motor = max(0.0, self.backstop_current - damp)
+            moving = damp > 0.1 * self.backstop_current
+            sq["backstop_count"] = 0.0 if moving else sq["backstop_count"] + 1.0
             if sq["backstop_count"] >= sp.trip_samples + 1:
                 if f_meas < 0.5 * self.planned_preload:
                     self._trip_fault("stall", (
@@ -832,10 +910,6 @@ class Supervisor:
         scale = 1.0 if slope <= 1.25 * planned else max(0.3, 1.25 * planned / slope)
         sq["command"] = min(sq["command"] + scale * sq["rate"] * self.dt,
                             self.backstop_current)
-        # damping: the speed from eq. (2) with the measured R, omega = (U - R i) / K
-        r = self.travel_estimate.motor.R
-        speed = 0.0 if self._applied is None else (self._applied - r * i_meas) / self.motor.K
-        damp = sp.squeeze_damping * self.motor.K / r * max(speed, 0.0)
         self._u_motor = max(0.0, sq["command"] - damp)
 
     def _measured_winding(self) -> None:
@@ -936,6 +1010,9 @@ class Supervisor:
                                    preload=preload, dt=self.dt)
         self.controller.reset(u_prev=self.sp.piezo_rest_voltage)
         self._reference = preload
+        if self._learn_pending:  # the engagement's first hand-over (not a relatch's)
+            self._learn_pending = False
+            self._learn_kiss()
         self._go(Phase.FORCE, "", f"preload {preload / 1e3:.4g} kN measured; force control "
                                   f"to {self.target / 1e3:.4g} kN{clipped}")  # type: ignore[operator]
 
@@ -1046,6 +1123,7 @@ class Supervisor:
                 self._approach_voltage = self.sp.relatch_voltage
                 self._start_motor(self.sp.relatch_voltage)
                 return
+            self._released_home()
             self._go(Phase.RELEASED, "", f"home gap reached (estimated travel "
                                          f"{self.travel * 1e3:.3g} mm)")
 

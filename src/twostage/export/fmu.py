@@ -202,7 +202,9 @@ def stack_lines(rig: RigParams, *, output_map: bool = True) -> list[str]:
         f"#define STACK_SUBSTEP_S {_num(h)}  /* T / substeps [s] */",
         f"#define STACK_IDEAL_AMPLIFIER {int(ideal)}",
         f"#define STACK_SLEW_V_PER_S {_num(0.0 if ideal else rig.slew_rate)}",
-        f"#define STACK_U_MIN_V {_num(p.u_min)}", f"#define STACK_U_MAX_V {_num(p.u_max)}",
+        # the lower rail: u_min, or a hot stack's depoling limit above it
+        f"#define STACK_U_MIN_V {_num(max(p.u_min, p.depoling_voltage))}",
+        f"#define STACK_U_MAX_V {_num(p.u_max)}",
         f"#define STACK_HYSTERESIS {kind}  /* 0 none, 1 Bouc-Wen, 2 Prandtl-Ishlinskii */",
         "/* one substep of eq. (8) with a first-order-hold input: "
         "x+ = PHI x + G0 u_j + G1 u_(j+1) */",

@@ -116,7 +116,9 @@ class HystereticPlant:
         self.hysteresis = make_hysteresis(rig) if hysteresis is None else hysteresis
         self.creep = make_creep(rig)
         slew = rig.slew_rate if rig.amplifier.enabled else np.inf
-        self.amplifier = Amplifier(slew_rate=slew, u_min=p.u_min, u_max=p.u_max)
+        # the amplifier's lower rail: u_min, or the hot stack's depoling limit above it
+        self.amplifier = Amplifier(slew_rate=slew, u_min=max(p.u_min, p.depoling_voltage),
+                                   u_max=p.u_max)
         Ac, Bc = continuous_matrices(p.wn, p.zeta, p.beta)
         self._phi, self._K = foh_kernel(Ac, Bc, self.dt, self.substeps)
         self._phi_rows = self._phi.tolist()

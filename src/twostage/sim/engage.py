@@ -324,7 +324,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                         max_duration: float = 5.0, seed: int | None = None,
                         faults: tuple[SensorFault, ...] = (),
                         controller_factory: Callable[[RigParams], Any] | None = None,
-                        application: Application | None = None) -> EngagementResult:
+                        application: Application | None = None,
+                        supervisor: Supervisor | None = None) -> EngagementResult:
     """Engage to ``target_force`` newtons, hold, and (optionally) release.
 
     Each sample k: read the motor current and the load cell (truth + seeded
@@ -366,6 +367,10 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
         every sample, it moves the supervisor's target (:meth:`Supervisor.track`), may
         command the release, and ends the run; give ``release=False`` and a long
         ``hold_time`` so that only it releases
+    supervisor
+        a supervisor carried over from an earlier engagement (RELEASED, built from
+        ``rig``): what it learned -- the kiss point, the wear drift, the force per ampere
+        -- acts in this one (:func:`simulate_engagements`); default a new one
     """
     dt = rig.controller.dt
     for name, value in (("hold_time", hold_time), ("command_time", command_time),
@@ -382,7 +387,14 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
     motor_delay = IODelay(truth.timing.io_delay)
     mode_delay = IODelay(truth.timing.io_delay)  # 1.0: the motor command is a current
     full_state = rig.sensor.state_estimate == "full"
-    sup = Supervisor(rig, controller_factory)
+    if supervisor is None:
+        sup = Supervisor(rig, controller_factory)
+    else:
+        if supervisor.rig != rig or supervisor.phase is not Phase.RELEASED:
+            raise ScenarioError("supervisor: a carried-over supervisor must be RELEASED and "
+                                f"built from this rig (it is {supervisor.phase.value})")
+        sup = supervisor
+    first = len(sup.transitions)  # a carried-over supervisor's log goes on
     n_max = int(round(max_duration / dt))
     rng = np.random.default_rng(rig.simulation.seed if seed is None else seed)
     # the sensors' noise is the simulated truth's (the supervisor believes the nominal's)
@@ -456,7 +468,7 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
             stop_at = min(stop_at, t + tail)
     arrays = {k: np.asarray(v) for k, v in cols.items()}
     return EngagementResult(
-        **arrays, transitions=tuple(sup.transitions), fault=sup.fault, target=float(target_force),
+        **arrays, transitions=tuple(sup.transitions[first:]), fault=sup.fault, target=float(target_force),
         command_time=round(k_command * dt, 12),
         release_command_time=None if release_at is None else round(release_at, 12),
         truth={"touch_time": plant.touch_time, "gap": plant.load.gap,
@@ -471,3 +483,49 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                     "trip_kind": sup.trip_kind, "tare": sup.tare,
                     "supply_limited_time": sup.supply_limited_time,
                     "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage})
+
+
+def simulate_engagements(rig: RigParams, target_force: float, count: int, *,
+                         truth: RigParams | None = None, wear: float = 0.0,
+                         hold_time: float = 0.1, seed: int | None = None,
+                         controller_factory: Callable[[RigParams], Any] | None = None
+                         ) -> list[EngagementResult]:
+    """``count`` engagements and releases in a row by one supervisor, which learns the
+    kiss point and the pads' wear from one to the next (``supervisor.approach =
+    "learned"``): each engagement starts where the last release left the nut, its true gap
+    the last one's final gap plus ``wear`` [m] (the pad and the disc worn by that much).
+
+    Parameters
+    ----------
+    rig
+        the nominal rig (the supervisor's)
+    target_force
+        each engagement's clamp force [N]
+    count
+        engagements, 1 to 1000
+    truth
+        the simulated truth of the first engagement (default ``rig``): its ``load.gap`` is
+        the first gap
+    wear
+        the gap's growth between two engagements [m], 0 to 1 mm
+    hold_time, seed, controller_factory
+        as :func:`simulate_engagement` (engagement k's noise seed is ``seed + k``)
+    """
+    from ..errors import check_int
+
+    check_int("count", count, 1, 1000)
+    check_range("wear", wear, Range(0.0, 1e-3, unit="m"), ScenarioError)
+    truth = rig if truth is None else truth
+    base = rig.simulation.seed if seed is None else seed
+    sup = Supervisor(rig, controller_factory)
+    results: list[EngagementResult] = []
+    gap = truth.load.gap
+    for k in range(count):
+        res = simulate_engagement(rig, target_force, truth=truth.replace_dotted(
+            {"load.gap": gap}), hold_time=hold_time, seed=base + k, supervisor=sup,
+            controller_factory=controller_factory)
+        results.append(res)
+        if sup.phase is not Phase.RELEASED:
+            break  # a fault ends the series
+        gap = max(1e-6, float(res.gap[-1])) + wear
+    return results

@@ -109,6 +109,11 @@ DETECT_SHARE, DETECT_TIME = 0.6, 3e-3
 FAST_MARGIN, COAST_BASE = 0.6e-3, 0.3e-3
 #: Supervisor times of the brake preset that the apply-time estimate adds [s].
 BRAKE_TIME, SETTLE_TIME, FORCE_RATE = 0.01, 0.01, 400e3
+#: The force squeeze's ramp of a sized design [s]: half the default 0.03 s. Chosen on the
+#: 25 kN, 0.1-0.3 mm request's 25 degC gaps (0.03 s: apply 0.150-0.162 s; 0.015 s:
+#: 0.123-0.134 s) and held to the preload tolerance at the envelope's corners, which every
+#: verification simulates (docs/sizing.md).
+SQUEEZE_RAMP = 0.015
 #: The paper's (clutch) force per volt and lambda: the MPC's lambda scales with the
 #: square of the force per volt (the same closed loop in volts).
 CLUTCH_FORCE_PER_VOLT, CLUTCH_LAM = 3.1437125748502996, 5e-4
@@ -283,7 +288,7 @@ def design_rig(base: RigParams, spec: SizingSpec, motor: Motor, gear: Gear, scre
         "supervisor.max_travel": hi + 0.5e-3,
         "supervisor.home_gap": 0.5 * (lo + hi),
         "supervisor.force_rate": FORCE_RATE, "supervisor.settle_time": SETTLE_TIME,
-        "supervisor.brake_time": BRAKE_TIME,
+        "supervisor.brake_time": BRAKE_TIME, "supervisor.squeeze_ramp": SQUEEZE_RAMP,
         "supervisor.contact_current": max(2.0, 0.2 * _trip(rig, preload)),
         "supervisor.current_range": 2.0 * motor.peak_current,
         "supervisor.force_max": max(3.0 * spec.clamp, 1.2 * (preload + span)),

@@ -465,8 +465,16 @@ static void sup_force_squeeze(Supervisor *s, double i, double f)
         return;
     }
     s->sq_limited_since = -1.0;
+    /* damping: the speed from eq. (2) with the measured R */
+    speed = (s->applied - s->travel_r * i) / SUP_K;
+    damp = SUP_SQUEEZE_DAMPING * SUP_K / s->travel_r * (speed > 0.0 ? speed : 0.0);
     if (s->sq_command >= s->backstop_current) {
-        s->sq_backstop_count += 1.0;
+        /* at the backstop until the rotor has stopped (the damping lowers the current
+         * while the nut still moves) */
+        u = s->backstop_current - damp;
+        s->u_motor = u > 0.0 ? u : 0.0;
+        s->sq_backstop_count = damp > 0.1 * s->backstop_current ? 0.0
+                                                                 : s->sq_backstop_count + 1.0;
         if (s->sq_backstop_count >= SUP_TRIP_SAMPLES + 1) {
             if (f < 0.5 * s->planned_preload) {
                 sup_trip_fault(s, F_STALL);
@@ -487,9 +495,6 @@ static void sup_force_squeeze(Supervisor *s, double i, double f)
     }
     command = s->sq_command + scale * s->sq_rate * SUP_DT;
     s->sq_command = command < s->backstop_current ? command : s->backstop_current;
-    /* damping: the speed from eq. (2) with the measured R */
-    speed = (s->applied - s->travel_r * i) / SUP_K;
-    damp = SUP_SQUEEZE_DAMPING * SUP_K / s->travel_r * (speed > 0.0 ? speed : 0.0);
     u = s->sq_command - damp;
     s->u_motor = u > 0.0 ? u : 0.0;
 }
