@@ -375,6 +375,42 @@ def test_the_actuator_fmu_reproduces_an_engagement_phase_by_phase(fmus: dict[str
     _engagement(fmus["actuator"], QUIET, 3000.0, hold_time=0.2, release=False)
 
 
+def test_the_actuator_fmu_learns_the_kiss_point_as_the_supervisor_does(
+        fmus: dict[str, Path]) -> None:
+    """Two engagements in a row in one FMU instance against
+    :func:`twostage.sim.engage.simulate_engagements` (one supervisor, the second plant at the
+    gap the first release left): the second engagement's fast step ends at the learned kiss
+    point in both, on the same sample (the C learns as the Python does), and later than the
+    first's (1 mm, the clutch's fast_travel, before anything is learned). The plant's
+    hysteresis carries its state on in the FMU and starts afresh in Python, so the samples
+    spent in each step are compared, not the forces."""
+    from twostage.sim.engage import simulate_engagements
+
+    first, second = simulate_engagements(QUIET, 3000.0, 2, hold_time=0.1)
+    slave = Slave(fmus["actuator"])
+    dt = QUIET.controller.dt
+    steps: list[list[str]] = [[], []]
+    n = 0  # the FMU's samples: its time runs on
+    for run, res in enumerate((first, second)):
+        k_cmd = int(round(res.command_time / dt))
+        assert res.release_command_time is not None
+        k_rel = int(round(res.release_command_time / dt))
+        for k in range(len(res.t)):
+            slave.set({"force_reference_kN": 3.0, "engage": float(k_cmd <= k < k_rel),
+                       "release": float(k >= k_rel)})
+            slave.fmu.doStep(n * dt, dt)
+            n += 1
+            steps[run].append(STEPS[slave.get_int("step")])
+        assert PHASES[slave.get_int("phase")] == "RELEASED"
+        slave.set({"engage": 0.0, "release": 0.0})
+    slave.close()
+    for run, res in enumerate((first, second)):
+        assert steps[run].count("fast") == list(res.step).count("fast"), run
+    assert list(second.step).count("fast") > list(first.step).count("fast")
+    fast_end = [tr.time for tr in second.transitions if tr.source == "STROKE/fast"][0]
+    assert float(np.interp(fast_end, second.t, second.position)) > 1.5e-3
+
+
 #: The simulated plant apart from the nominal rig (``plant_rig``), each case a path of the
 #: force squeeze: what ``simulate_engagement`` reports for it is asserted beside the FMU.
 PLANT_CASES = {

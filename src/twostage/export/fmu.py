@@ -314,6 +314,8 @@ def actuator_data(rig: RigParams, guid: str, plant_rig: RigParams | None = None)
         "STALL_LEVEL": sup.stall.level, "STALL_TIME": sp.stall_time, "BLANKING": sp.blanking,
         "MAX_TRAVEL": sp.max_travel, "STROKE_TIMEOUT": sp.stroke_timeout,
         "FAST_TRAVEL": sp.fast_travel, "FAST_VOLTAGE": sp.fast_voltage,
+        "KISS_MARGIN": sp.kiss_margin,
+        "KISS_GAIN": sp.kiss_gain, "APPROACH_SPEED": sup.approach_speed,
         "APPROACH_VOLTAGE": sp.approach_voltage, "RELEASE_VOLTAGE": sp.release_voltage,
         "BRAKE_TIME": sp.brake_time, "SQUEEZE_TIME": sp.squeeze_time,
         "FALSE_CONTACT_RAMPS": sp.false_contact_ramps, "SETTLE_TIME": sp.settle_time,
@@ -358,6 +360,7 @@ def actuator_data(rig: RigParams, guid: str, plant_rig: RigParams | None = None)
         f"#define SUP_RESQUEEZES {sp.resqueezes}",
         f"#define SUP_FORCE_SQUEEZE {1 if sp.squeeze == 'force' else 0}",
         f"#define SUP_TARE {1 if sp.tare else 0}",
+        f"#define SUP_LEARNED {1 if sp.approach == 'learned' else 0}",
         *[f"#define SUP_{k} {_num(v)}" for k, v in values.items()],
         "", "#endif", ""]
     return "\n".join(lines)

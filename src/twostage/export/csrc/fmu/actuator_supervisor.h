@@ -109,6 +109,9 @@ typedef struct {
     int ft_n, ft_count;
     double rm_u, rm_i;                              /* ResistanceMeter */
     int rm_samples, rm_seen;
+    /* the learned approach (SUP_LEARNED): the kiss point and the wear drift */
+    int has_kiss_point, has_next_kiss, kiss_learned, has_contact_travel, learn_pending;
+    double kiss_point, next_kiss, wear_drift, kiss_spread, contact_travel, slow_point;
     tsmpc_state mpc;                                /* the force phase */
     double x_prev;
     int has_x_prev;
@@ -508,6 +511,43 @@ static double sup_preload_mean(const Supervisor *s)
     return sum / s->n_preload;
 }
 
+/* _learn_kiss: this engagement's contact travel against its prediction */
+static void sup_learn_kiss(Supervisor *s)
+{
+    if (!s->has_contact_travel) return;
+    if (s->has_next_kiss) {
+        const double error = s->contact_travel - s->next_kiss;
+        s->wear_drift += SUP_KISS_GAIN * error;
+        s->kiss_spread = s->kiss_learned <= 1 ? fabs(error)
+                                              : 0.7 * s->kiss_spread + 0.3 * fabs(error);
+    }
+    s->kiss_point = s->contact_travel;
+    s->has_kiss_point = 1;
+    s->kiss_learned += 1;
+    s->next_kiss = s->contact_travel + s->wear_drift;
+    s->has_next_kiss = 1;
+}
+
+/* _slow_point: where the fast step ends */
+static double sup_slow_point(const Supervisor *s)
+{
+    double margin, point;
+    if (!SUP_LEARNED || !s->has_next_kiss) return SUP_FAST_TRAVEL;
+    margin = SUP_KISS_MARGIN > 3.0 * s->kiss_spread ? SUP_KISS_MARGIN : 3.0 * s->kiss_spread;
+    point = s->next_kiss - margin;
+    return point > 0.0 ? point : 0.0;
+}
+
+/* _fast_done: the fixed travel, or the stop predicted from eq. (2)'s speed estimate */
+static int sup_fast_done(const Supervisor *s)
+{
+    double excess;
+    if (!SUP_LEARNED || !s->has_next_kiss) return s->travel >= SUP_FAST_TRAVEL;
+    excess = s->travel_speed - SUP_APPROACH_SPEED;
+    if (excess < 0.0) excess = 0.0;
+    return s->travel + excess * SUP_TAU_M * SUP_TRAVEL_PER_RAD >= s->slow_point;
+}
+
 static void sup_hand_over(Supervisor *s)
 {
     const double preload = sup_preload_mean(s);
@@ -530,6 +570,10 @@ static void sup_hand_over(Supervisor *s)
     tsmpc_init(&s->mpc, SUP_PIEZO_REST_V);
     s->has_x_prev = 0;
     s->reference = preload;
+    if (s->learn_pending) {
+        s->learn_pending = 0;
+        sup_learn_kiss(s);
+    }
     sup_go(s, PH_FORCE, ST_NONE);
 }
 
@@ -627,6 +671,9 @@ static void sup_released(Supervisor *s, int pending, double i)
     s->i_filt = 0.0;
     s->false_contacts = 0;
     s->backed_off = 0;
+    s->has_contact_travel = 0;
+    s->learn_pending = 1;
+    s->slow_point = sup_slow_point(s);
     if (!sup_update_current(s, i)) return;
     s->stroke_start = s->t;
     sup_go(s, PH_STROKE, ST_FAST);
@@ -664,6 +711,10 @@ static void sup_stroke(Supervisor *s, int pending, double i, double f)
         }
         if (by_current || by_force) {
             s->contact_by_force = by_force && !by_current;
+            if (!(s->backed_off && s->has_contact)) {
+                s->contact_travel = s->travel;  /* (after a back-off: the first contact's) */
+                s->has_contact_travel = 1;
+            }
             s->has_contact = 1;
             s->back_off_to = s->travel - SUP_HOME_GAP;
             sup_go(s, PH_STROKE, ST_BRAKE);
@@ -674,7 +725,7 @@ static void sup_stroke(Supervisor *s, int pending, double i, double f)
             sup_trip_fault(s, F_NO_CONTACT);
             return;
         }
-        if (s->step == ST_FAST && s->travel >= SUP_FAST_TRAVEL) sup_approach(s, 0);
+        if (s->step == ST_FAST && sup_fast_done(s)) sup_approach(s, 0);
     } else if (s->step == ST_BRAKE) {
         /* the force squeeze measures the winding with the rotor held: the shorted motor's
          * current must have died out first (at most 5 brakes) */
@@ -786,6 +837,10 @@ static void sup_release(Supervisor *s)
     coast = s->travel_speed * SUP_TAU_M * SUP_TRAVEL_PER_RAD;
     if (s->travel + coast <= s->back_off_to) {
         s->u_motor = 0.0;
+        if (s->has_kiss_point && s->has_contact_travel) {  /* _released_home */
+            const double next = s->kiss_point - (s->travel + coast) + s->wear_drift;
+            s->next_kiss = next > 0.0 ? next : 0.0;
+        }
         sup_go(s, PH_RELEASED, ST_NONE);
     }
 }
