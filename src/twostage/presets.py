@@ -93,6 +93,10 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "load.pad_thickness": 10e-3,
         # a load cell of twice the range, at the same relative noise
         "sensor.noise_std": 10.0,
+        # the release on power loss: a stored-energy reserve on the driver's supply
+        # (docs/engagement.md, "Power loss"): 0.1 F at 48 V, 115 J
+        "motor.reserve_capacitance": 0.1,
+        "motor.reserve_load": 5.0,
         # a disc brake's running clearance (0.1-0.3 mm per side): the release backs off
         # that far from the contact found, the wear adjustment moving the home position
         "load.gap": 0.2e-3,

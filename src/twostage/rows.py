@@ -88,7 +88,7 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
         seed: int, *, lam: float | None = None, horizon: int | None = None,
         model: Any = None, name: str | None = None, time_steps: bool = False,
         max_duration: float | None = None, release: bool = True,
-        faults: tuple[Any, ...] = ()) -> Outcome:
+        faults: tuple[Any, ...] = (), power_loss: Any = None) -> Outcome:
     """Run scenario table ``s`` with catalog ``controller`` designed from ``nominal`` on
     ``truth``, the sensors' noise seeded by ``seed``; errors propagate (:func:`row` records
     them).
@@ -118,6 +118,8 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
         An engagement releases after its hold.
     faults : tuple
         Sensor faults injected into an engagement.
+    power_loss : PowerLoss, optional
+        The board net lost in an engagement (:class:`~twostage.sim.engage.PowerLoss`).
     """
     kind = scn.kind_of(s)
 
@@ -130,6 +132,7 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
         eng = simulate_engagement(nominal, scn.engage_target(s, nominal), truth=truth,
                                   hold_time=float(scn.option(s, "hold_s")), release=release,
                                   seed=seed, controller_factory=factory, faults=faults,
+                                  power_loss=power_loss,
                                   max_duration=5.0 if max_duration is None else max_duration)
         m = eng.metrics()
         out: dict[str, Any] = {k: m[k] for k in scn.ENGAGE_KEYS}

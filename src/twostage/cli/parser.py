@@ -9,7 +9,7 @@ from typing import NoReturn
 
 from .. import __version__
 from ..control.catalog import CATALOG, NAMES
-from ..sim.engage import INJECTIONS
+from ..sim.engage import INJECTIONS, POWER_LOSS_AT
 from .commands import (
     EXPORT_CONTROLLERS,
     TUNE_CONTROLLERS,
@@ -136,6 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--inject", choices=tuple(INJECTIONS),
                    help="simulate a fault: " + "; ".join(
                        f"{k}: {v}" for k, v in INJECTIONS.items()).replace("%", "%%"))
+    g.add_argument("--inject-at", choices=tuple(POWER_LOSS_AT),
+                   help="--inject power-loss: when the board net is lost (default hold)")
     from ..vehicle.tyre import ROADS
 
     g = p.add_argument_group("abs and clutch-launch scenarios (the actuator in its "

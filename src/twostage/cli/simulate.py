@@ -84,7 +84,7 @@ def _refuse_unused(args: argparse.Namespace, argv: Sequence[str]) -> None:
             raise OptionError(f"{typed(flags, argv) or flags[0]} applies to --scenario "
                               f"{' or '.join(scenarios)} only (got --scenario {scenario})")
     engage_only = [(flags, d) for flags, d, _, _ in ENGAGE_OPTIONS] + [
-        (("--release",), "release"), (("--inject",), "inject")]
+        (("--release",), "release"), (("--inject",), "inject"), (("--inject-at",), "inject_at")]
     for flags, dest in engage_only:
         given = getattr(args, dest, None) is not None if dest == "release" else \
             _given(args, dest)
@@ -196,7 +196,7 @@ def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -
 
 def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
     """``twostage simulate --scenario engage``: a whole engagement, RELEASED to RELEASED."""
-    from ..sim.engage import inject, with_contact_stiffness
+    from ..sim.engage import PowerLoss, inject, with_contact_stiffness
 
     # the rig's own engagement target when none is given (the preset's: brake 10 kN,
     # brake-front 25 kN, the clutch 4 kN)
@@ -210,11 +210,15 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
     faults: tuple[Any, ...] = ()
     if args.inject is not None:
         plant_rig, faults = inject(args.inject, plant_rig)
+    if args.inject_at is not None and args.inject != "power-loss":
+        raise OptionError("--inject-at applies to --inject power-loss only")
+    power_loss = PowerLoss.at(args.inject_at or "hold") if args.inject == "power-loss" \
+        else None
     hold = _option(args, "hold_s", 0.3)
     name = args.controller or "mpc"
     result = run({"kind": "engage", "target_kN": target, "hold_s": hold}, name, rig,
                  plant_rig, rig.simulation.seed, lam=args.lam, horizon=args.horizon,
-                 release=args.release is not False, faults=faults,
+                 release=args.release is not False, faults=faults, power_loss=power_loss,
                  max_duration=args.duration).result
     metrics = result.metrics()
     _run_files(args, result, {
@@ -222,6 +226,7 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
         "scenario": {"name": "engage", "controller": name, "target_force_kN": target,
                      "hold_s": hold,
                      "release": args.release is not False, "inject": args.inject,
+                     "inject_at": None if power_loss is None else args.inject_at or "hold",
                      "true_gap_mm": plant_rig.load.gap * 1e3,
                      "stiffness_scale": args.stiffness_scale or 1.0,
                      "seed": rig.simulation.seed},
@@ -236,6 +241,9 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
                                        "engagement_time_s", "apply_time_s",
                                        "preload_error_pct", "release_time_s",
                                        "final_phase", "fault")}
+    summary.update({k: metrics[k] for k in ("power_loss_time_s", "residual_clamp_kN",
+                                            "residual_brake_torque_Nm",
+                                            "release_after_power_loss_s") if k in metrics})
     print_summary(args, {"metrics": summary})
     if result.fault is not None:
         print(f"twostage: fault: {result.fault.name}: {result.fault.message}", file=sys.stderr)

@@ -169,6 +169,11 @@ class SupervisorParams(_Section):
     relatch_back_off: float = _spec(0.3e-3, "m", 1e-5, 0.1,
                                     "a relatch (Supervisor.relatch: another preload without "
                                     "going home) backs the nut off this far")
+    power_loss_time: float = _spec(0.01, "s", 0.0, 10.0,
+                                   "after a power loss (the board net's power-good signal "
+                                   "low) the release runs on the reserve; a reserve below "
+                                   "half the nominal supply for this long is a supply fault "
+                                   "(the clamp the screw keeps is then stuck)")
     relatch_voltage: float = _spec(3.0, "V", 0.01, 1e3,
                                    "motor voltage of a relatch's approach (slow: its impact "
                                    "must stay below a small preload)")

@@ -181,6 +181,15 @@ class MotorParams(_Section):
                                "stays within it from sag_start for sag_duration")
     sag_start: float = _spec(0.0, "s", 0.0, 1e4, "when the supply sag begins")
     sag_duration: float = _spec(0.0, "s", 0.0, 1e4, "how long the supply sag lasts")
+    reserve_capacitance: float = _spec(0.0, "F", 0.0, 1e3,
+                                       "the release path's stored energy: a capacitor behind "
+                                       "a diode on the driver's supply, charged to "
+                                       "supply_voltage, that drives the release when the "
+                                       "board net is lost (0: none -- the self-locking screw "
+                                       "keeps the preload; docs/engagement.md, 'Power loss')")
+    reserve_load: float = _spec(5.0, "W", 0.0, 1e4,
+                                "what the electronics (controller, sensors, gate drive) draw "
+                                "from the reserve after a power loss")
 
     def bus_voltage(self, t: float) -> float:
         """The supply the driver has at time ``t`` [V]: ``supply_voltage``, or

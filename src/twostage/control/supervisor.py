@@ -274,6 +274,9 @@ class Supervisor:
         self._settling_now = False
         self._start_peak: float | None = None
         self._tare_sum, self._tare_n = 0.0, 0
+        #: when the power-good signal went low [s], or None
+        self.power_loss_time: float | None = None
+        self._reserve_low_since: float | None = None
         #: the load cell's zero, measured while released [N]
         self.tare = 0.0
         #: the learned approach (supervisor.approach = "learned"): the estimated travel from
@@ -528,7 +531,8 @@ class Supervisor:
     def step(self, t: float, current_meas: float, force_meas: float,
              stack_state: tuple[float, float] = (0.0, 0.0), *,
              bus_voltage: float | None = None,
-             applied_voltage: float | None = None) -> tuple[float, float]:
+             applied_voltage: float | None = None,
+             power_good: bool = True) -> tuple[float, float]:
         """One sample: read the sensors, maybe change phase, and return the voltages.
 
         Parameters
@@ -548,6 +552,9 @@ class Supervisor:
         applied_voltage
             the driver's report of the mean voltage it applied over the sample that ended
             [V] (None: the command, within the supply)
+        power_good
+            the board net's power-good signal: False in an active phase starts the release
+            on the reserve (:meth:`_power_lost`; ``docs/engagement.md``, "Power loss")
 
         Returns
         -------
@@ -561,6 +568,10 @@ class Supervisor:
         pending, self._pending = self._pending, None
         if self.phase is Phase.FAULT:
             return 0.0, self.sp.piezo_rest_voltage
+        if not power_good and self.power_loss_time is None:
+            self.power_loss_time = t
+            if self.phase in (Phase.STROKE, Phase.FORCE, Phase.HOLD):
+                pending = "power-loss"
         if self.phase is Phase.RELEASED:
             if self.sp.tare and math.isfinite(force_meas):  # the zero of an unloaded cell
                 self._tare_sum += force_meas
@@ -570,8 +581,50 @@ class Supervisor:
             force_meas -= self.tare
             if not self._update_current(current_meas):
                 return self._u_motor, self._u_piezo
-        _HANDLERS[self.phase](self, pending, current_meas, force_meas)
+        if pending == "power-loss":
+            self._power_lost()
+        elif self.power_loss_time is not None and self._reserve_empty():
+            return self._u_motor, self._u_piezo
+        else:
+            _HANDLERS[self.phase](self, pending, current_meas, force_meas)
         return self._u_motor, self._u_piezo
+
+    # --- power loss -----------------------------------------------------------
+    def _power_lost(self) -> None:
+        """The board net lost in an active phase: the release on the reserve -- back home
+        from the stroke's approach, else the stack to rest and the nut backed off the home
+        gap from the contact (the release path of ``docs/engagement.md``, "Power loss")."""
+        cause = "power lost (power-good low): release on the reserve"
+        self._pending = None
+        self._u_motor, self.motor_mode = 0.0, "voltage"  # a squeeze's current loop off
+        if self.phase is Phase.STROKE and self.step_name in ("fast", "approach"):
+            self._go(Phase.RELEASE, "back_off", cause + "; back home")
+            self._start_motor(-self.sp.release_voltage)
+            self._back_off_to = 0.0
+            return
+        if self.phase is Phase.STROKE and self.contact_time is None:
+            self._back_off_to = 0.0  # (no contact: home)
+        self._begin_release(cause)
+
+    def _reserve_empty(self) -> bool:
+        """After a power loss, the reserve below half the nominal supply for
+        ``power_loss_time``: the supply fault (the screw keeps what it holds); True then."""
+        if self.phase is Phase.RELEASED:
+            return False
+        supply = self.rig.motor.supply_voltage
+        low = self._bus is not None and self._bus < 0.5 * supply
+        if not low:
+            self._reserve_low_since = None
+            return False
+        if self._reserve_low_since is None:
+            self._reserve_low_since = self._t
+        if self._t - self._reserve_low_since < self.sp.power_loss_time - _T_EPS:
+            return False
+        self._trip_fault("supply", (
+            f"power lost at {self.power_loss_time:.4g} s and the reserve at {self._bus:.3g} V, "
+            f"below half the nominal {supply:g} V, for {self.sp.power_loss_time:g} s: the "
+            "release cannot run; the self-locking screw keeps the clamp"))
+        return True
 
     # --- phases ---------------------------------------------------------------
     def _released(self, pending: str | None, i_meas: float, f_meas: float) -> None:
@@ -589,6 +642,11 @@ class Supervisor:
         if self._over_temperature():
             return
         supply = self.rig.motor.supply_voltage
+        if self.power_loss_time is not None:
+            self._trip_fault("supply", (
+                f"power lost at {self.power_loss_time:.4g} s (power-good low): no engagement "
+                "on the reserve"))
+            return
         if self._bus is not None and self._bus < 0.5 * supply:
             self._trip_fault("supply", (
                 f"the motor supply reads {self._bus:.3g} V, below half its nominal "

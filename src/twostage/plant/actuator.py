@@ -98,7 +98,29 @@ class TwoStagePlant:
         self.applied_voltage = 0.0
         #: the driver's supply at the end of the last sample [V]
         self.bus_voltage = self.rig.motor.bus_voltage(0.0)
+        #: the board net's power-good signal; after :meth:`lose_power` the driver runs on
+        #: the reserve (``motor.reserve_capacitance``) and the stack's amplifier discharges it
+        self.power_good = True
+        self.power_loss_time: float | None = None
+        self._reserve_energy = 0.0
         self._update_force()
+
+    def lose_power(self) -> None:
+        """The board net is lost from now: the driver's supply is the reserve capacitor,
+        charged to the supply (``1/2 C U^2``), drained by the motor's ``U i`` and the
+        electronics' ``motor.reserve_load`` (a regenerating motor charges it); the stack's
+        amplifier, unpowered, discharges the stack to 0 V at its slew rate."""
+        if not self.power_good:
+            return
+        m = self.rig.motor
+        self.power_good = False
+        self.power_loss_time = self.time
+        self._reserve_energy = 0.5 * m.reserve_capacitance * m.supply_voltage ** 2
+        self.bus_voltage = self._reserve_voltage()
+
+    def _reserve_voltage(self) -> float:
+        c = self.rig.motor.reserve_capacitance
+        return math.sqrt(2.0 * self._reserve_energy / c) if c > 0.0 else 0.0
 
     # --- what the rig measures and what a test may look at --------------------
     @property
@@ -166,6 +188,9 @@ class TwoStagePlant:
         H-bridge; the regulated voltage holds for the rest of the sample), and caps a current
         command. :attr:`applied_voltage` is the mean voltage the driver applied over the
         sample and :attr:`bus_voltage` its supply at the sample's end: what a driver reports."""
+        if not self.power_good:  # the amplifier unpowered: the stack to 0 V
+            piezo_voltage = 0.0
+            before = None if before is None else (before[0], 0.0)
         switch = 0 if before is None else int(round(fraction * self.substeps))
         if switch:
             assert before is not None
@@ -179,8 +204,9 @@ class TwoStagePlant:
         x_free, gap = self.x_free, self.load.gap
         a = self._stuck_a
         limit, motor = self.current_limit, self.rig.motor
-        sagging = motor.sag_voltage > 0.0
-        supply = motor.bus_voltage(self.time)
+        sagging = motor.sag_voltage > 0.0 and self.power_good
+        supply = motor.bus_voltage(self.time) if self.power_good else self.bus_voltage
+        supply_before = self.energy["supply"]
         command, mode = float(motor_voltage), bool(current_mode)
         if switch:
             assert before is not None
@@ -258,7 +284,13 @@ class TwoStagePlant:
             self.current, self.speed, self.angle = i1, w1, th1
             self._update_force()
         self.applied_voltage = u_sum / self.substeps
-        self.bus_voltage = motor.bus_voltage(self.time + self.dt)
+        if self.power_good:
+            self.bus_voltage = motor.bus_voltage(self.time + self.dt)
+        else:  # the reserve: the sample's U i and the electronics' draw
+            drawn = self.energy["supply"] - supply_before + motor.reserve_load * self.dt
+            full = 0.5 * motor.reserve_capacitance * motor.supply_voltage ** 2
+            self._reserve_energy = min(full, max(0.0, self._reserve_energy - drawn))
+            self.bus_voltage = self._reserve_voltage()
         if idle:  # held and de-energised all sample long: nothing moves (as substep by substep)
             self.current = 0.0
         self.time += self.dt

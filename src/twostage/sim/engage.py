@@ -33,6 +33,8 @@ from ..plant.actuator import TwoStagePlant
 from ..plant.sensor import LoadCell
 from .timing import IODelay, check_sample_time
 
+#: A clamp force at most this is released (a pad at its contact, no torque to speak of) [N].
+RELEASED_FORCE = 100.0
 #: Metric keys of an engagement, in the order the JSON and the report list them.
 ENGAGE_METRICS = ("contact_time_s", "detection_delay_s", "preload_kN", "engagement_time_s",
                   "release_time_s", "fault")
@@ -56,6 +58,35 @@ class SensorFault:
         if self.phase not in PHASES:
             raise ScenarioError(f"phase = {self.phase!r}: accepted " + ", ".join(PHASES))
         check_range("delay", self.delay, Range(0.0, None, unit="s"), ScenarioError)
+
+
+#: Where ``--inject power-loss`` loses the board net: the step entered, and how long after.
+POWER_LOSS_AT = {"stroke": ("STROKE/approach", 0.002), "squeeze": ("STROKE/squeeze", 0.01),
+                 "hold": ("HOLD", 0.05)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class PowerLoss:
+    """The board net lost ``delay`` [s] after the supervisor enters ``where`` (a phase,
+    ``"HOLD"``, or a phase and step, ``"STROKE/squeeze"``)."""
+
+    where: str
+    delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        phase = self.where.split("/")[0]
+        if phase not in PHASES:
+            raise ScenarioError(f"power loss where = {self.where!r}: accepted a phase ("
+                                + ", ".join(PHASES) + "), optionally /step")
+        check_range("delay", self.delay, Range(0.0, None, unit="s"), ScenarioError)
+
+    @classmethod
+    def at(cls, name: str) -> PowerLoss:
+        """The power loss of ``--inject-at NAME`` (:data:`POWER_LOSS_AT`)."""
+        if name not in POWER_LOSS_AT:
+            raise ScenarioError(f"--inject-at {name!r}: accepted " + ", ".join(POWER_LOSS_AT))
+        where, delay = POWER_LOSS_AT[name]
+        return cls(where=where, delay=delay)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -189,7 +220,28 @@ class EngagementResult:
             else None,
             "motor_energy_J": energy.get("supply"),
             "winding_heat_J": energy.get("copper"),
+            **self._power_loss_metrics(),
         }
+
+    def _power_loss_metrics(self) -> dict[str, Any]:
+        """After a power loss (``--inject power-loss``): when, what the wheel keeps at the
+        end -- the clamp force and its brake torque, 2 mu_pad F r_eff of the true pads -- and
+        the time from the loss until the clamp force stays below :data:`RELEASED_FORCE`
+        (None: it never does)."""
+        lost = self.truth.get("power_loss_time")
+        if lost is None:
+            return {}
+        residual = float(self.force[-1])
+        after = self.t >= lost
+        released = None
+        low = self.force <= RELEASED_FORCE
+        if low[-1] and np.any(after):
+            high = np.flatnonzero(after & ~low)
+            first = high[-1] + 1 if len(high) else int(np.argmax(after))
+            released = round(float(self.t[first]) - lost, 12)
+        return {"power_loss_time_s": lost, "residual_clamp_kN": residual / 1e3,
+                "residual_brake_torque_Nm": residual * self.truth["brake_torque_per_newton"],
+                "release_after_power_loss_s": released}
 
     def columns(self) -> dict[str, Array]:
         """The time series as named columns, units in the names (the CSV layout)."""
@@ -273,6 +325,10 @@ INJECTIONS = {
     "supply-low": "the motor supply at 40 % of its nominal (below half): no engagement",
     "current-sensor": "the motor-current sensor reads NaN from 60 ms into the stroke",
     "force-sensor": "the load cell reads NaN from 50 ms into the hold",
+    "power-loss": "the board net lost (--inject-at stroke: 2 ms into the approach, squeeze: "
+                  "10 ms into the squeeze, hold: 50 ms into the hold, the default): the "
+                  "release runs on the reserve (motor.reserve_capacitance), or the screw "
+                  "keeps the clamp",
 }
 
 
@@ -299,6 +355,8 @@ def inject(name: str, rig: RigParams) -> tuple[RigParams, tuple[SensorFault, ...
         return rig, (SensorFault(sensor="current", phase="STROKE", delay=0.06),)
     if name == "force-sensor":
         return rig, (SensorFault(sensor="force", phase="HOLD", delay=0.05),)
+    if name == "power-loss":  # the loop loses the board net (PowerLoss): the rig as it is
+        return rig, ()
     raise ScenarioError(f"injected fault {name!r}: accepted " + ", ".join(map(repr, INJECTIONS)))
 
 
@@ -325,7 +383,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                         faults: tuple[SensorFault, ...] = (),
                         controller_factory: Callable[[RigParams], Any] | None = None,
                         application: Application | None = None,
-                        supervisor: Supervisor | None = None) -> EngagementResult:
+                        supervisor: Supervisor | None = None,
+                        power_loss: PowerLoss | None = None) -> EngagementResult:
     """Engage to ``target_force`` newtons, hold, and (optionally) release.
 
     Each sample k: read the motor current and the load cell (truth + seeded
@@ -367,6 +426,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
         every sample, it moves the supervisor's target (:meth:`Supervisor.track`), may
         command the release, and ends the run; give ``release=False`` and a long
         ``hold_time`` so that only it releases
+    power_loss
+        the board net lost (:class:`PowerLoss`): the plant's driver on its reserve, the
+        supervisor told by its power-good signal
     supervisor
         a supervisor carried over from an earlier engagement (RELEASED, built from
         ``rig``): what it learned -- the kiss point, the wear drift, the force per ampere
@@ -424,12 +486,19 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                     i_meas = fault.value
                 else:
                     f_meas = fault.value
+        if power_loss is not None and plant.power_good:
+            since = entered.get(power_loss.where)
+            if since is not None and t >= since + power_loss.delay - 1e-12:
+                plant.lose_power()
         u_motor, u_piezo = sup.step(t, i_meas, f_meas,           # supervise and control
                                     plant.piezo.state if full_state else (0.0, 0.0),
                                     bus_voltage=plant.bus_voltage,
-                                    applied_voltage=plant.applied_voltage)
+                                    applied_voltage=plant.applied_voltage,
+                                    power_good=plant.power_good)
         current_mode = sup.motor_mode == "current"
         entered.setdefault(sup.phase.value, t)  # keyed by name: SensorFault.phase is one
+        if sup.step_name:
+            entered.setdefault(f"{sup.phase.value}/{sup.step_name}", t)
         row: tuple[tuple[str, Any], ...] = (                     # log
             ("t", t), ("phase", sup.phase.value), ("step", sup.step_name),
             ("motor_voltage", u_motor), ("motor_current", plant.current),
@@ -464,7 +533,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                 reference = 0.0
             else:
                 stop_at = min(stop_at, t + dt)
-        if sup.phase is Phase.FAULT or (sup.phase is Phase.RELEASED and release_at is not None):
+        if sup.phase is Phase.FAULT or (sup.phase is Phase.RELEASED and (
+                release_at is not None or not plant.power_good)):
             stop_at = min(stop_at, t + tail)
     arrays = {k: np.asarray(v) for k, v in cols.items()}
     return EngagementResult(
@@ -472,6 +542,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
         command_time=round(k_command * dt, 12),
         release_command_time=None if release_at is None else round(release_at, 12),
         truth={"touch_time": plant.touch_time, "gap": plant.load.gap,
+               "power_loss_time": plant.power_loss_time,
+               "brake_torque_per_newton": 2.0 * truth.vehicle.pad_friction
+               * truth.vehicle.effective_radius,
                "energy": dict(plant.energy), "winding_temperature": plant.temperature},
         supervisor={"contact_time": sup.contact_time, "latch_time": sup.latch_time,
                     "stroke_end_time": sup.stroke_end_time, "preload": sup.preload,
