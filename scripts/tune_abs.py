@@ -2,8 +2,12 @@
 
     python scripts/tune_abs.py [--preset brake]
 
-The slip target (``vehicle.abs_target_slip``) and the loop's crossover
-(``vehicle.abs_bandwidth``) are searched on a grid. Each candidate stops the quarter car
+The slip law (``vehicle.abs_slip``: a fixed target, or one adapted to the friction the
+deceleration shows), the slip target (``vehicle.abs_target_slip``; the adaptive law's
+start), the loop's crossover
+(``vehicle.abs_bandwidth``) and the force squeeze's ramp after the pre-fill
+(``supervisor.squeeze_ramp``) are searched on a grid (the preset's pre-fill on: the
+clearance closed ``vehicle.prefill_time`` before the brake command). Each candidate stops the quarter car
 from 100 km/h on the *training* roads -- wet asphalt on the Burckhardt tyre, dry and wet
 tarmac on the magic-formula tyre -- and is scored by its mean stopping distance over the
 ideal one (no fault, no stop longer than the locked wheel's); within 0.1 % of the best
@@ -17,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from twostage.presets import RIG_PRESETS, rig_from_preset
@@ -25,41 +30,56 @@ from twostage.vehicle.abs import simulate_abs
 TRAINING = (("wet", "burckhardt"), ("dry", "pacejka"), ("wet", "pacejka"))
 HELD_OUT = (("dry", "burckhardt"), ("mu-split-free", "burckhardt"), ("snow", "burckhardt"),
             ("mu-jump", "burckhardt"))
-GRID = {"vehicle.abs_target_slip": (0.06, 0.08, 0.10, 0.12, 0.14, 0.16, 0.18),
-        "vehicle.abs_bandwidth": (15.0, 30.0, 60.0, 120.0)}
+GRID = {"vehicle.abs_slip": ("fixed", "adaptive"),
+        "vehicle.abs_target_slip": (0.06, 0.08, 0.10, 0.12, 0.14, 0.16, 0.18),
+        "vehicle.abs_bandwidth": (15.0, 30.0, 60.0, 120.0),
+        # the actuator's side: the force squeeze's ramp after the pre-fill
+        "supervisor.squeeze_ramp": (0.015, 0.02, 0.025, 0.03)}
 
 
 def stop(rig: Any, road: str, model: str) -> dict[str, Any]:
     return simulate_abs(rig.replace_dotted({"vehicle.tyre": model}), road=road).metrics()
 
 
+def _training(cand: dict[str, float]) -> tuple[float, dict[str, float]]:
+    """The candidate's mean stop over the ideal on the training roads (9.9: a fault, or no
+    better than the locked wheel)."""
+    rig = rig_from_preset(_PRESET[0]).replace_dotted(cand)
+    ratios = []
+    for road, model in TRAINING:
+        m = stop(rig, road, model)
+        ok = m["fault"] is None and m["stopping_distance_m"] is not None and \
+            m["stopping_distance_m"] < m["locked_wheel_distance_m"]
+        ratios.append(m["stop_ratio_to_ideal"] if ok else 9.9)
+    return sum(ratios) / len(ratios), cand
+
+
+_PRESET = ["brake"]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="brake", choices=tuple(RIG_PRESETS))
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     args = ap.parse_args(argv)
     shipped = rig_from_preset(args.preset)
-    scores: list[tuple[float, dict[str, float]]] = []
-    for values in itertools.product(*GRID.values()):
-        cand = dict(zip(GRID, values))
-        rig = shipped.replace_dotted(cand)
-        ratios = []
-        for road, model in TRAINING:
-            m = stop(rig, road, model)
-            ok = m["fault"] is None and m["stopping_distance_m"] is not None and \
-                m["stopping_distance_m"] < m["locked_wheel_distance_m"]
-            ratios.append(m["stop_ratio_to_ideal"] if ok else 9.9)
-        score = sum(ratios) / len(ratios)
-        print(", ".join(f"{k.split('.')[1]} = {v:g}" for k, v in cand.items())
+    _PRESET[0] = args.preset
+    cands = [dict(zip(GRID, values)) for values in itertools.product(*GRID.values())]
+    with ProcessPoolExecutor(max(1, min(args.jobs, len(cands)))) as pool:
+        scores = list(pool.map(_training, cands))
+    for score, cand in scores:
+        print(", ".join(f"{k.split('.')[1]} = {v}" for k, v in cand.items())
               + f": training mean stop / ideal {score:.4f}")
-        scores.append((score, cand))
     # Within 0.1 % of the best training score, the lowest crossover: the most margin for
     # the actuator's lag, which the training roads cannot all show.
     low = min(sc for sc, _ in scores)
     best = min((x for x in scores if x[0] <= low * 1.001),
                key=lambda x: (x[1]["vehicle.abs_bandwidth"], x[0]))
-    print("\nchosen: " + ", ".join(f"{k} = {v:g}" for k, v in best[1].items())
+    print("\nchosen: " + ", ".join(f"{k} = {v}" for k, v in best[1].items())
           + f" (training mean {best[0]:.4f}); shipped: target slip "
-          f"{shipped.vehicle.abs_target_slip:g}, bandwidth {shipped.vehicle.abs_bandwidth:g}")
+          f"{shipped.vehicle.abs_target_slip:g} ({shipped.vehicle.abs_slip}), bandwidth "
+          f"{shipped.vehicle.abs_bandwidth:g}, "
+          f"squeeze ramp {shipped.supervisor.squeeze_ramp:g} s")
     rig = shipped.replace_dotted(best[1])
     print(f"\nheld out: {'road':>14} {'tyre':>10} {'stop m':>8} {'ideal m':>8} {'locked m':>8} "
           f"{'ratio':>6} limited")

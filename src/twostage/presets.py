@@ -110,6 +110,11 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "supervisor.fast_travel": 0.0,
         "supervisor.kiss_margin": 0.1e-3,
         "supervisor.approach_voltage": 24.0,  # a hot winding brakes less: 30 V over-clamped
+        # the stop anticipated 100 ms ahead (the pre-fill closes 0.2 mm in 35 ms), the
+        # squeeze's ramp chosen with the slip loop on the training roads
+        # (scripts/tune_abs.py; docs/application.md)
+        "vehicle.prefill_time": 0.1,
+        "supervisor.squeeze_ramp": 0.02,
         "supervisor.force_rate": 400e3,
         "supervisor.settle_time": 0.01,
         "supervisor.contact_current": 4.0,
@@ -143,7 +148,7 @@ RIG_PRESETS["brake-front"] = {
     "load.preload": 20900.0,
     "supervisor.approach_voltage": 48.0,   # the 20.9 kN preload takes the full-speed impact
     "supervisor.contact_current": 5.75,
-    "supervisor.squeeze_ramp": 0.015,
+    "supervisor.squeeze_ramp": 0.015,  # the sized design's
     "supervisor.current_range": 158.0,
     "supervisor.force_max": 75e3,
     "experiments.force_offset": 18400.0,

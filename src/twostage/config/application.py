@@ -33,9 +33,21 @@ class VehicleParams(_Section):
     mu_jump_time: float = _spec(1.0, "s", 0.0, 100.0,
                                 "road 'mu-jump': dry asphalt until this time after the brake "
                                 "command, ice after it")
+    prefill_time: float = _spec(0.0, "s", 0.0, 10.0,
+                                "abs: the vehicle side anticipates the stop this long before "
+                                "the brake command (the driver's foot off the throttle, a "
+                                "collision warning) and commands the pre-fill: the "
+                                "clearance closed before the stop (0: no pre-fill)")
     abs_target_slip: float = _spec(0.14, "", 0.01, 0.9,
                                    "the slip the ABS holds (tuned on the training roads, "
                                    "docs/application.md)")
+    abs_slip: str = _spec("fixed", "", None, None,
+                          "'fixed': the ABS holds abs_target_slip; 'adaptive': it starts "
+                          "there and then holds the optimal slip of the published "
+                          "Burckhardt surface whose friction peak matches the friction the "
+                          "car's measured deceleration shows (snow 0.06 ... dry 0.17, "
+                          "interpolated; docs/application.md)",
+                          choices=("fixed", "adaptive"))
     abs_bandwidth: float = _spec(60.0, "rad/s", 0.1, 1e4,
                                  "the slip loop's crossover: the PI's gains are scheduled on "
                                  "the vehicle speed to keep it")

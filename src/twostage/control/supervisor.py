@@ -291,6 +291,8 @@ class Supervisor:
         self.kiss_learned = 0
         self._contact_travel: float | None = None
         self._learn_pending = False
+        #: a pre-fill under way or done, no engage yet (:meth:`prefill`)
+        self.prefilling = False
         #: where this engagement's fast step ends [m]
         self.slow_point = self.sp.fast_travel
         #: the winding resistance measured in the last squeeze [Ohm], and its temperature
@@ -331,6 +333,15 @@ class Supervisor:
     def release(self) -> None:
         """Command the release (acted on at the next :meth:`step`)."""
         self._pending = "release"
+
+    def prefill(self) -> None:
+        """Close the clearance now, a stop being anticipated (a vehicle's pre-fill command;
+        acted on at the next :meth:`step`, in RELEASED): the stroke phase runs to the
+        contact and its brake, then waits in ``STROKE/prefilled`` with the motor off, the
+        self-locking screw holding the pad at the rotor with the contact's light force. An
+        :meth:`engage` then starts the squeeze at once; a :meth:`release` backs off home.
+        An engage during the pre-fill's stroke makes it an engagement."""
+        self._pending = "prefill"
 
     def relatch(self, preload: float, target: float) -> None:
         """Latch another preload without going home (acted on at the next :meth:`step`, in
@@ -628,8 +639,9 @@ class Supervisor:
 
     # --- phases ---------------------------------------------------------------
     def _released(self, pending: str | None, i_meas: float, f_meas: float) -> None:
-        if pending != "engage":
+        if pending not in ("engage", "prefill"):
             return
+        self.prefilling = pending == "prefill"
         if self._tare_n:
             self.tare = self._tare_sum / self._tare_n
             self._tare_sum, self._tare_n = 0.0, 0
@@ -652,7 +664,7 @@ class Supervisor:
                 f"the motor supply reads {self._bus:.3g} V, below half its nominal "
                 f"{supply:g} V (motor.supply_voltage): no engagement"))
             return
-        if self._unreachable(self.rig.load.preload, "planned preload"):
+        if not self.prefilling and self._unreachable(self.rig.load.preload, "planned preload"):
             return
         self.travel_estimate.reset()
         self.filter.reset()
@@ -664,7 +676,9 @@ class Supervisor:
         if not self._update_current(i_meas):
             return
         self._stroke_start = self._t
-        self._go(Phase.STROKE, "fast", f"engage to {self.target / 1e3:.4g} kN commanded; "
+        what = "pre-fill (close the clearance)" if self.prefilling else \
+            f"engage to {self.target / 1e3:.4g} kN"  # type: ignore[operator]
+        self._go(Phase.STROKE, "fast", f"{what} commanded; "
                  f"fast to {self.slow_point * 1e3:.3g} mm"
                  + (" (the learned kiss point less its margin)"
                     if self.next_kiss is not None and self.sp.approach == "learned" else ""))  # type: ignore[operator]
@@ -729,6 +743,20 @@ class Supervisor:
 
     def _stroke(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
+        if pending == "engage" and self.prefilling:  # the stop is here
+            self.prefilling = False
+            if self._unreachable(self.rig.load.preload, "planned preload"):
+                return
+            if self.step_name == "prefilled":
+                self._begin_force_squeeze(f_meas, first=True) if sp.squeeze == "force" \
+                    else self._voltage_squeeze()
+                return
+        if self.step_name == "prefilled":
+            if pending == "release":
+                self._go(Phase.RELEASE, "back_off", "release commanded after the pre-fill; "
+                         "backing off the home gap")
+                self._start_motor(-sp.release_voltage)
+            return
         if pending == "release" and self.step_name in ("fast", "approach"):
             self._go(Phase.RELEASE, "back_off", "release commanded during the stroke; back home")
             self._start_motor(-sp.release_voltage)
@@ -806,12 +834,15 @@ class Supervisor:
                                        f"{f_meas:.3g} N after the "
                                        f"brake (below {self.contact_force:g} N)")
                         return
+                    if self.prefilling:
+                        self._prefilled(f_meas)
+                        return
                     self._begin_force_squeeze(f_meas, first=True)
                     return
-                self._go(Phase.STROKE, "squeeze",
-                         f"braked {sp.brake_time:g} s; squeeze towards "
-                         f"{self.squeeze_voltage:.3g} V, trip at {self.trip_current:.3g} A")
-                self._start_motor(0.0, inrush=False)  # a ramp from 0 V: no inrush
+                if self.prefilling:
+                    self._prefilled(f_meas)
+                    return
+                self._voltage_squeeze()
         elif self.step_name == "squeeze" and sp.squeeze == "force":
             self._force_squeeze(i_meas, f_meas)
         elif self.step_name == "back_off":
@@ -846,6 +877,20 @@ class Supervisor:
                 if sp.squeeze == "force" and self._settled_force_squeeze():
                     return
                 self._hand_over()
+
+    def _voltage_squeeze(self) -> None:
+        """The paper's squeeze: a voltage ramp towards the squeeze voltage."""
+        self._go(Phase.STROKE, "squeeze",
+                 f"braked {self.sp.brake_time:g} s; squeeze towards "
+                 f"{self.squeeze_voltage:.3g} V, trip at {self.trip_current:.3g} A")
+        self._start_motor(0.0, inrush=False)  # a ramp from 0 V: no inrush
+
+    def _prefilled(self, f_meas: float) -> None:
+        """The pre-fill's end: the pad at the rotor, the motor off; wait for the stop."""
+        self._go(Phase.STROKE, "prefilled", f"pre-filled: the pad at the rotor with "
+                 f"{f_meas:.4g} N on the load cell; motor off, waiting for the engage")
+        self._u_motor = 0.0
+        self.motor_mode = "voltage"
 
     # --- the force squeeze ------------------------------------------------------
     def _over_temperature(self) -> bool:

@@ -70,7 +70,12 @@ builtin_scenarios = scn.builtin
 SPEC_DEFAULTS = {"settling_time_s": 0.2, "offset_free_kN": 0.01, "rms_10hz_pct": 5.0,
                  "preload_tolerance_pct": 5.0, "engagement_time_s": 0.5}
 #: Keys that act on the stroke phase only: a force-phase scenario cannot see them.
-STROKE_ONLY = ("load.gap", "thermal.", "motor.", "screw.", "supervisor.", "stroke.")
+STROKE_ONLY = ("load.gap", "thermal.", "motor.", "screw.", "supervisor.", "stroke.",
+               "vehicle.", "engine.")
+#: The shipped sets, by the name ``--set`` takes instead of a file (``docs/robustness.md``):
+#: ``default`` (the clutch class), ``brake`` (the disc brake at its running clearance, a
+#: caliper-mounted stack, the pads' friction, an ABS stop).
+SHIPPED_SETS = {"default": "default_set.toml", "brake": "brake_set.toml"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -373,17 +378,22 @@ def load_set(path: str | Path | None = None) -> UncertaintySet:
     path : str or Path, optional
         The TOML file (None: the shipped default set).
     """
-    if path is None:
-        return parse_set(parse_toml(default_set_text(), "the default set", ParameterError),
-                         source="the default set")
+    if path is None or (str(path) in SHIPPED_SETS and not Path(path).exists()):
+        name = "default" if path is None else str(path)
+        return parse_set(parse_toml(default_set_text(name), f"the {name} set",
+                                    ParameterError), source=f"the {name} set")
     p = Path(path)
     data = parse_toml(read_text(p, ParameterError), repr(str(p)), ParameterError)
     return parse_set(data, source=str(p))
 
 
-def default_set_text() -> str:
-    """The shipped default set's TOML (commented: where each range comes from)."""
-    return resources.files("twostage.robust").joinpath("default_set.toml").read_text("utf-8")
+def default_set_text(name: str = "default") -> str:
+    """A shipped set's TOML (commented: where each range comes from); ``name`` one of
+    :data:`SHIPPED_SETS`."""
+    if name not in SHIPPED_SETS:
+        raise ParameterError(f"--set {name!r}: a shipped set is one of "
+                             + ", ".join(SHIPPED_SETS) + " (or give a file)")
+    return resources.files("twostage.robust").joinpath(SHIPPED_SETS[name]).read_text("utf-8")
 
 
 def draw(uset: UncertaintySet) -> list[dict[str, float]]:

@@ -384,7 +384,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                         controller_factory: Callable[[RigParams], Any] | None = None,
                         application: Application | None = None,
                         supervisor: Supervisor | None = None,
-                        power_loss: PowerLoss | None = None) -> EngagementResult:
+                        power_loss: PowerLoss | None = None,
+                        prefill_time: float | None = None) -> EngagementResult:
     """Engage to ``target_force`` newtons, hold, and (optionally) release.
 
     Each sample k: read the motor current and the load cell (truth + seeded
@@ -426,6 +427,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
         every sample, it moves the supervisor's target (:meth:`Supervisor.track`), may
         command the release, and ends the run; give ``release=False`` and a long
         ``hold_time`` so that only it releases
+    prefill_time
+        when the pre-fill is commanded (:meth:`Supervisor.prefill`: the clearance closed
+        ahead of the engage), before ``command_time`` [s]; None: none
     power_loss
         the board net lost (:class:`PowerLoss`): the plant's driver on its reserve, the
         supervisor told by its power-good signal
@@ -468,12 +472,19 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
         "position", "gap", "force", "force_measured", "reference", "voltage",
         "voltage_applied")}
     k_command = int(round(command_time / dt))
+    k_prefill = -1
+    if prefill_time is not None:
+        check_range("prefill_time", prefill_time, Range(0.0, command_time, unit="s"),
+                    ScenarioError)
+        k_prefill = int(round(prefill_time / dt))
     release_at: float | None = None
     stop_at = math.inf
     reference = 0.0
     t = 0.0
     for k in range(n_max):
         t = round(k * dt, 12)
+        if k == k_prefill and k < k_command:
+            sup.prefill()
         if k == k_command:
             sup.engage(target_force)
             reference = target_force
@@ -555,7 +566,9 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
                     "force_per_amp": sup.force_per_amp, "squeezes": sup.squeezes,
                     "trip_kind": sup.trip_kind, "tare": sup.tare,
                     "supply_limited_time": sup.supply_limited_time,
-                    "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage})
+                    "piezo_rest_voltage": rig.supervisor.piezo_rest_voltage,
+                    "kiss_point": sup.kiss_point, "next_kiss": sup.next_kiss,
+                    "wear_drift": sup.wear_drift, "slow_point": sup.slow_point})
 
 
 def simulate_engagements(rig: RigParams, target_force: float, count: int, *,

@@ -52,7 +52,7 @@ from ..linear import Array
 from ..params import RigParams, truth_of
 from ..plant.actuator import TwoStagePlant
 from ..sim.engage import EngagementResult, application_columns, simulate_engagement
-from .tyre import ROADS, Burckhardt, MagicFormula, peak, tyre
+from .tyre import ROADS, ROLLING_SLIP, Burckhardt, MagicFormula, peak, rolling_peak, tyre
 
 G = 9.81  #: [m/s^2]
 V_EPS = 0.5  #: slip is taken over max(v, V_EPS) [m/s]
@@ -62,6 +62,13 @@ MIN_PRELOAD = 200.0  #: the least preload a note suggests, and a relatch latches
 #: RELATCH_WINDOW samples (the deceleration is measured over as many), at most
 #: MAX_RELATCHES times a stop.
 RELATCH_WINDOW, RELATCH_SLIP, MAX_RELATCHES = 50, 0.1, 3
+#: The measured limit: the load cell within LIMIT_BAND of the stack's range from its ceiling
+#: (floor) with the slip LIMIT_SLIP below (above) its target, for LIMIT_SAMPLES samples or
+#: more, says the actuator limits the stop (``actuator_limited``).
+LIMIT_BAND, LIMIT_SLIP, LIMIT_SAMPLES = 0.02, 0.02, 50
+#: A wheel locked this long [s] at a speed the ABS regulates (at least
+#: ``vehicle.abs_min_speed``) is a failure: the car cannot be steered.
+LOCK_FAILURE = 0.05
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,11 +104,14 @@ class Road:
         return peak(tyre("dry", self.model)) if self.name == "mu-split-free" else None
 
     def ideal_distance(self, v0: float) -> float:
-        """The physical limit of the model: every braked wheel at its road's friction peak
-        from the first instant, ``v^2 / (2 g (mu_peak + c_rr))`` (the issue's
-        ``v^2 / (2 g mu_peak)`` with the rolling resistance, which decelerates the car as
-        well; mu-jump: dry until the jump, then ice; mu-split-free: the sides' mean) [m]."""
-        return self._distance(v0, lambda c: peak(c))
+        """The physical limit with the wheels rolling: every braked wheel at its road's
+        friction peak over the slips of a rolling wheel (:func:`~.tyre.rolling_peak`, up to
+        :data:`~.tyre.ROLLING_SLIP`) from the first instant,
+        ``v^2 / (2 g (mu_peak + c_rr))`` (the issue's ``v^2 / (2 g mu_peak)`` with the
+        rolling resistance, which decelerates the car as well; mu-jump: dry until the jump,
+        then ice; mu-split-free: the sides' mean) [m]. A locked wheel is no ideal: ice's
+        curve rises to the locked wheel, whose stop is no shorter."""
+        return self._distance(v0, lambda c: rolling_peak(c))
 
     def locked_distance(self, v0: float) -> float:
         """The same stop with the braked wheels locked, mu(1) [m]."""
@@ -223,8 +233,28 @@ class SlipController:
     r: float
     torque_per_newton: float  #: 2 mu_pad r_eff, nominal [m]
     dt: float
+    adaptive: bool = False  #: the slip target from the measured friction (abs_slip)
+    rolling: float = 0.0  #: the rolling resistance the deceleration includes (nominal)
     _torque: float | None = None
     _e_prev: float = 0.0
+    _v_prev: float | None = None
+    _mu: float | None = None  #: the friction the filtered deceleration shows
+
+    def slip_target(self, v: float) -> float:
+        """The slip to hold: :attr:`target_slip`, or (adaptive) the optimal slip of the
+        Burckhardt surfaces at the friction the car's deceleration shows, ``-v' / g -
+        c_rr`` low-passed over :data:`MU_TIME` (the ground-speed sensor's ``v``)."""
+        if not self.adaptive:
+            return self.target_slip
+        if self._v_prev is not None:
+            mu = max(0.0, (self._v_prev - v) / (self.dt * G) - self.rolling)
+            a = self.dt / MU_TIME
+            self._mu = mu if self._mu is None else self._mu + a * (mu - self._mu)
+        self._v_prev = v
+        if self._mu is None:
+            return self.target_slip
+        peaks, slips = OPTIMAL_SLIPS
+        return float(np.interp(self._mu, peaks, slips))
 
     def restart(self, force: float) -> None:
         """Start the integrator again from ``force`` [N] (a new force range)."""
@@ -232,9 +262,10 @@ class SlipController:
 
     def step(self, v: float, w: float, lo: float, hi: float) -> float:
         """The clamp-force reference [N] within the actuator's range [lo, hi]."""
+        target = self.slip_target(v)
         if v < self.min_speed:
             return hi
-        e = self.target_slip - slip(v, w, self.r)
+        e = target - slip(v, w, self.r)
         kp = self.bandwidth * self.J * v / self.r
         ki = kp * self.bandwidth / 4.0
         t_lo, t_hi = lo * self.torque_per_newton, hi * self.torque_per_newton
@@ -264,6 +295,10 @@ class ABS:
     stop_time: float | None = None
     floor_hits: int = 0
     ceiling_hits: int = 0
+    #: samples the measured force sat at the latched preload's ceiling (floor) while the
+    #: wheel wanted more (less): the run's evidence that the actuator limits the stop
+    measured_ceiling: int = 0
+    measured_floor: int = 0
     _floor_run: int = 0
     _speeds: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
     _wheel: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
@@ -320,6 +355,13 @@ class ABS:
                 self.floor_hits += wanted <= lo + 1e-9
                 self.ceiling_hits += wanted >= hi - 1e-9
             ref = sup.track(wanted)
+            if car.v >= self.controller.min_speed:
+                band = LIMIT_BAND * (hi - lo)
+                target = self.controller.target_slip
+                self.measured_ceiling += force_measured >= hi - band and \
+                    car.slip < target - LIMIT_SLIP
+                self.measured_floor += force_measured <= lo + band and \
+                    car.slip > target + LIMIT_SLIP
             self._maybe_relatch(sup, car, wanted <= lo + 1e-9)
         if car.v <= STOP and self.stop_time is None:
             self.stop_time = t + self.dt
@@ -332,6 +374,24 @@ class ABS:
         self.log["clamp_force_reference_kN"].append(ref / 1e3)
         done = sup.phase.value == "FAULT" or (self.released and sup.phase.value == "RELEASED")
         return done
+
+
+#: The adaptive slip target's friction estimate: the deceleration's low-pass [s].
+MU_TIME = 0.05
+
+
+def _optimal_slips() -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(friction peaks, optimal slips) of the published Burckhardt surfaces that peak while
+    rolling (snow, wet, dry; ice rises to the locked wheel), by rising peak."""
+    from .tyre import BURCKHARDT
+
+    rows = sorted((peak(c), c.optimal_slip) for c in (Burckhardt(*BURCKHARDT[k])
+                                                      for k in ("snow", "wet", "dry")))
+    return tuple(r[0] for r in rows), tuple(r[1] for r in rows)
+
+
+#: The adaptive slip target's map, friction peak -> optimal slip (:func:`_optimal_slips`).
+OPTIMAL_SLIPS = _optimal_slips()
 
 
 def relatch_preload(rig: RigParams, need: float) -> float:
@@ -405,6 +465,11 @@ class ABSResult:
         When the car stopped [s] (None: it did not).
     floor_hits, ceiling_hits : int
         Samples the slip controller's target was clipped at the force range's ends.
+    measured_floor, measured_ceiling : int
+        Samples the measured force sat at the range's floor (ceiling) with the wheel
+        wanting less (more) force.
+    min_speed : float
+        The ABS's lowest regulated speed [m/s] (below it a locked wheel is no failure).
     wheel_radius : float
         [m].
     """
@@ -419,6 +484,9 @@ class ABSResult:
     floor_hits: int
     ceiling_hits: int
     wheel_radius: float
+    measured_floor: int = 0
+    measured_ceiling: int = 0
+    min_speed: float = 0.0
 
     def metrics(self) -> dict[str, Any]:
         """The issue's figures (module docstring) and the actuator's."""
@@ -433,13 +501,29 @@ class ABSResult:
         curve = self.road.wheel(0.0)
         latches = [tr.time for tr in eng.transitions if tr.target == "STROKE/settle"]
         latch = latches[0] if latches else None  # the first preload latched
-        opt = curve.optimal_slip if self.road.name not in ("mu-jump",) else None
+        opt = min(curve.optimal_slip, ROLLING_SLIP) if self.road.name not in ("mu-jump",) \
+            else None
+        dt = float(eng.t[1] - eng.t[0]) if len(eng.t) > 1 else 0.0
+        wheel_locked = (cols["wheel_speed_rad_s"] <= 0.0) & (v > 0.0)
+        locked = float(np.sum(wheel_locked) * dt)
+        locked_regulated = float(np.sum(wheel_locked & (v >= self.min_speed)) * dt)
+        limited = self.measured_ceiling >= LIMIT_SAMPLES or \
+            self.measured_floor >= LIMIT_SAMPLES
+        ratio = None if dist is None else dist / self.road.ideal_distance(self.v0)
+        if dist is None:
+            verdict = "fail: the car did not stop"
+        elif locked_regulated >= LOCK_FAILURE:
+            verdict = (f"fail: the wheel locked for {locked_regulated:.3g} s above "
+                       f"{3.6 * self.min_speed:.3g} km/h (not steerable)")
+        else:
+            verdict = (f"rolling: {ratio:.3f} x the ideal; locked only below "
+                       f"{3.6 * self.min_speed:.3g} km/h ({locked:.3g} s)" if locked > 0.0
+                       else f"rolling: {ratio:.3f} x the ideal")
         return {
             "stopping_distance_m": dist,
             "ideal_stopping_distance_m": self.road.ideal_distance(self.v0),
             "locked_wheel_distance_m": self.road.locked_distance(self.v0),
-            "stop_ratio_to_ideal": None if dist is None
-            else dist / self.road.ideal_distance(self.v0),
+            "stop_ratio_to_ideal": ratio,
             "braking_distance_m": None if dist is None or latch is None
             else dist - float(np.interp(latch, eng.t, x)),
             "dead_time_s": None if latch is None else latch - eng.command_time,
@@ -455,13 +539,18 @@ class ABSResult:
             "actuator_cycles": sum(1 for tr in eng.transitions if tr.target.startswith("STROKE")
                                    and (tr.source == "RELEASED"
                                         or tr.cause.startswith("relatch:"))),
-            "apply_time_s": m["contact_time_s"] - eng.command_time
-            if m["contact_time_s"] is not None else None,
-            "wheel_locked_s": float(np.sum((cols["wheel_speed_rad_s"] <= 0.0) & (v > 0.0))
-                                    * (eng.t[1] - eng.t[0])) if len(eng.t) > 1 else 0.0,
+            "apply_time_s": max(0.0, m["contact_time_s"] - eng.command_time)
+            if m["contact_time_s"] is not None else None,  # 0: pre-filled before the command
+            "wheel_locked_s": locked,
+            "wheel_locked_regulated_s": locked_regulated,
+            "locked_wheel_failure": locked_regulated >= LOCK_FAILURE,
+            "verdict": verdict,
             "force_at_floor_samples": self.floor_hits,
             "force_at_ceiling_samples": self.ceiling_hits,
-            "actuator_limited": self.check["actuator_limited"],
+            "measured_force_at_floor_samples": self.measured_floor,
+            "measured_force_at_ceiling_samples": self.measured_ceiling,
+            "actuator_limited": limited,
+            "actuator_limited_predicted": self.check["actuator_limited"],
             "actuator_notes": self.check["notes"],
             "preload_kN": m["preload_kN"],
             "final_phase": m["final_phase"],
@@ -535,8 +624,9 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
     car = QuarterCar(truth, rd, speed)
     slip = SlipController(target_slip=vp.abs_target_slip, bandwidth=vp.abs_bandwidth,
                           min_speed=vp.abs_min_speed, J=vp.wheel_inertia, r=vp.wheel_radius,
-                          torque_per_newton=2.0 * vp.pad_friction * vp.effective_radius, dt=dt)
-    command = 0.01
+                          torque_per_newton=2.0 * vp.pad_friction * vp.effective_radius, dt=dt,
+                          adaptive=vp.abs_slip == "adaptive", rolling=vp.rolling_resistance)
+    command = 0.01 + vp.prefill_time  # the brake command, after the pre-fill's lead
     app = ABS(car=car, controller=slip, substeps=vp.substeps, dt=dt, command_time=command,
               rig=rig if vp.relatch else None)
     check = actuator_check(rig, rd)
@@ -546,10 +636,12 @@ def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.
         max_duration = min(600.0, 1.5 * t_stop + 2.0)
     eng = simulate_engagement(rig, 0.999 * hi * 1e3, truth=truth, hold_time=1e9,
                               release=False, command_time=command, tail=0.02,
-                              max_duration=max_duration, controller_factory=controller_factory,
-                              application=app, seed=seed)
+                              max_duration=max_duration + vp.prefill_time,
+                              controller_factory=controller_factory, application=app,
+                              seed=seed, prefill_time=0.01 if vp.prefill_time > 0 else None)
     cols = application_columns(app.log, len(eng.t))
     return ABSResult(engagement=eng, series=cols, road=rd, v0=speed,
                      target_slip=vp.abs_target_slip, check=check, stop_time=app.stop_time,
                      floor_hits=app.floor_hits, ceiling_hits=app.ceiling_hits,
-                     wheel_radius=tv.wheel_radius)
+                     wheel_radius=tv.wheel_radius, measured_floor=app.measured_floor,
+                     measured_ceiling=app.measured_ceiling, min_speed=vp.abs_min_speed)

@@ -107,3 +107,16 @@ def tyre(surface: str, model: str = "burckhardt") -> Burckhardt | MagicFormula:
 def peak(t: Burckhardt | MagicFormula) -> float:
     """The largest friction coefficient of a curve, mu(s*)."""
     return t.mu(t.optimal_slip)
+
+
+#: The largest slip of a rolling, steerable wheel: beyond it a tyre has lost most of its
+#: lateral grip (its friction ellipse); an ABS that stops with more slip stops with a
+#: wheel as good as locked.
+ROLLING_SLIP = 0.3
+
+
+def rolling_peak(t: Burckhardt | MagicFormula) -> float:
+    """The largest friction coefficient with the wheel rolling, over slips up to
+    :data:`ROLLING_SLIP` (both curves rise to their peak and fall after it): the peak where
+    it lies below, else mu(ROLLING_SLIP) -- ice's curve, which rises to the locked wheel."""
+    return t.mu(min(t.optimal_slip, ROLLING_SLIP))
