@@ -170,7 +170,8 @@ def test_the_actuator_as_the_limit_is_said() -> None:
         m["actuator_notes"][0] and "twostage size --clamp-kN 11.6" in m["actuator_notes"][0]
     assert m["stopping_distance_m"] > m["ideal_stopping_distance_m"]
     snow = simulate_abs(BRAKE, road="snow", speed=30 / 3.6).metrics()
-    assert snow["actuator_limited"] and "a preload of 0.2 kN" in snow["actuator_notes"][0]
+    assert snow["actuator_limited_predicted"] and \
+        "a preload of 0.2 kN" in snow["actuator_notes"][0]
 
 
 def test_launch_energy_balance_and_friction_energy_from_the_csv(tmp_path: Path) -> None:

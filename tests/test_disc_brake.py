@@ -205,6 +205,29 @@ def test_prefill_closes_the_clearance_before_the_engage() -> None:
         simulate_engagement(BRAKE, 10e3, command_time=0.05, prefill_time=0.06)
 
 
+@pytest.mark.heavy
+@pytest.mark.parametrize("road, bound", [("dry", 1.05), ("wet", 1.05), ("snow", 1.08),
+                                         ("mu-jump", 1.10), ("ice", None)])
+def test_done_when_abs_stops_near_the_rolling_ideal(road: str, bound: float | None,
+                                                    tmp_path: Path) -> None:
+    """Issue 32's done-when, ``twostage simulate --scenario abs --preset brake --road R`` from
+    100 km/h: the stop within the issue's bound of the rolling ideal, no regulated lock (no
+    50 ms with the wheel standing above abs_min_speed); on ice the locked time is reported and
+    judged: only below the ABS's lowest speed."""
+    out = tmp_path / "run.json"
+    assert main(["simulate", "--scenario", "abs", "--preset", "brake", "--road", road,
+                 "--json", str(out), "-q"]) == 0
+    m = json.loads(out.read_text())["metrics"]
+    assert m["fault"] is None and not m["locked_wheel_failure"]
+    assert m["wheel_locked_regulated_s"] < 0.05
+    if bound is not None:
+        assert m["ideal_stopping_distance_m"] <= m["stopping_distance_m"]
+        assert m["stop_ratio_to_ideal"] <= bound, m["stop_ratio_to_ideal"]
+    else:
+        assert m["wheel_locked_s"] > 1.0 and m["verdict"].startswith("rolling")
+        assert "locked only below 7.2 km/h" in m["verdict"]
+
+
 def test_rolling_peak_by_brute_force() -> None:
     """The rolling ideal's friction: the largest mu over slips 0..ROLLING_SLIP, by a grid of
     10^5 slips (1e-6: the grid's resolution at a smooth maximum)."""

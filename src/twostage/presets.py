@@ -110,11 +110,13 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "supervisor.fast_travel": 0.0,
         "supervisor.kiss_margin": 0.1e-3,
         "supervisor.approach_voltage": 24.0,  # a hot winding brakes less: 30 V over-clamped
-        # the stop anticipated 100 ms ahead (the pre-fill closes 0.2 mm in 35 ms), the
-        # squeeze's ramp chosen with the slip loop on the training roads
-        # (scripts/tune_abs.py; docs/application.md)
+        # the stop anticipated 100 ms ahead (the pre-fill closes 0.2 mm in 35 ms); the
+        # squeeze's ramp, the slip law and its start chosen with the slip loop on the
+        # training roads (python scripts/tune_abs.py; docs/application.md)
         "vehicle.prefill_time": 0.1,
         "supervisor.squeeze_ramp": 0.02,
+        "vehicle.abs_slip": "adaptive",
+        "vehicle.abs_target_slip": 0.06,
         "supervisor.force_rate": 400e3,
         "supervisor.settle_time": 0.01,
         "supervisor.contact_current": 4.0,

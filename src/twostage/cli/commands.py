@@ -287,9 +287,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from ..robust.uncertainty import default_set_text, load_set
 
     if args.print_set:
-        if args.set:
-            raise OptionError("--print-set prints the shipped default set; drop --set")
-        print(default_set_text(), end="")
+        from ..robust.uncertainty import SHIPPED_SETS
+
+        if args.set and args.set not in SHIPPED_SETS:
+            raise OptionError("--print-set prints a shipped set (--set " + " or --set ".join(
+                SHIPPED_SETS) + "); drop --set FILE")
+        print(default_set_text(args.set or "default"), end="")
         return 0
     try:
         import pyarrow.parquet  # noqa: F401 -- the sweep extra: refused below if missing

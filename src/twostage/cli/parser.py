@@ -206,7 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("robustness", help="every controller over an uncertainty set: "
                                           "percentiles, claims, worst cases (resumable)")
     p.add_argument("--set", metavar="SET.toml",
-                   help="the uncertainty set (default: the shipped one, --print-set)")
+                   help="the uncertainty set: a file, or a shipped set's name (default: "
+                        "the clutch-class 'default'; 'brake': the disc brake, its hot stack, "
+                        "the pads' friction and an ABS stop; --print-set shows them)")
     _out_option(p, "twostage-robustness", "robustness.parquet, summary.json, report.html")
     p.add_argument("--controller", nargs="+", type=controller_name, metavar="NAME",
                    help="controllers to score (default: the set's): "
@@ -225,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="population per searched parameter of the search (default 4)")
     p.add_argument("--worst-iterations", type=int, default=5, metavar="G",
                    help="generations of the search (default 5)")
-    p.add_argument("--print-set", action="store_true", help="print the default set and exit")
+    p.add_argument("--print-set", action="store_true",
+                   help="print a shipped set (the default, or --set brake) and exit")
     p.add_argument("--replay", type=int, metavar="ID",
                    help="write --out/replay-ID/ (nominal.toml, true.toml) and print the "
                         "'twostage simulate' command that runs row ID again")

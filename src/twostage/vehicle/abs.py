@@ -19,7 +19,9 @@ scheduled on the vehicle speed -- the wheel turns brake torque into slip rate wi
 gain ``r / (J v)``, so ``K_p = w_c J v / r`` keeps the loop's crossover at ``w_c``
 (``vehicle.abs_bandwidth``), ``K_i = K_p w_c / 4`` -- in velocity form with anti-windup at
 the actuator's force range, the slip target ``vehicle.abs_target_slip`` (a fixed slip
-tuned on the training roads; the road is not known to it), the vehicle speed from a
+tuned on the training roads; the road is not known to it) or, with ``vehicle.abs_slip =
+"adaptive"``, the published Burckhardt surfaces' optimal slip at the friction the car's
+measured deceleration shows, the vehicle speed from a
 ground-speed sensor and the wheel speed from its encoder. Below ``abs_min_speed`` it
 holds the largest force; at standstill the actuator releases.
 
@@ -239,6 +241,7 @@ class SlipController:
     _e_prev: float = 0.0
     _v_prev: float | None = None
     _mu: float | None = None  #: the friction the filtered deceleration shows
+    current_target: float = 0.0  #: the slip target of the last step
 
     def slip_target(self, v: float) -> float:
         """The slip to hold: :attr:`target_slip`, or (adaptive) the optimal slip of the
@@ -263,6 +266,7 @@ class SlipController:
     def step(self, v: float, w: float, lo: float, hi: float) -> float:
         """The clamp-force reference [N] within the actuator's range [lo, hi]."""
         target = self.slip_target(v)
+        self.current_target = target
         if v < self.min_speed:
             return hi
         e = target - slip(v, w, self.r)
@@ -312,7 +316,7 @@ class ABS:
         latch a lower preload, centred on what the measured deceleration says the road
         takes, at most half the floor force (at most MAX_RELATCHES times)."""
         ctl = self.controller
-        slipping = car.v >= ctl.min_speed and car.slip > ctl.target_slip + RELATCH_SLIP
+        slipping = car.v >= ctl.min_speed and car.slip > ctl.current_target + RELATCH_SLIP
         self._floor_run = self._floor_run + 1 if at_floor and slipping else 0
         if self.rig is None or self._floor_run < RELATCH_WINDOW or \
                 sup.relatches >= MAX_RELATCHES or len(self._speeds) < RELATCH_WINDOW:
@@ -357,7 +361,7 @@ class ABS:
             ref = sup.track(wanted)
             if car.v >= self.controller.min_speed:
                 band = LIMIT_BAND * (hi - lo)
-                target = self.controller.target_slip
+                target = self.controller.current_target
                 self.measured_ceiling += force_measured >= hi - band and \
                     car.slip < target - LIMIT_SLIP
                 self.measured_floor += force_measured <= lo + band and \
