@@ -87,11 +87,28 @@ def test_no_fault_and_the_preload_within_5_percent_across_the_envelope(
     assert m["apply_time_s"] is not None and m["apply_time_s"] <= 0.5
 
 
+#: The 0.11 brake's clearance and fast travel: the paper's strategy's own conditions (at the
+#: brake's 0.2 mm running clearance it cannot engage at all, below).
+OLD_BRAKE_GAP = {"load.gap": 2.5e-3, "supervisor.fast_travel": 1.4e-3,
+                 "supervisor.home_gap": 2.5e-3}
+
+
 @pytest.mark.parametrize("preset", PRESETS)
 def test_the_apply_time_at_25_c_is_within_10_percent_of_the_paper_strategy(preset: str) -> None:
-    new = _engage(preset, {}).metrics()["apply_time_s"]
-    paper = _engage(preset, {}, PAPER_STRATEGY).metrics()["apply_time_s"]
+    gap = OLD_BRAKE_GAP if preset == "brake" else {}
+    new = _engage(preset, {}, gap).metrics()["apply_time_s"]
+    paper = _engage(preset, {}, {**gap, **PAPER_STRATEGY}).metrics()["apply_time_s"]
     assert new <= 1.1 * paper
+
+
+def test_the_paper_strategy_over_clamps_a_running_clearance() -> None:
+    """Issue 32's finding: at the brake's 0.2 mm the paper's strategy (no back-off, the
+    voltage squeeze, a fixed 30 ms blanking) latches twice the preload and cannot reach the
+    target; the learned approach with the force squeeze latches it within +-5 %."""
+    m = _engage("brake", {}, PAPER_STRATEGY).metrics()
+    assert m["fault"] == "unreachable_reference" and m["preload_kN"] > 1.5 * 6.0
+    ours = _engage("brake", {}).metrics()
+    assert ours["fault"] is None and abs(ours["preload_error_pct"]) <= 5.0
 
 
 @pytest.mark.parametrize("preset", PRESETS)
