@@ -24,6 +24,7 @@ from twostage.presets import rig_from_preset
 from twostage.sim.engage import simulate_engagement
 from twostage.sizing.catalogue import MOTORS, SCREWS, STACKS, Motor
 from twostage.sizing.search import (
+    CORNERS,
     MU_MIN,
     SCREW_STRESS_MAX,
     SizingSpec,
@@ -182,3 +183,30 @@ def test_impossible_target_names_its_binding_constraints(tmp_path: Path) -> None
     assert doc["passes"]["apply_time"] == 0 and doc["passes"]["screw_stress"] == 0
     assert 200e3 / (math.pi * 18.5e-3**2 / 4) > SCREW_STRESS_MAX
     assert not list(out.glob("design-*.toml"))
+
+
+@pytest.mark.heavy
+def test_done_when_25_kN_at_a_running_clearance(tmp_path: Path) -> None:
+    """Issue 32's done-when: ``twostage size --clamp-kN 25 --apply-time-s 0.15 --gap-mm 0.1
+    0.3 --out DIR`` returns verified designs: each one's runs -- the three gaps at 25 degC
+    and the envelope's corners -- without a fault, within 0.15 s, the preload within +-5 %;
+    and a listed design engages through ``simulate --config`` at 0.1 mm as verified."""
+    out = tmp_path / "front"
+    assert main(["size", "--clamp-kN", "25", "--apply-time-s", "0.15", "--gap-mm", "0.1",
+                 "0.3", "--out", str(out), "-q"]) == 0
+    doc = json.loads((out / "designs.json").read_text())
+    assert doc["feasible"] and doc["designs"]
+    corners = {c[0] for c in CORNERS} | {"25 degC"}
+    for d in doc["designs"]:
+        runs = d["runs"]
+        assert {r["corner"] for r in runs} == corners
+        assert sorted({round(r["gap_mm"], 6) for r in runs}) == [0.1, 0.2, 0.3]
+        assert all(r["fault"] is None and r["final_phase"] == "RELEASED" for r in runs)
+        assert all(r["apply_time_s"] <= 0.15 and abs(r["preload_error_pct"]) <= 5.0
+                   for r in runs)
+    from twostage.config.rig import load_toml
+
+    rig = load_toml(out / "design-1.toml")
+    m = simulate_engagement(rig, 25e3, truth=rig.replace_dotted({"load.gap": 0.1e-3}),
+                            hold_time=0.1).metrics()
+    assert m["fault"] is None and m["apply_time_s"] <= 0.15
