@@ -298,11 +298,16 @@ def test_reproduce_writes_complete_report(reproduction: tuple[Path, str]) -> Non
     # each one's own levels (9.5 +- 2 kN against 3 +- 1 kN), and one engagement each.
     assert "id='classes'" in html and (out / "figures" / "classes_sine10.png").exists()
     presets = {r["preset"]: r for r in data["classes"]["presets"]}
-    assert set(presets) == {"clutch", "brake"}
+    assert set(presets) == {"clutch", "brake", "brake-front"}
     assert (presets["brake"]["sine_mean_kN"], presets["brake"]["sine_amplitude_kN"]) == (9.5, 2)
-    for key in ("sine1_rms_error_pct", "sine10_rms_error_pct"):  # the exact x2 force scaling
-        assert presets["brake"][key] == pytest.approx(presets["clutch"][key], rel=1e-9)
+    assert (presets["brake-front"]["sine_mean_kN"],
+            presets["brake-front"]["sine_amplitude_kN"]) == (24.4, 2)
+    for name in ("brake", "brake-front"):  # both the clutch's force phase scaled x2
+        for key in ("sine1_rms_error_pct", "sine10_rms_error_pct"):
+            assert presets[name][key] == pytest.approx(presets["clutch"][key], rel=1e-9)
     assert presets["brake"]["engage_fault"] is None and presets["brake"]["engage_target_kN"] == 10
+    assert presets["brake-front"]["engage_fault"] is None
+    assert presets["brake-front"]["engage_target_kN"] == 25
     # The application: every controller's ABS stops and launch, between the physical limits.
     assert "id='application'" in html
     app = data["application"]

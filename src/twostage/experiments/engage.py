@@ -29,7 +29,16 @@ from ..sim.engage import (
 )
 
 TARGET = 4000.0  #: the clamp force of the engagement experiments [N] ("4 kN" for a clutch)
-GAPS = (2.0e-3, 2.5e-3, 3.0e-3)  #: true gaps of the grid [m] (the paper's 2-3 mm)
+GAPS = (2.0e-3, 2.5e-3, 3.0e-3)  #: true gaps of the clutch's grid [m] (the paper's 2-3 mm)
+
+
+def grid_gaps(rig: RigParams) -> tuple[float, float, float]:
+    """The grid's true gaps about ``rig``'s nominal one: ``g - d, g, g + d`` with ``d =
+    min(0.5 mm, g / 2)`` -- the clutch's 2.0, 2.5, 3.0 mm (:data:`GAPS`), a brake's running
+    clearance of 0.1, 0.2, 0.3 mm [m]."""
+    g = rig.load.gap
+    d = min(0.5e-3, 0.5 * g)
+    return (round(g - d, 12), g, round(g + d, 12))
 STIFFNESS = (0.7, 1.0, 1.3)  #: contact-stiffness scales of the grid
 PRELOAD_TOL = 0.10  #: the issue's preload tolerance, a fraction of the target preload
 DELAY_MAX = 5e-3  #: the issue's bound on the contact-detection delay [s]
@@ -68,7 +77,7 @@ def grid_runs(rig: RigParams, true_rig: RigParams | None = None) -> list[dict[st
     metrics, with the grid point."""
     rows = []
     base = rig if true_rig is None else true_rig
-    for gap, scale in itertools.product(GAPS, STIFFNESS):
+    for gap, scale in itertools.product(grid_gaps(rig), STIFFNESS):
         true = with_contact_stiffness(base.replace_dotted({"load.gap": gap}), scale)
         res = simulate_engagement(rig, rig.experiments.engage_target, truth=true,
                                   hold_time=0.1, release=True)
@@ -203,7 +212,7 @@ def run_engagements(rig: RigParams, progress: Callable[[str], None] | None = Non
     target = rig.experiments.engage_target
     say(f"engagement timeline ({target / 1e3:g} kN, hold, release)")
     timeline = timeline_run(rig, true_rig)
-    say(f"gap x stiffness grid ({len(GAPS) * len(STIFFNESS)} engagements)")
+    say(f"gap x stiffness grid ({len(grid_gaps(rig)) * len(STIFFNESS)} engagements)")
     grid = grid_runs(rig, true_rig)
     say(f"fault cases ({len(FAULT_CASES)})")
     faults = {}
@@ -213,7 +222,7 @@ def run_engagements(rig: RigParams, progress: Callable[[str], None] | None = Non
                                  fault=m["fault"], fault_time_s=m["fault_time_s"],
                                  message=m["fault_message"], safe_state=safe,
                                  ok=m["fault"] == name and safe)
-    return EngagementRuns(rig=rig, target=target, gaps=GAPS, stiffness=STIFFNESS,
+    return EngagementRuns(rig=rig, target=target, gaps=grid_gaps(rig), stiffness=STIFFNESS,
                           preload_tol=PRELOAD_TOL, delay_max=DELAY_MAX, timeline=timeline,
                           grid=grid, grid_check=check_grid(grid), faults=faults,
                           report_fault=REPORT_FAULT)

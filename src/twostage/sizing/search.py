@@ -37,7 +37,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ..errors import ParameterError, Range, check_range
@@ -109,11 +109,12 @@ DETECT_SHARE, DETECT_TIME = 0.6, 3e-3
 FAST_MARGIN, COAST_BASE = 0.6e-3, 0.3e-3
 #: Supervisor times of the brake preset that the apply-time estimate adds [s].
 BRAKE_TIME, SETTLE_TIME, FORCE_RATE = 0.01, 0.01, 400e3
-#: The force squeeze's ramp of a sized design [s]: half the default 0.03 s. Chosen on the
-#: 25 kN, 0.1-0.3 mm request's 25 degC gaps (0.03 s: apply 0.150-0.162 s; 0.015 s:
-#: 0.123-0.134 s) and held to the preload tolerance at the envelope's corners, which every
-#: verification simulates (docs/sizing.md).
-SQUEEZE_RAMP = 0.015
+#: The force squeeze's ramp of a sized design [s]: the default 30 ms; a design that misses
+#: only its apply time with it is verified again with SQUEEZE_RAMP_FAST, a faster squeeze that
+#: latches closer to the preload's tolerance, and keeps the ramp it passes with. 25 kN at
+#: 0.1-0.3 mm within 0.15 s needs the fast ramp (30 ms: 0.150-0.162 s at 25 degC); the 10 kN
+#: request at 2-3 mm passes 23 of 24 with 30 ms, 8 with 15 ms alone (docs/sizing.md).
+SQUEEZE_RAMP, SQUEEZE_RAMP_FAST = 0.03, 0.015
 #: The paper's (clutch) force per volt and lambda: the MPC's lambda scales with the
 #: square of the force per volt (the same closed loop in volts).
 CLUTCH_FORCE_PER_VOLT, CLUTCH_LAM = 3.1437125748502996, 5e-4
@@ -212,6 +213,7 @@ class Design:
             "amplifier_current_A": self.amplifier.current,
             "driver_current_limit_A": self.rig.motor.driver_current_limit,
             "preload_kN": self.rig.load.preload / 1e3,
+            "squeeze_ramp_ms": self.rig.supervisor.squeeze_ramp * 1e3,
         }
 
 
@@ -574,7 +576,16 @@ def size(spec: SizingSpec, base: RigParams, *, max_verify: int = 24,
     for n, i in enumerate(chosen):
         d = good[i]
         say(f"[{n + 1}/{len(chosen)}] verifying {d.name}")
-        verified.append((d, verify(d, spec)))
+        v = verify(d, spec)
+        if not v["ok"] and all(": apply time " in p for p in v["problems"]):
+            fast = replace(d, rig=d.rig.replace_dotted(
+                {"supervisor.squeeze_ramp": SQUEEZE_RAMP_FAST}))
+            say(f"[{n + 1}/{len(chosen)}] verifying {d.name} with a "
+                f"{SQUEEZE_RAMP_FAST * 1e3:g} ms squeeze ramp")
+            v_fast = verify(fast, spec)
+            if v_fast["ok"]:
+                d, v = fast, v_fast
+        verified.append((d, v))
     passing = [(d, v) for d, v in verified if v["ok"]]
     passes["verified"] = len(passing)
     points = [(v["apply_time_s"], d.mass, v["energy_J"]) for d, v in passing]
