@@ -69,8 +69,10 @@ def test_brake_reaches_10_kN_with_margin_by_hand() -> None:
 def test_brake_trip_current_and_squeeze_fit_the_48_V_supply_by_hand() -> None:
     """I_lim = F lead / (2 pi eta_s eta_g n K) with eta_s = tan(lambda) / tan(lambda + phi),
     F = preload + return spring at the gap, for the Tr20x4, 14:1 and K = 0.0431 N m/A; the
-    squeeze voltage 1.05 R I_lim < 48 V and the trip current below the driver's 40 A limit,
-    which caps the backstop (1.6 I_lim)."""
+    squeeze voltage 1.05 R I_lim < 48 V and the trip current below the driver's 60 A limit;
+    the backstop 1.6 I_lim; the largest preload a relatch can squeeze, 0.9 x the least of
+    57 A (95 % of the 60 A current sensor), 56.7 A (0.7 x 48 V / 0.5925 Ohm: a hot winding's
+    stall current) and the 60 A driver, x the force per ampere, less the return spring."""
     lam = math.atan(4e-3 / (math.pi * 18e-3))
     phi = math.atan(0.15 / math.cos(math.radians(15.0)))
     eta_s = math.tan(lam) / math.tan(lam + phi)
@@ -79,8 +81,10 @@ def test_brake_trip_current_and_squeeze_fit_the_48_V_supply_by_hand() -> None:
     sup = Supervisor(BRAKE)
     assert sup.trip_current == pytest.approx(i_lim, rel=1e-12)
     assert 1.05 * 0.5925 * i_lim == pytest.approx(sup.squeeze_voltage, rel=1e-12)
-    assert sup.squeeze_voltage < 48.0 and i_lim < 40.0
-    assert sup.backstop_current == pytest.approx(min(1.6 * i_lim, 40.0), rel=1e-12)
+    assert sup.squeeze_voltage < 48.0 and i_lim < 60.0
+    assert sup.backstop_current == pytest.approx(min(1.6 * i_lim, 57.0), rel=1e-12)
+    amps = min(57.0, 0.7 * 48.0 / 0.5925, 60.0)
+    assert sup.max_preload == pytest.approx(0.9 * amps * force / i_lim - 50.4, rel=1e-12)
 
 
 def test_the_clutch_cannot_clamp_10_kN_the_brake_can() -> None:

@@ -65,7 +65,8 @@ RIG_PRESETS: dict[str, dict[str, Any]] = {
         "motor.torque_constant": 0.0431,
         "motor.inertia": 1.6e-5,           # rotor 14.2 g cm^2 + two-stage planetary + screw
         "motor.friction": 5.2e-6,          # no-load torque 4.2 mN m at 794 rad/s
-        "motor.driver_current_limit": 40.0,  # a 48 V H-bridge of 15 A continuous, 40 A peak
+        # a 48 V H-bridge of 20 A continuous, 60 A peak: a relatch up squeezes 12.1 kN
+        "motor.driver_current_limit": 60.0,
         "thermal.thermal_resistance": 6.6,   # winding-housing 1.9 + housing-ambient 4.7 K/W
         "thermal.time_constant": 41.6,
         # 14:1 two-stage planetary (the nut as fast as with 10:1 on the 48 V winding), a

@@ -58,6 +58,11 @@ class VehicleParams(_Section):
                           "when the wheel locks with the force at the stack's floor, latch a "
                           "lower preload centred on what the measured deceleration says the "
                           "road takes (Supervisor.relatch)")
+    relatch_up: bool = _spec(True, "", None, None,
+                             "when the measured force sits at the stack's top with the slip "
+                             "below its target (a pad weaker than the nominal), squeeze on to "
+                             "a preload one stack range higher, at most what the driver can "
+                             "(Supervisor.max_preload); acts with relatch")
     substeps: int = _spec(20, "", 1, 10000, "vehicle integration substeps per control sample")
 
 

@@ -267,6 +267,8 @@ class Supervisor:
         self._stack_state = (0.0, 0.0)
         self._relatch: tuple[float, float] | None = None  # (preload, target) under way
         self._relatch_to: tuple[float, float] | None = None  # commanded
+        self._relatch_up = False  # the relatch under way squeezes on (a higher preload)
+        self._relatched_up = False  # the squeeze under way is a relatch up's
         self.motor_mode = "voltage"  # what the motor command is: "voltage" [V] or "current" [A]
         self._bus: float | None = None
         self._applied: float | None = None
@@ -347,8 +349,10 @@ class Supervisor:
         """Latch another preload without going home (acted on at the next :meth:`step`, in
         FORCE or HOLD): the stack to rest, the nut back ``relatch_back_off``, a slow
         approach at ``relatch_voltage``, contact, squeeze to the new trip current, settle,
-        and the force phase again towards ``target`` [N]. An application's way to move the
-        stack's force range (an ABS on a low-friction road).
+        and the force phase again towards ``target`` [N]. A higher preload (the force
+        squeeze) needs no back-off: the stack to rest, then the squeeze on from the pad's
+        present force. An application's way to move the stack's force range (an ABS on a
+        low-friction road, or a hot pad that needs more than the range's top).
 
         Parameters
         ----------
@@ -363,6 +367,19 @@ class Supervisor:
         lo, hi = self.force_range(preload)
         self._relatch_to = (float(preload), min(hi, max(lo, float(target))))
         self._pending = "relatch"
+
+    @property
+    def max_preload(self) -> float:
+        """The largest preload the force squeeze can latch [N]: 90 % of the least of the
+        driver's current limit, 95 % of the current sensor's range and what the supply drives
+        through a hot winding (0.7 U / R: R at 125 degC is 1.39 times the nominal) at the
+        learned force per ampere, less the return spring."""
+        limit = self.rig.motor.driver_current_limit
+        amps = min(0.95 * self.sp.current_range,
+                   0.7 * self.rig.motor.supply_voltage / self.motor.R)
+        if limit > 0:
+            amps = min(amps, limit)
+        return 0.9 * amps * self.force_per_amp - self._load.spring(self.rig.load.gap)
 
     @property
     def relatches(self) -> int:
@@ -1101,6 +1118,11 @@ class Supervisor:
                 clipped = (f" (the target {self.target / 1e3:.4g} kN clipped to the "
                            f"{edge / 1e3:.4g} kN the stack reaches from it)")
                 self.target = edge
+        if self._relatched_up and self.target is not None:
+            # a relatch up that latched short: the target within what the stack reaches
+            lo, hi = self.force_range(preload)
+            self.target = min(hi, max(lo, self.target))
+        self._relatched_up = False
         if self._unreachable(preload, "measured preload"):
             return
         # The measured preload is the new operating point of the force-phase model.
@@ -1195,12 +1217,27 @@ class Supervisor:
         assert self._relatch_to is not None
         self._relatch = self._relatch_to
         pre, _ = self._relatch
-        self._begin_release(f"relatch to a {pre / 1e3:.4g} kN preload commanded")
+        self._relatch_up = self.sp.squeeze == "force" and self.preload is not None and \
+            pre > self.preload
+        self._begin_release(f"relatch to a {pre / 1e3:.4g} kN preload commanded"
+                            + (" (up: squeezed on, no back-off)" if self._relatch_up else ""))
         self._back_off_to = self.travel - self.sp.relatch_back_off
 
     def _release(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
         if self.step_name == "unload":
+            if elapsed >= self._unload_time - _T_EPS and self._relatch is not None and \
+                    self._relatch_up:  # squeeze on to the higher preload from here
+                preload, target = self._relatch
+                self._relatch, self._relatch_up = None, False
+                self._plan(preload)
+                self.target, self.preload, self.controller = target, None, None
+                self.latch_time = None
+                self._stroke_start = self._t
+                self._backed_off = True  # a preload over its tolerance stays: the stack
+                self._relatched_up = True  # makes up the difference, or the target is
+                self._begin_force_squeeze(f_meas, first=False)  # clipped to its reach
+                return
             if elapsed >= self._unload_time - _T_EPS:
                 away = sp.relatch_back_off if self._relatch is not None else sp.home_gap
                 self._go(Phase.RELEASE, "back_off",

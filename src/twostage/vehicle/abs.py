@@ -64,6 +64,11 @@ MIN_PRELOAD = 200.0  #: the least preload a note suggests, and a relatch latches
 #: RELATCH_WINDOW samples (the deceleration is measured over as many), at most
 #: MAX_RELATCHES times a stop.
 RELATCH_WINDOW, RELATCH_SLIP, MAX_RELATCHES = 50, 0.1, 3
+#: A relatch up: the measured force at the range's top with the slip below its target for
+#: RELATCH_UP_WINDOW samples; the preload raised by RELATCH_UP_STEP of the stack's range
+#: (chosen on dry asphalt with pads of mu 0.3, 0.35 and 0.4, wet asphalt and mu-jump: 20
+#: samples relatched the nominal pad too; half the range took two relatches at mu 0.3).
+RELATCH_UP_WINDOW, RELATCH_UP_STEP = 50, 1.0
 #: The measured limit: the load cell within LIMIT_BAND of the stack's range from its ceiling
 #: (floor) with the slip LIMIT_SLIP below (above) its target, for LIMIT_SAMPLES samples or
 #: more, says the actuator limits the stop (``actuator_limited``).
@@ -304,6 +309,7 @@ class ABS:
     measured_ceiling: int = 0
     measured_floor: int = 0
     _floor_run: int = 0
+    _ceiling_run: int = 0
     _speeds: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
     _wheel: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
     _preload: float | None = None  #: the latched preload the slip loop last ran with [N]
@@ -335,6 +341,22 @@ class ABS:
             sup.relatch(preload, max(need, 1.0))
         self._floor_run = 0
 
+    def _maybe_relatch_up(self, sup: Supervisor, at_ceiling: bool, lo: float,
+                          hi: float) -> None:
+        """The measured force at the range's top with the wheel's slip below its target for
+        RELATCH_UP_WINDOW samples (a pad weaker than the nominal: the road would take more):
+        latch a preload RELATCH_UP_STEP of the range higher, at most what the driver can squeeze
+        (:attr:`Supervisor.max_preload`; at most MAX_RELATCHES relatches a stop)."""
+        self._ceiling_run = self._ceiling_run + 1 if at_ceiling else 0
+        if self.rig is None or not self.rig.vehicle.relatch_up or \
+                self._ceiling_run < RELATCH_UP_WINDOW or \
+                sup.relatches >= MAX_RELATCHES or sup.preload is None:
+            return
+        self._ceiling_run = 0
+        preload = min(sup.max_preload, sup.preload + RELATCH_UP_STEP * (hi - lo))
+        if preload > 1.05 * sup.preload:
+            sup.relatch(preload, sup.force_range(preload)[1])
+
     def sample(self, t: float, sup: Supervisor, plant: TwoStagePlant,
                force_measured: float) -> bool:
         car = self.car
@@ -359,14 +381,16 @@ class ABS:
                 self.floor_hits += wanted <= lo + 1e-9
                 self.ceiling_hits += wanted >= hi - 1e-9
             ref = sup.track(wanted)
+            at_ceiling = False
             if car.v >= self.controller.min_speed:
                 band = LIMIT_BAND * (hi - lo)
                 target = self.controller.current_target
-                self.measured_ceiling += force_measured >= hi - band and \
-                    car.slip < target - LIMIT_SLIP
+                at_ceiling = force_measured >= hi - band and car.slip < target - LIMIT_SLIP
+                self.measured_ceiling += at_ceiling
                 self.measured_floor += force_measured <= lo + band and \
                     car.slip > target + LIMIT_SLIP
             self._maybe_relatch(sup, car, wanted <= lo + 1e-9)
+            self._maybe_relatch_up(sup, at_ceiling, lo, hi)
         if car.v <= STOP and self.stop_time is None:
             self.stop_time = t + self.dt
         if self.stop_time is not None and not self.released and \
