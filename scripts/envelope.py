@@ -1,7 +1,7 @@
 """The engagement across the production envelope: both presets, the force squeeze (the
 default) against the paper's voltage squeeze, at the envelope's corners.
 
-    python scripts/envelope.py [--preset clutch brake] [--docs]
+    python scripts/envelope.py [--preset clutch brake brake-front] [--docs]
 
 Every run is ``twostage simulate --scenario engage`` with the supervisor built from the
 preset (the nominal rig) and the corner as the true rig; the table gives the fault (or
@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 import twostage as ts  # noqa: E402
 from twostage.control.supervisor import PAPER_STRATEGY  # noqa: E402
-from twostage.presets import rig_from_preset  # noqa: E402
+from twostage.presets import RIG_PRESETS, rig_from_preset  # noqa: E402
 
 #: The corners: the issue's cases (winding -40, 25, 80, 125 degC; screw mu 0.08, 0.20),
 #: their combinations, the low supply (0.75 of the nominal) and the sensing chain's ends.
@@ -69,7 +69,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "engagement.md"
 BEGIN, END = "<!-- envelope -->", "<!-- /envelope -->"
 
 
-def tables(presets: tuple[str, ...] = ("clutch", "brake")) -> str:
+def tables(presets: tuple[str, ...] = tuple(RIG_PRESETS)) -> str:
     """The markdown tables, one per preset."""
     lines: list[str] = []
     for preset in presets:
@@ -95,8 +95,8 @@ def write_docs(text: str, path: Path = DOC) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", nargs="+", default=["clutch", "brake"],
-                        choices=["clutch", "brake"])
+    parser.add_argument("--preset", nargs="+", default=list(RIG_PRESETS),
+                        choices=list(RIG_PRESETS))
     parser.add_argument("--docs", action="store_true",
                         help="write the tables into docs/engagement.md")
     args = parser.parse_args(argv)

@@ -4,13 +4,15 @@
 
 The slip law (``vehicle.abs_slip``: a fixed target, or one adapted to the friction the
 deceleration shows), the slip target (``vehicle.abs_target_slip``; the adaptive law's
-start), the loop's crossover
-(``vehicle.abs_bandwidth``) and the force squeeze's ramp after the pre-fill
-(``supervisor.squeeze_ramp``) are searched on a grid (the preset's pre-fill on: the
-clearance closed ``vehicle.prefill_time`` before the brake command). Each candidate stops the quarter car
-from 100 km/h on the *training* roads -- wet asphalt on the Burckhardt tyre, dry and wet
-tarmac on the magic-formula tyre -- and is scored by its mean stopping distance over the
-ideal one (no fault, no stop longer than the locked wheel's); within 0.1 % of the best
+start), the loop's crossover (``vehicle.abs_bandwidth``) and the force squeeze's ramp after
+the pre-fill (``supervisor.squeeze_ramp``) are searched on a grid (the preset's pre-fill on:
+the clearance closed ``vehicle.prefill_time`` before the brake command); a ramp with which the
+engagement misses its own spec at a corner of ``scripts/envelope.py``'s envelope (a fault, or
+the preload beyond +-5 %) is left out first. Each candidate
+stops the quarter car from 100 km/h on the *training* roads -- wet asphalt on the
+Burckhardt tyre, dry and wet tarmac on the magic-formula tyre -- and is scored by its mean
+stopping distance over the ideal one (no fault, no stop longer than the locked wheel's);
+within 0.1 % of the best
 score the lowest crossover wins (margin for the actuator's lag). The winner is then scored
 on the *held-out* roads: dry asphalt on the Burckhardt tyre (the issue's done-when),
 mu-split-free, and the roads the actuator limits (snow, ice, mu-jump). The preset's
@@ -25,6 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from twostage.presets import RIG_PRESETS, rig_from_preset
+from twostage.sim.engage import simulate_engagement
 from twostage.vehicle.abs import simulate_abs
 
 TRAINING = (("wet", "burckhardt"), ("dry", "pacejka"), ("wet", "pacejka"))
@@ -56,6 +59,34 @@ def _training(cand: dict[str, float]) -> tuple[float, dict[str, float]]:
 
 _PRESET = ["brake"]
 
+#: The engagement's own spec, which a squeeze ramp must keep whatever it does for the stop:
+#: no fault and the preload within +-5 % at every corner of scripts/envelope.py's envelope
+#: (the winding -40..125 degC, the screw's mu 0.08-0.20, the low supply, the sensing chain).
+PRELOAD_PCT = 5.0
+
+
+def _engagement_ok(ramp: float) -> tuple[float, bool]:
+    """(the ramp, whether the preset's engagement keeps its spec with it at every corner)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent / "envelope.py"
+    spec = importlib.util.spec_from_file_location("envelope_script", path)
+    assert spec is not None and spec.loader is not None
+    env = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(env)
+    nominal = rig_from_preset(_PRESET[0]).replace_dotted({"supervisor.squeeze_ramp": ramp})
+    for _, corner in env.CORNERS:
+        over = dict(corner)
+        if "supply" in over:
+            over["motor.supply_voltage"] = nominal.motor.supply_voltage * over.pop("supply")
+        m = simulate_engagement(nominal, nominal.experiments.engage_target,
+                                truth=nominal.replace_dotted(over), hold_time=0.1).metrics()
+        if m["fault"] is not None or m["preload_error_pct"] is None or \
+                abs(m["preload_error_pct"]) > PRELOAD_PCT:
+            return ramp, False
+    return ramp, True
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,7 +95,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     shipped = rig_from_preset(args.preset)
     _PRESET[0] = args.preset
-    cands = [dict(zip(GRID, values)) for values in itertools.product(*GRID.values())]
+    with ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        ramps = dict(pool.map(_engagement_ok, GRID["supervisor.squeeze_ramp"]))
+    for ramp, ok in ramps.items():
+        print(f"squeeze_ramp = {ramp:g} s: the engagement {'keeps' if ok else 'misses'} its "
+              f"spec over the envelope (preload +-{PRELOAD_PCT:g} %, no fault)")
+    grid = {**GRID, "supervisor.squeeze_ramp": tuple(r for r, ok in ramps.items() if ok)}
+    cands = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     with ProcessPoolExecutor(max(1, min(args.jobs, len(cands)))) as pool:
         scores = list(pool.map(_training, cands))
     for score, cand in scores:

@@ -104,6 +104,26 @@ def test_the_brake_finds_any_clearance_without_an_impact(gap_mm: float) -> None:
     assert abs(m["preload_error_pct"]) <= 5.0
 
 
+def test_a_creeping_rotor_reads_no_winding() -> None:
+    """The front-axle brake's RE 50 through 20:1 (a large K per nut speed) creeps against
+    the soft first contact while the force squeeze measures the winding at 125 degC, in the
+    envelope: U / i then holds back-EMF the load cell cannot see and read 313 degC, an
+    overtemperature fault on a winding within its class. A temperature outside [-60 degC,
+    winding_limit + 60 K] is no measurement now: no fault, the preload within +-5 %; a
+    winding truly at 175 degC still faults (within 2 K of the truth)."""
+    front = rig_from_preset("brake-front")
+    hot = simulate_engagement(front, 25e3, truth=front.replace_dotted(
+        {"thermal.winding_temperature": 125.0, "load.gap": 0.1e-3}), hold_time=0.05)
+    m = hot.metrics()
+    assert m["fault"] is None and abs(m["preload_error_pct"]) <= 5.0
+    temperature = hot.supervisor["winding_temperature"]
+    assert temperature is None or temperature <= 155.0 + 60.0
+    over = simulate_engagement(front, 25e3, truth=front.replace_dotted(
+        {"thermal.winding_temperature": 175.0}), hold_time=0.05)
+    assert over.metrics()["fault"] == "overtemperature"
+    assert over.supervisor["winding_temperature"] == pytest.approx(175.0, abs=2.0)
+
+
 # --- the hot stack ---------------------------------------------------------------------
 def test_the_depoling_limit_by_hand_and_in_the_amplifier() -> None:
     """``depoling_voltage`` = u_min (1 - (T - T_ref) / (T_c / 2 - T_ref)) above T_ref: -200 V

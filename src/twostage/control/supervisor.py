@@ -79,6 +79,9 @@ FAULTS = ("no_contact", "stall", "current_sensor", "force_sensor", "unreachable_
 #: implements in C, and the baseline the force squeeze is measured against.
 PAPER_STRATEGY = {"supervisor.squeeze": "voltage", "supervisor.tare": False,
                   "supervisor.blanking": 0.03, "supervisor.blanking_rate": 0.0}
+#: A measured winding more than this above ``winding_limit`` is no winding: the rotor moved
+#: during the measurement [K] (Supervisor._measured_winding).
+PLAUSIBLE_MARGIN = 60.0
 #: Tolerance of the time comparisons: sample times are k dt, rounded [s].
 _T_EPS = 1e-12
 
@@ -698,7 +701,7 @@ class Supervisor:
         self._go(Phase.STROKE, "fast", f"{what} commanded; "
                  f"fast to {self.slow_point * 1e3:.3g} mm"
                  + (" (the learned kiss point less its margin)"
-                    if self.next_kiss is not None and self.sp.approach == "learned" else ""))  # type: ignore[operator]
+                    if self.next_kiss is not None and self.sp.approach == "learned" else ""))
         self.contact.start(slow=False)
         self._start_motor(self.sp.fast_voltage)
 
@@ -1034,7 +1037,10 @@ class Supervisor:
 
     def _measured_winding(self) -> None:
         """The winding resistance and temperature from the held samples; none when the load
-        cell saw the force move (the rotor was not held: back-EMF in the voltage)."""
+        cell saw the force move (the rotor was not held: back-EMF in the voltage), or when
+        the temperature it gives lies outside [-60 degC, ``winding_limit`` + 60 K]: a rotor
+        still creeping against a soft contact (a motor of large K through a fine gear, its
+        back-EMF at a speed the load cell does not see) reads a winding no copper can be."""
         r = self.resistance_meter.value
         sq = self._squeeze
         f_first = sq.get("f_first", 0.0)
@@ -1044,8 +1050,11 @@ class Supervisor:
             return
         th = self.rig.thermal
         r_ref = self.rig.motor.resistance
+        temperature = th.reference_temperature + (r / r_ref - 1.0) / th.resistance_tc
+        if not -60.0 <= temperature <= self.sp.winding_limit + PLAUSIBLE_MARGIN:
+            return
         self.winding_resistance = r
-        self.winding_temperature = th.reference_temperature + (r / r_ref - 1.0) / th.resistance_tc
+        self.winding_temperature = temperature
         self._r_temperature = self.winding_temperature
         self.travel_estimate.motor = dataclasses.replace(self.travel_estimate.motor, R=r)
         self._over_temperature()

@@ -270,7 +270,7 @@ def actuator_data(rig: RigParams, guid: str, plant_rig: RigParams | None = None)
     (default ``rig``) and the supervisor's (SUP_*) from the nominal ``rig``."""
     import math
 
-    from ..control.supervisor import Supervisor
+    from ..control.supervisor import PLAUSIBLE_MARGIN, Supervisor
     from ..plant.actuator import motor_maps
     from ..plant.stroke import ContactLoad, MotorModel, ScrewModel
     from ..sim.timing import check_sample_time
@@ -339,6 +339,7 @@ def actuator_data(rig: RigParams, guid: str, plant_rig: RigParams | None = None)
         "SQUEEZE_DAMPING": sp.squeeze_damping, "PRELOAD_TOLERANCE": sp.preload_tolerance,
         "SUPPLY_TIMEOUT": sp.supply_timeout, "RELATCH_BACK_OFF": sp.relatch_back_off,
         "RELATCH_VOLTAGE": sp.relatch_voltage, "WINDING_LIMIT": sp.winding_limit,
+        "PLAUSIBLE_MARGIN": PLAUSIBLE_MARGIN,
         "NOISE_STD": rig.sensor.noise_std, "CURRENT_NOISE_STD": rig.sensor.current_noise_std,
         "R_REF": rig.motor.resistance, "T_REF": rig.thermal.reference_temperature,
         "R_TC": rig.thermal.resistance_tc,

@@ -549,7 +549,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
             stop_at = min(stop_at, t + tail)
     arrays = {k: np.asarray(v) for k, v in cols.items()}
     return EngagementResult(
-        **arrays, transitions=tuple(sup.transitions[first:]), fault=sup.fault, target=float(target_force),
+        **arrays, transitions=tuple(sup.transitions[first:]), fault=sup.fault,
+        target=float(target_force),
         command_time=round(k_command * dt, 12),
         release_command_time=None if release_at is None else round(release_at, 12),
         truth={"touch_time": plant.touch_time, "gap": plant.load.gap,

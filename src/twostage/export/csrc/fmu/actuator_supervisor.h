@@ -404,15 +404,18 @@ static void sup_begin_force_squeeze(Supervisor *s, double f, int first)
 static void sup_measured_winding(Supervisor *s)
 {
     const double f_first = s->has_f_first ? s->sq_f_first : 0.0;
-    double r, limit;
+    double r, limit, temperature;
     if (!(s->rm_samples && s->rm_i > 0.0)) return;
     r = s->rm_u / s->rm_i;
     limit = 5.0 * SUP_NOISE_STD > 0.02 * fabs(f_first) ? 5.0 * SUP_NOISE_STD
                                                        : 0.02 * fabs(f_first);
     if (fabs(s->sq_f_last - f_first) > limit || f_first < SUP_CONTACT_FORCE) return;
+    temperature = SUP_T_REF + (r / SUP_R_REF - 1.0) / SUP_R_TC;
+    /* no copper reads this: the rotor crept during the measurement */
+    if (temperature < -60.0 || temperature > SUP_WINDING_LIMIT + SUP_PLAUSIBLE_MARGIN) return;
     s->has_winding = 1;
     s->winding_resistance = r;
-    s->winding_temperature = SUP_T_REF + (r / SUP_R_REF - 1.0) / SUP_R_TC;
+    s->winding_temperature = temperature;
     s->travel_r = r;
     sup_over_temperature(s);
 }
