@@ -278,7 +278,7 @@ def test_the_relatch_up_squeezes_on_for_a_hot_pad() -> None:
     """With the hot pad the measured force at the range's top relatches up once -- no
     back-off: the nut never moves back, the preload raised towards the driver's
     Supervisor.max_preload -- and the stop is shorter than with vehicle.relatch_up off (the
-    run with the feature off is the baseline; measured 1.074 against 1.313)."""
+    run with the feature off is the baseline; measured 1.079 against 1.313)."""
     from twostage.vehicle.abs import simulate_abs
 
     truth = {"vehicle.pad_friction": 0.3}

@@ -298,6 +298,8 @@ class Supervisor:
         self._learn_pending = False
         #: a pre-fill under way or done, no engage yet (:meth:`prefill`)
         self.prefilling = False
+        #: the engagement is a stop's (:meth:`engage` ``stop``)
+        self.stopping = False
         #: where this engagement's fast step ends [m]
         self.slow_point = self.sp.fast_travel
         #: the winding resistance measured in the last squeeze [Ohm], and its temperature
@@ -322,17 +324,22 @@ class Supervisor:
             self.force_per_amp = self.nominal_force_per_amp
             self._plan(self.rig.load.preload)
 
-    def engage(self, target: float) -> None:
+    def engage(self, target: float, *, stop: bool = False) -> None:
         """Command a clamp of ``target`` newtons (acted on at the next :meth:`step`).
 
         Parameters
         ----------
         target : float
             The clamp force [N].
+        stop : bool
+            A stop under way (an ABS's): time is distance, so a preload latched above its
+            tolerance is handed over instead of backed off and approached again, the target
+            then within what the stack reaches from it.
         """
         if not (isinstance(target, (int, float)) and math.isfinite(target) and target > 0):
             raise ScenarioError(f"target force = {target!r} is out of range: accepted (0, inf) N")
         self.target = float(target)
+        self.stopping = bool(stop)
         self._pending = "engage"
 
     def release(self) -> None:
@@ -928,7 +935,7 @@ class Supervisor:
         """The current loop from the breakaway: half of it first (``first``: the rotor held,
         the winding resistance measured), then a ramp through the planned trip current."""
         over = (1.0 + self.sp.preload_tolerance) * self.planned_preload
-        if first and f_meas > over and not self._backed_off:
+        if first and f_meas > over and not self._backed_off and not self.stopping:
             self._stroke_back_off(f"the impact left {f_meas / 1e3:.4g} kN, above "
                                   f"{over / 1e3:.4g} kN")
             return
@@ -1085,7 +1092,7 @@ class Supervisor:
             self._begin_force_squeeze(preload, first=False)
             return True
         over = (1.0 + sp.preload_tolerance) * self.planned_preload
-        if preload > over and not self._backed_off:
+        if preload > over and not self._backed_off and not self.stopping:
             self._stroke_back_off(f"preload {preload / 1e3:.4g} kN latched, above "
                                   f"{over / 1e3:.4g} kN")
             return True
@@ -1127,7 +1134,7 @@ class Supervisor:
                 clipped = (f" (the target {self.target / 1e3:.4g} kN clipped to the "
                            f"{edge / 1e3:.4g} kN the stack reaches from it)")
                 self.target = edge
-        if self._relatched_up and self.target is not None:
+        if (self._relatched_up or self.stopping) and self.target is not None:
             # a relatch up that latched short: the target within what the stack reaches
             lo, hi = self.force_range(preload)
             self.target = min(hi, max(lo, self.target))

@@ -367,7 +367,9 @@ def application_columns(log: dict[str, list[Any]], n: int) -> dict[str, Array]:
 
 
 class Application(Protocol):
-    """What an engaged actuator drives, stepped with it (a quarter car, a launch)."""
+    """What an engaged actuator drives, stepped with it (a quarter car, a launch). One
+    whose ``stop`` attribute is true (the ABS) engages as a stop (:meth:`Supervisor.engage`
+    ``stop``: no back-off from an over-clamp)."""
 
     def sample(self, t: float, sup: Supervisor, plant: TwoStagePlant,
                force_measured: float) -> bool:
@@ -486,7 +488,8 @@ def simulate_engagement(rig: RigParams, target_force: float, *, truth: RigParams
         if k == k_prefill and k < k_command:
             sup.prefill()
         if k == k_command:
-            sup.engage(target_force)
+            sup.engage(target_force, stop=application is not None and
+                       getattr(application, "stop", False))
             reference = target_force
         i_meas = plant.current + noise_i[k]                      # measure
         f_meas = cell.read(plant.force, noise_f[k])

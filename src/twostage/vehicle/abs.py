@@ -68,7 +68,10 @@ RELATCH_WINDOW, RELATCH_SLIP, MAX_RELATCHES = 50, 0.1, 3
 #: RELATCH_UP_WINDOW samples; the preload raised by RELATCH_UP_STEP of the stack's range
 #: (chosen on dry asphalt with pads of mu 0.3, 0.35 and 0.4, wet asphalt and mu-jump: 20
 #: samples relatched the nominal pad too; half the range took two relatches at mu 0.3).
-RELATCH_UP_WINDOW, RELATCH_UP_STEP = 50, 1.0
+RELATCH_UP_WINDOW, RELATCH_UP_STEP = 50, 0.75
+#: ... and only while the slip has not risen by more than this over the window (after the
+#: apply's full force the slip pulls in over some 100 ms: no pad's limit yet).
+RELATCH_UP_RISE = 0.01
 #: The measured limit: the load cell within LIMIT_BAND of the stack's range from its ceiling
 #: (floor) with the slip LIMIT_SLIP below (above) its target, for LIMIT_SAMPLES samples or
 #: more, says the actuator limits the stop (``actuator_limited``).
@@ -300,6 +303,7 @@ class ABS:
         k: [] for k in ("vehicle_speed_mps", "wheel_speed_rad_s", "slip", "brake_torque_Nm",
                         "distance_m", "clamp_force_reference_kN")})
     rig: RigParams | None = None  #: the nominal rig (the relatch's design), None: no relatch
+    stop: bool = True  #: the engagement is a stop (Supervisor.engage's ``stop``)
     released: bool = False
     stop_time: float | None = None
     floor_hits: int = 0
@@ -310,6 +314,7 @@ class ABS:
     measured_floor: int = 0
     _floor_run: int = 0
     _ceiling_run: int = 0
+    _slips: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_UP_WINDOW))
     _speeds: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
     _wheel: deque[float] = field(default_factory=lambda: deque(maxlen=RELATCH_WINDOW))
     _preload: float | None = None  #: the latched preload the slip loop last ran with [N]
@@ -344,7 +349,8 @@ class ABS:
     def _maybe_relatch_up(self, sup: Supervisor, at_ceiling: bool, lo: float,
                           hi: float) -> None:
         """The measured force at the range's top with the wheel's slip below its target for
-        RELATCH_UP_WINDOW samples (a pad weaker than the nominal: the road would take more):
+        RELATCH_UP_WINDOW samples, the slip not rising (a pad weaker than the nominal: the
+        road would take more):
         latch a preload RELATCH_UP_STEP of the range higher, at most what the driver can squeeze
         (:attr:`Supervisor.max_preload`; at most MAX_RELATCHES relatches a stop)."""
         self._ceiling_run = self._ceiling_run + 1 if at_ceiling else 0
@@ -352,10 +358,13 @@ class ABS:
                 self._ceiling_run < RELATCH_UP_WINDOW or \
                 sup.relatches >= MAX_RELATCHES or sup.preload is None:
             return
+        if self._slips[-1] - self._slips[0] > RELATCH_UP_RISE:
+            return  # the slip still pulling in after the apply: not the pad's limit yet
         self._ceiling_run = 0
         preload = min(sup.max_preload, sup.preload + RELATCH_UP_STEP * (hi - lo))
         if preload > 1.05 * sup.preload:
-            sup.relatch(preload, sup.force_range(preload)[1])
+            # the force the wheel wanted more than: the slip loop goes on from there
+            sup.relatch(preload, hi)
 
     def sample(self, t: float, sup: Supervisor, plant: TwoStagePlant,
                force_measured: float) -> bool:
@@ -390,6 +399,7 @@ class ABS:
                 self.measured_floor += force_measured <= lo + band and \
                     car.slip > target + LIMIT_SLIP
             self._maybe_relatch(sup, car, wanted <= lo + 1e-9)
+            self._slips.append(car.slip)
             self._maybe_relatch_up(sup, at_ceiling, lo, hi)
         if car.v <= STOP and self.stop_time is None:
             self.stop_time = t + self.dt

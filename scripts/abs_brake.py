@@ -1,6 +1,10 @@
-"""The ABS stop on dry asphalt over the pads' friction, with and without the relatch up.
+"""The brake's ABS stop on dry asphalt: with and without the pre-fill, and over the pads'
+friction with and without the relatch up.
 
-    python scripts/pad_friction.py [--preset brake]
+    python scripts/abs_brake.py [--preset brake]
+
+First the pre-fill (``vehicle.prefill_time``, the preset's 0.1 s, against 0): the dead time
+from the brake command to the first latch and the stop over the ideal.
 
 The slip loop and the supervisor are designed for the nominal pad (``vehicle.pad_friction``
 0.4); the true pad's friction is 0.30 (green or hot) to 0.45 (RIG.md). A weaker pad needs
@@ -27,6 +31,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preset", default="brake", choices=tuple(RIG_PRESETS))
     args = ap.parse_args(argv)
     rig = rig_from_preset(args.preset)
+    print(f"{'prefill s':>9} {'dead time s':>11} {'stop / ideal':>12}")
+    for lead in (0.0, rig.vehicle.prefill_time):
+        m = simulate_abs(rig.replace_dotted({"vehicle.prefill_time": lead}),
+                         road="dry").metrics()
+        print(f"{lead:9.3f} {m['dead_time_s']:11.3f} {m['stop_ratio_to_ideal']:12.3f}")
+    print()
     print(f"{'pad mu':>6} {'need kN':>8} {'relatch up':>10} {'cycles':>6} {'without':>8}")
     for mu in PADS:
         truth = rig.replace_dotted({"vehicle.pad_friction": mu})
