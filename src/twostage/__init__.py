@@ -14,12 +14,20 @@ from .control.plugin import Controller, StateEstimate
 from .errors import DataError, ParameterError, ScenarioError, TwostageError
 from .linear import ForceModel
 from .params import RigParams, dumps_toml, load_toml, loads_toml
-from .sim import EngagementResult, SimResult, references, simulate, simulate_engagement
+from .sim import (
+    EngagementResult,
+    PowerLoss,
+    SimResult,
+    references,
+    simulate,
+    simulate_engagement,
+    simulate_engagements,
+)
 
 __all__ = [
     "MPC", "ControlLaw", "Controller", "DataError", "EngagementResult", "ForceModel", "OpenLoop",
-    "ParameterError", "RigParams", "ScenarioError", "SimResult", "StateEstimate", "Supervisor",
-    "TwostageError",
+    "ParameterError", "PowerLoss", "RigParams", "ScenarioError", "SimResult", "StateEstimate",
+    "Supervisor", "TwostageError",
     "__version__", "design_mpc", "dumps_toml", "load_toml", "loads_toml", "references",
-    "simulate", "simulate_engagement",
+    "simulate", "simulate_engagement", "simulate_engagements",
 ]

@@ -67,8 +67,15 @@ POWER_LOSS_AT = {"stroke": ("STROKE/approach", 0.002), "squeeze": ("STROKE/squee
 
 @dataclass(frozen=True, kw_only=True)
 class PowerLoss:
-    """The board net lost ``delay`` [s] after the supervisor enters ``where`` (a phase,
-    ``"HOLD"``, or a phase and step, ``"STROKE/squeeze"``)."""
+    """The board net lost ``delay`` [s] after the supervisor enters ``where``.
+
+    Parameters
+    ----------
+    where : str
+        A phase (``"HOLD"``), or a phase and its step (``"STROKE/squeeze"``).
+    delay : float
+        Seconds after the supervisor enters ``where`` [s].
+    """
 
     where: str
     delay: float = 0.0
@@ -82,7 +89,13 @@ class PowerLoss:
 
     @classmethod
     def at(cls, name: str) -> PowerLoss:
-        """The power loss of ``--inject-at NAME`` (:data:`POWER_LOSS_AT`)."""
+        """The power loss of ``--inject-at NAME`` (:data:`POWER_LOSS_AT`).
+
+        Parameters
+        ----------
+        name : str
+            ``stroke``, ``squeeze`` or ``hold``.
+        """
         if name not in POWER_LOSS_AT:
             raise ScenarioError(f"--inject-at {name!r}: accepted " + ", ".join(POWER_LOSS_AT))
         where, delay = POWER_LOSS_AT[name]
