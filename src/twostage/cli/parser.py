@@ -35,8 +35,9 @@ def _config_option(p: argparse.ArgumentParser, text: str = "rig parameters (see 
     p.add_argument("--config", metavar="FILE.toml", help=text)
     p.add_argument("--preset", choices=tuple(RIG_PRESETS),
                    help="a whole actuator design, applied before --config: clutch = the "
-                        "paper's 4 kN rig (the defaults), brake = a 10 kN brake on 48 V "
-                        "(docs/parameters.md)")
+                        "paper's 4 kN rig (the defaults), brake = a 10 kN disc brake at a "
+                        "0.2 mm running clearance on 48 V, brake-front = a 25 kN front-axle "
+                        "brake (docs/parameters.md)")
 
 
 def _true_options(p: argparse.ArgumentParser) -> None:
