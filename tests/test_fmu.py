@@ -490,3 +490,21 @@ def test_what_the_actuator_fmu_does_not_model_is_refused() -> None:
         fmu_files("plant", paper, plant_rig=paper)
     with pytest.raises(ts.TwostageError, match=r"controller.dt = 0.002 s differs"):
         fmu_files("actuator", paper, plant_rig=paper.replace_dotted({"controller.dt": 2e-3}))
+
+
+def test_the_fmpy_functions_the_docs_name_exist() -> None:
+    """Issue 33: docs/fmi.md named ``fmpy.util.compile_platform_binary``, an ImportError. Every
+    ``fmpy.MODULE.FUNCTION`` the page names is importable from the installed FMPy."""
+    import importlib
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "fmi.md").read_text()
+    names = set(re.findall(r"`(fmpy(?:\.[a-z_0-9]+)+)", text))
+    assert "fmpy.build.build_platform_binary" in names
+    for name in sorted(names):
+        module, _, attr = name.rpartition(".")
+        try:
+            obj = importlib.import_module(name)
+        except ImportError:
+            obj = getattr(importlib.import_module(module), attr, None)
+        assert obj is not None, name

@@ -68,3 +68,30 @@ def test_notebook_shows_the_result_plot_inline_and_then_pyplot() -> None:
     assert len(pngs(code[1])) == 1  # res.plot(), inline, once
     assert len(pngs(code[2])) == 1  # the user's own pyplot figure
     assert "matplotlib_inline" in code[3].outputs[0]["data"]["text/plain"]
+
+
+@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG\r\n\x1a\n"), (".pdf", b"%PDF-"),
+                                           (".svg", b"<?xml")])
+def test_plot_is_written_in_the_format_of_its_suffix(tmp_path: Path, suffix: str,
+                                                     magic: bytes) -> None:
+    """Issue 33: ``--plot run.pdf`` and ``run.svg`` wrote PNG bytes. Each file now starts
+    with its own format's signature (PNG's eight bytes, ``%PDF-``, an XML declaration with an
+    ``<svg`` element), checked without matplotlib."""
+    from twostage.cli import main
+
+    out = tmp_path / f"run{suffix}"
+    assert main(["simulate", "--duration-s", "0.1", "--plot", str(out), "-q"]) == 0
+    data = out.read_bytes()
+    assert data.startswith(magic)
+    if suffix == ".svg":
+        assert b"<svg" in data[:2000]
+
+
+def test_an_unknown_plot_suffix_is_refused_before_the_run(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from twostage.cli import main
+
+    assert main(["simulate", "--plot", str(tmp_path / "run.jpg")]) == 2
+    err = capsys.readouterr().err
+    assert "--plot" in err and ".png, .pdf, .svg" in err and "'.jpg'" in err
+    assert not list(tmp_path.iterdir())

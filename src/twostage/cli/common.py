@@ -202,6 +202,14 @@ def check_outputs(args: argparse.Namespace) -> None:
                                   "the results")
         if Path(path).exists() and not Path(path).is_dir():
             raise OptionError(f"{flag} {path!r} is a file, not a folder for the results")
+    plot = getattr(args, "plot", None)
+    if plot and plot != "-":
+        from ..plotting.base import figure_format
+
+        try:
+            figure_format(str(plot))
+        except ValueError as exc:
+            raise OptionError(f"--plot {exc}") from None
 
 
 def write_file(path: str | Path, data: bytes | str, *, protect: Sequence[Path] = ()) -> None:

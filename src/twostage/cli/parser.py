@@ -153,7 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="abs: the tyre model (default: vehicle.tyre, burckhardt)")
     p.add_argument("--csv", metavar="OUT.csv", help="write the time series")
     p.add_argument("--json", metavar="OUT.json", help="write metrics and the model")
-    p.add_argument("--plot", metavar="OUT.png", help="write a plot of the run")
+    p.add_argument("--plot", metavar="OUT.png", help="write a plot of the run, in the format "
+                   "its suffix names: .png, .pdf or .svg")
     p.add_argument("--mat", metavar="OUT.mat",
                    help="write the time series as a MATLAB file (one variable per CSV column, "
                         "the same names)")

@@ -178,18 +178,23 @@ def _run_files(args: argparse.Namespace, result: Any, payload: dict[str, Any]) -
     files: dict[str, bytes | str] = {"run.csv": csv_text(result.columns()),
                                      "run.json": json_text(payload)}
     if args.plot or args.out:
-        from ..plotting import to_png
+        from ..plotting import figure_bytes, to_png
 
-        files["run.png"] = to_png(result.plot())
+        fig = result.plot()
+        files["run.png"] = to_png(fig)
+        if args.plot:  # in the format its suffix names (checked before the run; -: PNG)
+            files["plot"] = files["run.png"] if args.plot == "-" else \
+                figure_bytes(fig, str(args.plot))
     if args.mat:
         from ..sim.tables import mat_bytes
 
         files["run.mat"] = mat_bytes(result.columns())
     protect = input_paths(args)
-    for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "run.png"),
+    for path, name in ((args.csv, "run.csv"), (args.json, "run.json"), (args.plot, "plot"),
                        (args.mat, "run.mat")):
         if path:
             write_file(path, files[name], protect=protect)
+    files.pop("plot", None)
     if args.out:
         write_files(args.out, files, last="run.json", protect=protect)
 

@@ -13,7 +13,7 @@ the caller to show or save (:func:`to_png`).
 
 from .analysis import loop_bode, loop_nyquist
 from .application import abs_timeline, application_overlay, launch_timeline
-from .base import ResultFigure, new_figure, to_png
+from .base import FIGURE_FORMATS, ResultFigure, figure_bytes, new_figure, to_png
 from .engagement import engagement_grid, engagement_timeline
 from .identification import identification_loops, identification_step
 from .runs import class_tracking, comparison_bars, loops, result_overview, time_series
@@ -34,6 +34,8 @@ __all__ = [
     "loop_nyquist",
     "loops",
     "new_figure",
+    "figure_bytes",
+    "FIGURE_FORMATS",
     "result_overview",
     "robustness_boxes",
     "sweep_heatmap",

@@ -36,6 +36,39 @@ def to_png(fig: Figure, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
+#: The figure formats a plot file may have, by its suffix (matplotlib's own backends).
+FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+
+
+def figure_format(path: str) -> str:
+    """The format of a figure file by its suffix; ValueError naming the accepted ones."""
+    from pathlib import Path
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in FIGURE_FORMATS:
+        raise ValueError(f"{path!r}: a figure's suffix must be one of "
+                         + ", ".join(FIGURE_FORMATS) + f" (got {suffix or 'none'!r})")
+    return FIGURE_FORMATS[suffix]
+
+
+def figure_bytes(fig: Figure, path: str, dpi: int = 110) -> bytes:
+    """The figure in the format of ``path``'s suffix (:data:`FIGURE_FORMATS`): PNG bytes for
+    ``.png``, a PDF for ``.pdf``, SVG text for ``.svg``.
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    path : str
+        The file it is for (only its suffix is read).
+    dpi : int
+        Resolution of the PNG [dots per inch].
+    """
+    buf = io.BytesIO()
+    fig.savefig(buf, format=figure_format(path), dpi=dpi)
+    return buf.getvalue()
+
+
 def _shade_phases(ax: Any, t: Any, phase: Any) -> None:
     """Shade each run of equal phase over the time axis."""
     start = 0
