@@ -290,3 +290,35 @@ def test_the_paper_runs_on_the_brake_are_the_clutchs_in_volts() -> None:
         vc = run_one(ts.RigParams(), clutch[key]).voltage
         vb = run_one(BRAKE, brake[key]).voltage
         np.testing.assert_allclose(vb, vc, rtol=0, atol=1e-9, err_msg=key)
+
+
+@pytest.mark.parametrize("preset", ["brake", "brake-front"])
+def test_the_tools_own_files_read_back_without_a_warning(
+        preset: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 33: ``params --preset brake`` output, read back as --config, warned that the
+    preset's thermal keys cannot act while thermal.model is false. A whole set the tool wrote
+    now reads back silently and gives the preset's rig; a file of the user's that sets such
+    a key still warns."""
+    assert main(["params", "--preset", preset]) == 0
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text(capsys.readouterr().out)
+    out = tmp_path / "run.json"
+    assert main(["simulate", "--config", str(cfg), "--duration-s", "0.1", "--json", str(out),
+                 "-q"]) == 0
+    assert capsys.readouterr().err == ""
+    assert json.loads(out.read_text())["rig"] == ts.params.to_dict(rig_from_preset(preset))
+    mine = tmp_path / "mine.toml"
+    mine.write_text("[thermal]\nthermal_resistance = 5.0\n")
+    assert main(["simulate", "--config", str(mine), "--duration-s", "0.1", "-q",
+                 "--json", str(out)]) == 0
+    assert "thermal.thermal_resistance has no effect" in capsys.readouterr().err
+
+
+def test_quiet_silences_notes_not_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    """``-q`` silences the ABS's notes (the actuator as the limit), never an error."""
+    assert main(["simulate", "--scenario", "abs", "--speed-kmh", "20", "-q"]) == 0
+    assert "twostage: note:" not in capsys.readouterr().err
+    assert main(["simulate", "--scenario", "abs", "--speed-kmh", "20"]) == 0
+    assert "twostage: note:" in capsys.readouterr().err
+    assert main(["simulate", "--scenario", "abs", "--speed-kmh", "-1", "-q"]) == 2
+    assert "twostage: error:" in capsys.readouterr().err

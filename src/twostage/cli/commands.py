@@ -241,7 +241,7 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
                           f"--what {args.what} exports --config's rig")
     rig = load_rig(args)
     truth, _ = load_true_rig(args, rig)
-    if args.what == "plant" and rig.timing.io_delay:
+    if args.what == "plant" and rig.timing.io_delay and not getattr(args, "quiet", False):
         print(f"twostage: note: timing.io_delay = {rig.timing.io_delay:g} does not act on the "
               "plant FMU: the delay is the master's (when it applies the command)",
               file=sys.stderr)

@@ -88,10 +88,12 @@ def load_rig(args: argparse.Namespace) -> RigParams:
     path = getattr(args, "config", None)
     preset = getattr(args, "preset", None)
     data: dict[str, Any] = {}
+    text = ""
     base = rig_from_preset(preset)
     try:
         if path:  # read and parsed once: the rig, and the keys the file sets
-            data = parse_toml(read_text(Path(path), ParameterError), str(path), ParameterError)
+            text = read_text(Path(path), ParameterError)
+            data = parse_toml(text, str(path), ParameterError)
         rig = base.replace_dotted(flatten(data)) if preset and data else \
             base if preset else from_dict(data)
     except TwostageError as exc:
@@ -104,13 +106,31 @@ def load_rig(args: argparse.Namespace) -> RigParams:
     if getattr(args, "no_amplifier_limit", False):
         overrides["amplifier.enabled"] = False
     rig = rig.replace_dotted(overrides) if overrides else rig
-    if data:  # a key at the value it has anyway (a whole 'params' file) changes nothing
+    if data and not written_by_twostage(text):
+        # a key at the value it has anyway changes nothing; a whole set the tool wrote
+        # ('params', 'identify', 'size') holds its preset's inert keys on purpose
         defaults = flatten(to_dict(base))
         given = {k: v for k, v in flatten(data).items() if defaults.get(k, v) != v
                  or isinstance(v, str)}
         for note in inert_notes(rig, given):
             print(f"twostage: warning: {note}", file=sys.stderr)
     return rig
+
+
+#: The comment line every whole parameter set the tool writes carries (:func:`dumps_toml`).
+WHOLE_SET_MARK = "# twostage rig parameters."
+
+
+def written_by_twostage(text: str) -> bool:
+    """Whether a config's text is a whole parameter set the tool wrote (``twostage params``,
+    ``identify``'s rig.toml, ``size``'s design-<k>.toml): its mark in the first five lines.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    """
+    return any(line.startswith(WHOLE_SET_MARK) for line in text.splitlines()[:5])
 
 
 def load_true_rig(args: argparse.Namespace, nominal: RigParams) -> tuple[RigParams,

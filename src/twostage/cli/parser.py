@@ -331,6 +331,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
     for command in sub.choices.values():  # one meaning in every command
         command.add_argument("-q", "--quiet", action="store_true",
-                             help="no progress on standard error (warnings and errors are "
-                                  "still printed)")
+                             help="no progress and no notes on standard error (warnings "
+                                  "and errors are still printed)")
     return parser

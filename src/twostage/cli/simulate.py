@@ -294,8 +294,8 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
         **({"true_rig": to_dict(truth), "true_overrides": overrides} if overrides else {}),
     })
     print_summary(args, {"metrics": {k: metrics[k] for k in shown}})
-    for note in metrics.get("actuator_notes", []):
-        print(f"twostage: note: {note}", file=sys.stderr)
+    for note in metrics.get("actuator_notes", []) if not getattr(args, "quiet", False) else []:
+        print(f"twostage: note: {note}", file=sys.stderr)  # -q silences notes, never errors
     fault = result.engagement.fault
     if fault is not None:
         print(f"twostage: fault: {fault.name}: {fault.message}", file=sys.stderr)
