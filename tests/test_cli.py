@@ -223,6 +223,9 @@ def test_compare_runs_a_chosen_subset(tmp_path: Path) -> None:
     data = json.loads((out / "compare.json").read_text())
     assert data["best_10hz"]["controller"] in ("paper MPC", "PID") and "tune" not in data
     assert (out / "compare.html").stat().st_size > 1000
+    # issue 33: no constrained MPC ran, so the verdict says so instead of "violations: 0"
+    html = (out / "compare.html").read_text()
+    assert "no constrained MPC ran" in html and "constraint violations over" not in html
 
 
 def test_config_drives_simulate(tmp_path: Path) -> None:
@@ -377,3 +380,15 @@ def test_outputs_are_created_with_the_users_umask(tmp_path: Path, umask: int) ->
         os.umask(old)
     for f in (tmp_path / "run").iterdir():
         assert f.stat().st_mode & 0o777 == 0o666 & ~umask, f
+
+
+def test_json_model_block_has_no_mpc_design_for_a_pid(tmp_path: Path) -> None:
+    """Issue 33: ``simulate --json`` showed the MPC's horizon and lambda for the PID. A
+    controller without them (the catalog entry says --lam and --horizon cannot act) gets
+    null; the paper's MPC its own N and lambda (the defaults, 10 and 5e-4)."""
+    out = tmp_path / "run.json"
+    for name, expected in (("pid", (None, None)), ("mpc", (10, 5e-4))):
+        assert main(["simulate", "--controller", name, "--duration-s", "0.1", "--json",
+                     str(out), "-q"]) == 0
+        model = json.loads(out.read_text())["model"]
+        assert (model["horizon"], model["lam"]) == expected, name

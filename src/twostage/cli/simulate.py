@@ -153,17 +153,21 @@ def _reference(args: argparse.Namespace, rig: RigParams) -> tuple[Any, float, di
     return ref, duration, table
 
 
-def _model_block(rig: RigParams, ctl: Any = None) -> dict[str, Any]:
-    """The JSON ``model`` block: the nominal model and the controller's design."""
+def _model_block(rig: RigParams, ctl: Any = None, name: str | None = None) -> dict[str, Any]:
+    """The JSON ``model`` block: the nominal model and the controller's design; ``horizon``
+    and ``lam`` are null for a controller (``name``) that has none (a PID, a user's own)."""
     from ..linear import ForceModel
 
     law = getattr(ctl, "law", None)
+    e = entry(name) if name is not None else None
     return {
         "state": ["x_m", "xdot_m_per_s"],
         **ForceModel.from_rig(rig).summary(),
         "C_units": "kN per state unit (kN/m, kN s/m)",
-        "horizon": law.horizon if law is not None else rig.controller.horizon,
-        "lam": law.lam if law is not None else rig.controller.lam,
+        "horizon": law.horizon if law is not None else None
+        if e is not None and not e.uses_horizon else rig.controller.horizon,
+        "lam": law.lam if law is not None else None
+        if e is not None and not e.uses_lam else rig.controller.lam,
         "u_min_V": rig.piezo.u_min,
         "u_max_V": rig.piezo.u_max,
         "cost": "J = ||R - Y||^2 + lam ||dU||^2, Y in kN, U in V (eq. 19)",
@@ -237,7 +241,7 @@ def cmd_engage(args: argparse.Namespace, rig: RigParams) -> int:
                      "seed": rig.simulation.seed},
         "metrics": metrics,
         "transitions": result.transition_log(),
-        "model": _model_block(rig, result),
+        "model": _model_block(rig, result, name),
         "rig": to_dict(rig),
         "true_rig": to_dict(plant_rig),
         "true_overrides": overrides,
@@ -289,7 +293,7 @@ def cmd_application(args: argparse.Namespace, rig: RigParams) -> int:
     metrics = result.metrics()
     _run_files(args, result, {
         "twostage_version": __version__, "scenario": scenario, "metrics": metrics,
-        "transitions": result.engagement.transition_log(), "model": _model_block(rig),
+        "transitions": result.engagement.transition_log(), "model": _model_block(rig, None, name),
         "rig": to_dict(rig),
         **({"true_rig": to_dict(truth), "true_overrides": overrides} if overrides else {}),
     })
@@ -338,7 +342,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                      "plant": truth.simulation.plant, "controller": name,
                      "seed": rig.simulation.seed, "io_delay": truth.timing.io_delay},
         "metrics": metrics,
-        "model": _model_block(rig, ctl),
+        "model": _model_block(rig, ctl, name),
         "rig": to_dict(rig),
         **({"true_rig": to_dict(truth), "true_overrides": overrides} if overrides else {}),
     })

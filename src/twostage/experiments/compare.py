@@ -207,6 +207,7 @@ class Verdict:
     ratio: float  #: reference / best
     violations: int  #: constraint violations of the constrained MPCs over every run
     agrees: bool  #: ratio >= RATIO_TARGET and no violation
+    constrained_runs: int = 0  #: the runs of constrained MPCs (0: none ran, no check)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -347,6 +348,7 @@ def run_comparison_runs(rig: RigParams, progress: Callable[[str], None] | None =
                          if r["controller"] in constrained)
         verdict = Verdict(best=best, best_rms_pct=best_rms, reference_rms_pct=ref_rms,
                           ratio=ratio, violations=violations,
+                          constrained_runs=sum(r["controller"] in constrained for r in rows),
                           agrees=ratio >= RATIO_TARGET and violations == 0)
     check = None
     if tune:

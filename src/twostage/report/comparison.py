@@ -55,8 +55,10 @@ def section(runs: ComparisonRuns) -> tuple[str, dict[str, bytes], dict[str, Any]
             f"best at {esc(headline)} (with {HEADLINE[1]}): {esc(v.best)}, "
             f"{v.best_rms_pct:.2f} % RMS against {v.reference_rms_pct:.2f} % for the paper's "
             f"MPC at lambda = {runs.reference_lam:g} ({v.ratio:.1f}x lower; target "
-            f"{RATIO_TARGET:g}x); constrained MPC constraint violations over every run: "
-            f"{v.violations}.</p>")
+            f"{RATIO_TARGET:g}x); "
+            + (f"constrained MPC constraint violations over every run: {v.violations}."
+               if v.constrained_runs else "no constrained MPC ran (no constraint check).")
+            + "</p>")
     tune_html = ""
     if runs.tune is not None:
         t = runs.tune
