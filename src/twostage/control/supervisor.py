@@ -271,7 +271,6 @@ class Supervisor:
         self._relatch: tuple[float, float] | None = None  # (preload, target) under way
         self._relatch_to: tuple[float, float] | None = None  # commanded
         self._relatch_up = False  # the relatch under way squeezes on (a higher preload)
-        self._relatched_up = False  # the squeeze under way is a relatch up's
         self.motor_mode = "voltage"  # what the motor command is: "voltage" [V] or "current" [A]
         self._bus: float | None = None
         self._applied: float | None = None
@@ -707,19 +706,23 @@ class Supervisor:
             f"engage to {self.target / 1e3:.4g} kN"  # type: ignore[operator]
         self._go(Phase.STROKE, "fast", f"{what} commanded; "
                  f"fast to {self.slow_point * 1e3:.3g} mm"
-                 + (" (the learned kiss point less its margin)"
-                    if self.next_kiss is not None and self.sp.approach == "learned" else ""))
+                 + (" (the learned kiss point less its margin)" if self._predicting else ""))
         self.contact.start(slow=False)
         self._start_motor(self.sp.fast_voltage)
+
+    @property
+    def _predicting(self) -> bool:
+        """The learned approach with a kiss point to predict the contact from."""
+        return self.sp.approach == "learned" and self.next_kiss is not None
 
     def _slow_point(self) -> float:
         """Where the fast step ends [m]: the learned approach's predicted kiss point less
         ``max(kiss_margin, 3 kiss_spread)`` (at least 0), or ``fast_travel`` (the fixed
         approach, and the learned one before its first contact)."""
-        sp = self.sp
-        if sp.approach != "learned" or self.next_kiss is None:
-            return sp.fast_travel
-        return max(0.0, self.next_kiss - max(sp.kiss_margin, 3.0 * self.kiss_spread))
+        if not self._predicting:
+            return self.sp.fast_travel
+        assert self.next_kiss is not None
+        return max(0.0, self.next_kiss - max(self.sp.kiss_margin, 3.0 * self.kiss_spread))
 
     def _fast_done(self) -> bool:
         """The fast step's end. Fixed, and learned before a kiss point is: the estimated
@@ -728,8 +731,8 @@ class Supervisor:
         slows from omega to omega_approach over ``(omega - omega_approach) tau_m`` of angle
         -- at the slow point, so that the nut enters the slow zone at the approach's speed
         (bang-bang position control, time-optimal within the two voltages)."""
-        if self.sp.approach != "learned" or self.next_kiss is None:
-            return self.travel >= self.sp.fast_travel
+        if not self._predicting:
+            return self.travel >= self.slow_point  # fast_travel (_slow_point)
         excess = max(0.0, self.travel_estimate.speed - self.approach_speed)
         ahead = excess * self.motor.mechanical_time_constant * self.screw.travel_per_rad
         return self.travel + ahead >= self.slow_point
@@ -775,8 +778,7 @@ class Supervisor:
             if self._unreachable(self.rig.load.preload, "planned preload"):
                 return
             if self.step_name == "prefilled":
-                self._begin_force_squeeze(f_meas, first=True) if sp.squeeze == "force" \
-                    else self._voltage_squeeze()
+                self._squeeze_from_contact(f_meas)
                 return
         if self.step_name == "prefilled":
             if pending == "release":
@@ -829,9 +831,9 @@ class Supervisor:
                 return
             if self.step_name == "fast" and self._fast_done():
                 self._approach(f"estimated travel {self.travel * 1e3:.3g} mm "
-                               + (f">= {sp.fast_travel * 1e3:g} mm" if sp.approach != "learned"
-                                  else f"at {self.travel_estimate.speed:.4g} rad/s: stop "
-                                  f"predicted at the {self.slow_point * 1e3:.3g} mm slow point"))
+                               + (f"at {self.travel_estimate.speed:.4g} rad/s: stop predicted "
+                                  f"at the {self.slow_point * 1e3:.3g} mm slow point"
+                                  if self._predicting else f">= {sp.fast_travel * 1e3:g} mm"))
         elif self.step_name == "brake":
             # the force squeeze measures the winding with the rotor held: the shorted
             # motor's current (-K omega / R) must have died out first (at most 5 brakes)
@@ -861,15 +863,10 @@ class Supervisor:
                                        f"{f_meas:.3g} N after the "
                                        f"brake (below {self.contact_force:g} N)")
                         return
-                    if self.prefilling:
-                        self._prefilled(f_meas)
-                        return
-                    self._begin_force_squeeze(f_meas, first=True)
-                    return
                 if self.prefilling:
                     self._prefilled(f_meas)
                     return
-                self._voltage_squeeze()
+                self._squeeze_from_contact(f_meas)
         elif self.step_name == "squeeze" and sp.squeeze == "force":
             self._force_squeeze(i_meas, f_meas)
         elif self.step_name == "back_off":
@@ -905,8 +902,12 @@ class Supervisor:
                     return
                 self._hand_over()
 
-    def _voltage_squeeze(self) -> None:
-        """The paper's squeeze: a voltage ramp towards the squeeze voltage."""
+    def _squeeze_from_contact(self, f_meas: float) -> None:
+        """The squeeze after the brake (or a pre-fill's engage): the force squeeze, or the
+        paper's voltage squeeze, a voltage ramp towards the squeeze voltage."""
+        if self.sp.squeeze == "force":
+            self._begin_force_squeeze(f_meas, first=True)
+            return
         self._go(Phase.STROKE, "squeeze",
                  f"braked {self.sp.brake_time:g} s; squeeze towards "
                  f"{self.squeeze_voltage:.3g} V, trip at {self.trip_current:.3g} A")
@@ -1134,11 +1135,11 @@ class Supervisor:
                 clipped = (f" (the target {self.target / 1e3:.4g} kN clipped to the "
                            f"{edge / 1e3:.4g} kN the stack reaches from it)")
                 self.target = edge
-        if (self._relatched_up or self.stopping) and self.target is not None:
+        if (self._relatch_up or self.stopping) and self.target is not None:
             # a relatch up that latched short: the target within what the stack reaches
             lo, hi = self.force_range(preload)
             self.target = min(hi, max(lo, self.target))
-        self._relatched_up = False
+        self._relatch_up = False
         if self._unreachable(preload, "measured preload"):
             return
         # The measured preload is the new operating point of the force-phase model.
@@ -1239,20 +1240,28 @@ class Supervisor:
                             + (" (up: squeezed on, no back-off)" if self._relatch_up else ""))
         self._back_off_to = self.travel - self.sp.relatch_back_off
 
+    def _begin_relatch_stroke(self) -> float:
+        """A relatch's stroke begins: the new preload planned, its target set, the last
+        hand-over forgotten; the new preload [N]."""
+        assert self._relatch is not None
+        preload, target = self._relatch
+        self._relatch = None
+        self._plan(preload)
+        self.target, self.preload, self.controller = target, None, None
+        self.latch_time = None
+        self._stroke_start = self._t
+        return preload
+
     def _release(self, pending: str | None, i_meas: float, f_meas: float) -> None:
         sp, elapsed = self.sp, self._t - self._step_start
         if self.step_name == "unload":
-            if elapsed >= self._unload_time - _T_EPS and self._relatch is not None and \
-                    self._relatch_up:  # squeeze on to the higher preload from here
-                preload, target = self._relatch
-                self._relatch, self._relatch_up = None, False
-                self._plan(preload)
-                self.target, self.preload, self.controller = target, None, None
-                self.latch_time = None
-                self._stroke_start = self._t
-                self._backed_off = True  # a preload over its tolerance stays: the stack
-                self._relatched_up = True  # makes up the difference, or the target is
-                self._begin_force_squeeze(f_meas, first=False)  # clipped to its reach
+            if elapsed >= self._unload_time - _T_EPS and self._relatch_up:
+                # squeeze on to the higher preload from here; a preload over its tolerance
+                # stays (the stack makes up the difference, or the target is clipped to
+                # its reach at the hand-over)
+                self._begin_relatch_stroke()
+                self._backed_off = True
+                self._begin_force_squeeze(f_meas, first=False)
                 return
             if elapsed >= self._unload_time - _T_EPS:
                 away = sp.relatch_back_off if self._relatch is not None else sp.home_gap
@@ -1265,12 +1274,8 @@ class Supervisor:
         if self.travel + self._coast() <= self._back_off_to:
             self._u_motor = 0.0
             if self._relatch is not None:  # approach again, slowly, for the new preload
-                preload, target = self._relatch
-                self._relatch = None
-                self._plan(preload)
-                self.target, self.preload, self.controller = target, None, None
-                self.contact_time = self.latch_time = None
-                self._stroke_start = self._t
+                preload = self._begin_relatch_stroke()
+                self.contact_time = None
                 self._go(Phase.STROKE, "approach",
                          f"relatch: backed off {self.sp.relatch_back_off * 1e3:g} mm; "
                          f"approach at {self.sp.relatch_voltage:g} V for a "

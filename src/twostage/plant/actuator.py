@@ -102,7 +102,7 @@ class TwoStagePlant:
         #: the reserve (``motor.reserve_capacitance``) and the stack's amplifier discharges it
         self.power_good = True
         self.power_loss_time: float | None = None
-        self._reserve_energy = 0.0
+        self._reserve_energy = self._reserve_full = 0.0
         self._update_force()
 
     def lose_power(self) -> None:
@@ -115,7 +115,8 @@ class TwoStagePlant:
         m = self.rig.motor
         self.power_good = False
         self.power_loss_time = self.time
-        self._reserve_energy = 0.5 * m.reserve_capacitance * m.supply_voltage ** 2
+        self._reserve_full = 0.5 * m.reserve_capacitance * m.supply_voltage ** 2
+        self._reserve_energy = self._reserve_full
         self.bus_voltage = self._reserve_voltage()
 
     def _reserve_voltage(self) -> float:
@@ -288,8 +289,8 @@ class TwoStagePlant:
             self.bus_voltage = motor.bus_voltage(self.time + self.dt)
         else:  # the reserve: the sample's U i and the electronics' draw
             drawn = self.energy["supply"] - supply_before + motor.reserve_load * self.dt
-            full = 0.5 * motor.reserve_capacitance * motor.supply_voltage ** 2
-            self._reserve_energy = min(full, max(0.0, self._reserve_energy - drawn))
+            self._reserve_energy = min(self._reserve_full,
+                                       max(0.0, self._reserve_energy - drawn))
             self.bus_voltage = self._reserve_voltage()
         if idle:  # held and de-energised all sample long: nothing moves (as substep by substep)
             self.current = 0.0

@@ -121,7 +121,7 @@ class Road:
         rolling resistance, which decelerates the car as well; mu-jump: dry until the jump,
         then ice; mu-split-free: the sides' mean) [m]. A locked wheel is no ideal: ice's
         curve rises to the locked wheel, whose stop is no shorter."""
-        return self._distance(v0, lambda c: rolling_peak(c))
+        return self._distance(v0, rolling_peak)
 
     def locked_distance(self, v0: float) -> float:
         """The same stop with the braked wheels locked, mu(1) [m]."""
