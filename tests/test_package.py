@@ -13,7 +13,7 @@ import twostage as ts
 
 def test_the_version_has_one_source() -> None:
     """pyproject.toml reads it from twostage/_version.py: the installed metadata agrees."""
-    assert metadata.version("twostage") == ts.__version__
+    assert metadata.version("twostage-actuator") == ts.__version__
 
 
 def test_import_twostage_loads_neither_scipy_signal_nor_linalg_nor_matplotlib() -> None:
@@ -72,3 +72,46 @@ def test_the_limits_table_states_the_enforced_values() -> None:
             "twostage.textfiles.MAX_CSV_ROWS", "twostage.textfiles.MAX_TEXT_BYTES",
             "twostage.export.c.MAX_CONSTRAINED_HORIZON",
             "twostage.export.c.QP_MAX_ITER"} <= set(checked)
+
+
+def test_the_distribution_is_named_once_and_every_install_hint_names_it() -> None:
+    """Issue 33's done-when: ``pip install 'NAME[extra]'`` names the right project in every
+    message. The distribution's name in pyproject.toml is ``twostage._version.DISTRIBUTION``
+    (PyPI's ``twostage`` is an unrelated package, so a hint saying ``twostage[fmi]``
+    installs the wrong thing); every ``pip install '...[extra]'`` in the package's source,
+    docs, notebooks and README names that distribution and an extra pyproject.toml has."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    from twostage._version import DISTRIBUTION, install_hint
+
+    root = Path(__file__).resolve().parents[1]
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    assert project["name"] == DISTRIBUTION == "twostage-actuator"
+    assert metadata.metadata(DISTRIBUTION)["Name"] == DISTRIBUTION  # what pip installed
+    extras = set(project["optional-dependencies"])
+    assert {"notebooks", "dask", "all", "control", "pandas", "mdf", "fmi", "sweep"} <= extras
+    # `all` is every user extra (not the developers' test/dev/docs/bench)
+    users = extras - {"test", "dev", "docs", "bench", "all"}
+    wanted = {r for e in users for r in project["optional-dependencies"][e]}
+    assert wanted <= set(project["optional-dependencies"]["all"])
+    assert not any(r.startswith("dask") for r in project["optional-dependencies"]["sweep"])
+    files = [*root.glob("src/twostage/**/*.py"), *root.glob("docs/**/*.md"),
+             *root.glob("examples/*.ipynb"), root / "README.md"]
+    hint = re.compile(r"pip install (?:-e )?'([A-Za-z0-9_.-]+)\[([a-z,]+)\]'")
+    seen = 0
+    for path in files:
+        for name, group in hint.findall(path.read_text()):
+            if name == ".":  # the README's install from a clone
+                continue
+            seen += 1
+            assert name == DISTRIBUTION, f"{path.name}: pip install '{name}[{group}]'"
+            assert set(group.split(",")) <= extras, f"{path.name}: extra {group!r}"
+    assert seen >= 5  # the docstrings', docs' and notebook's hints exist
+    # the messages built at run time use the one helper: the pandas, control, mdf (2),
+    # sweep (2) and dask hints
+    source = "".join(p.read_text() for p in root.glob("src/twostage/**/*.py"))
+    assert source.count("install_hint(") >= 8
+    assert install_hint("fmi") == "pip install 'twostage-actuator[fmi]'"
+    assert "'twostage[" not in "".join(p.read_text() for p in files)

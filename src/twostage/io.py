@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ._version import install_hint
 from .errors import DataError, ScenarioError
 from .files import TEMPORARY as TEMPORARY  # the writers, as io had them
 from .files import atomic_write_bytes as atomic_write_bytes
@@ -65,7 +66,7 @@ def read_log(path: str | Path, units: dict[str, str] | None = None) -> Any:
     one numeric vector per variable, named like the CSV columns -- what ``twostage simulate
     --mat`` writes), and MDF4 ``.mf4`` / ``.mdf`` (the ASAM measurement format of bench
     loggers such as Vector CANape and ETAS INCA, read by ``asammdf``: ``pip install
-    'twostage[mdf]'``).
+    'twostage-actuator[mdf]'``).
 
     Units come from the names (``t_s``, ``voltage_V``, ``force_kN``, ``displacement_um``
     ...), from an MDF channel's own unit, or from ``units`` (``{"force": "kN"}``), which
@@ -240,7 +241,7 @@ def _mdf_log(path: Path, units: dict[str, str]) -> dict[str, np.ndarray]:
         from asammdf import MDF
     except ImportError:
         raise DataError(f"{str(path)!r}: reading MDF4 needs asammdf: "
-                        "pip install 'twostage[mdf]'") from None
+                        + install_hint("mdf")) from None
     mdf, problem = _open_mdf(MDF, path)
     if mdf is None:
         raise DataError(f"{str(path)!r}: not a readable MDF file ({problem})")

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._version import install_hint
 from .errors import ParameterError
 from .params import RigParams
 
@@ -102,8 +103,8 @@ class ForceModel:
         try:
             import control
         except ImportError:
-            raise ParameterError("ForceModel.to_control needs python-control: pip install "
-                                 "'twostage[control]'") from None
+            raise ParameterError("ForceModel.to_control needs python-control: "
+                                 + install_hint("control")) from None
         A, B = (self.Ac, self.Bc) if continuous else (self.A, self.B)
         sys = control.ss(A, B.reshape(-1, 1), self.C.reshape(1, -1), np.zeros((1, 1)))
         return sys if continuous else control.ss(sys.A, sys.B, sys.C, sys.D, self.dt)

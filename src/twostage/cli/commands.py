@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from .. import __version__
+from .._version import install_hint
 from ..params import RigParams, dumps_toml, to_dict
 from .common import (
     OptionError,
@@ -265,7 +266,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         from ..sweep.summary import summarise, summary_files
     except ImportError as exc:
         raise OptionError(f"twostage sweep needs pyarrow ({exc.name} is missing): "
-                                  "pip install 'twostage[sweep]'") from None
+                          + install_hint("sweep")) from None
     spec = load_spec(args.spec)
     if args.controller:
         spec = with_controller(spec, args.controller)
@@ -301,7 +302,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         from ..runner.engine import read_table
     except ImportError as exc:
         raise OptionError(f"twostage robustness needs pyarrow ({exc.name} is missing): "
-                          "pip install 'twostage[sweep]'") from None
+                          + install_hint("sweep")) from None
     uset = load_set(args.set)
     if args.controller:
         from ..control.catalog import entry

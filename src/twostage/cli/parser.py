@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from .. import __version__
+from .._version import install_hint
 from ..control.catalog import CATALOG, NAMES
 from ..sim.engage import INJECTIONS, POWER_LOSS_AT
 from .commands import (
@@ -274,7 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", required=True, metavar="STEP.csv",
                    help="step or square-wave test: time, voltage on the stack, load cell "
                         "(optional displacement); CSV, MATLAB .mat or MDF4 .mf4 (asammdf: "
-                        "pip install 'twostage[mdf]')")
+                        + install_hint("mdf") + ")")
     p.add_argument("--sine", action="append", metavar="SINE.csv",
                    help="sine test for the hysteresis fit (repeatable; CSV, .mat or .mf4)")
     p.add_argument("--out", required=True, metavar="DIR",

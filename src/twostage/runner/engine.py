@@ -30,6 +30,7 @@ from concurrent.futures import CancelledError, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, Protocol
 
+from .._version import install_hint
 from ..errors import Range, ScenarioError, TwostageError, check_range
 from .folder import JobFolder
 
@@ -117,7 +118,11 @@ def windowed(chunks: Iterator[list[Any]], submit: Callable[[list[Any]], Any],
 def dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     """A Dask client: to ``scheduler``, or to a local cluster of ``workers``; a
     :class:`ScenarioError` naming the address when it cannot be reached."""
-    from dask.distributed import Client, LocalCluster
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as exc:
+        raise ScenarioError(f"--dask and --scheduler need dask.distributed ({exc.name} is "
+                            f"missing): {install_hint('dask')}") from None
 
     if scheduler is None:
         # the dashboard on a free port: dashboard_address=None does not turn it off, and a

@@ -277,7 +277,7 @@ class EngagementResult:
     def to_dataframe(self) -> Any:
         """The time series as a ``pandas.DataFrame`` indexed by ``t_s``, with the CSV's
         column names (units in the names); the target, the fault, the transitions and the
-        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage[pandas]'``)."""
+        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage-actuator[pandas]'``)."""
         from .tables import dataframe
 
         return dataframe(self.columns(), {"target_kN": self.target / 1e3,

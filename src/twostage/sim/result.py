@@ -96,7 +96,7 @@ class SimResult:
     def to_dataframe(self) -> Any:
         """The time series as a ``pandas.DataFrame`` indexed by ``t_s``, with the CSV's
         column names (units in the names); the controller, the reference's kind and the
-        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage[pandas]'``)."""
+        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage-actuator[pandas]'``)."""
         from .tables import dataframe
 
         return dataframe(self.columns(), {"controller": self.controller,

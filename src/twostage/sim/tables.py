@@ -14,17 +14,18 @@ from typing import Any
 
 import numpy as np
 
+from .._version import install_hint
 from ..linear import Array
 
 
 def dataframe(columns: Mapping[str, Array], attrs: Mapping[str, Any]) -> Any:
     """A ``pandas.DataFrame`` of ``columns`` indexed by ``t_s``, ``attrs`` in ``df.attrs``
-    (pandas is an optional extra: ``pip install 'twostage[pandas]'``)."""
+    (pandas is an optional extra: ``pip install 'twostage-actuator[pandas]'``)."""
     try:
         import pandas as pd
     except ImportError:
-        raise ModuleNotFoundError("to_dataframe() needs pandas: pip install "
-                                  "'twostage[pandas]'", name="pandas") from None
+        raise ModuleNotFoundError(f"to_dataframe() needs pandas: {install_hint('pandas')}",
+                                  name="pandas") from None
     frame = pd.DataFrame({k: np.asarray(v) for k, v in columns.items()})
     frame = frame.set_index("t_s")
     frame.attrs.update(attrs)
