@@ -130,3 +130,38 @@ def test_analyze_command_writes_its_files(tmp_path: Path) -> None:
     assert (out / "analysis.csv").read_text().startswith("freq_rad_s,freq_hz,loop_mag")
     for name in ("bode.png", "nyquist.png"):
         assert (out / name).stat().st_size > 1000
+
+
+@pytest.mark.parametrize("preset", [None, "brake"])
+def test_the_naive_python_control_margin_is_the_margin_analyze_prints(
+        preset: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 33's done-when, doing exactly what a python-control user does: P from
+    ``to_control()``, K from ``linear_law()`` (its feedback part, in python-control's form,
+    or converted from scipy's by its matrices), then ``control.margin(-K * P)``. Both carry
+    the force in N, so the margins are those ``twostage analyze`` prints (its JSON on
+    stdout): gain margin and its crossover to 1e-6, the phase margin to 0.05 deg (the
+    root-finding difference the test above states). Before, ``to_control()`` gave kN and the
+    naive gain margin was 18095 instead of 18.1."""
+    control = pytest.importorskip("control")
+    from twostage.cli import main
+    from twostage.presets import rig_from_preset
+
+    rig = rig_from_preset(preset)
+    P = ts.ForceModel.from_rig(rig).to_control()
+    mpc = MPC.from_rig(rig)
+    K = mpc.linear_law(preview=False, library="control")
+    scipy_law = mpc.linear_law(preview=False)
+    K2 = control.ss(scipy_law.A, scipy_law.B, scipy_law.C, scipy_law.D, scipy_law.dt)
+    assert P.output_labels == ["force_N"] and K.input_labels == ["force_N"]
+    assert K.output_labels == ["voltage_V"] and P.input_labels == ["voltage_V"]
+    args = ["analyze", "--out", str(tmp_path)] + ([] if preset is None else ["--preset", preset])
+    assert main(args) == 0
+    printed = json.loads(capsys.readouterr().out)["metrics"]
+    for k in (K, K2):
+        gm, pm, wcg, wcp = control.margin(-k * P)
+        assert gm == pytest.approx(printed["gain_margin"], rel=1e-6)
+        assert wcg == pytest.approx(printed["phase_crossover_rad_s"], rel=1e-6)
+        assert pm == pytest.approx(printed["phase_margin_deg"], abs=0.05)
+    # the preview's inputs are named with their unit too
+    full = mpc.linear_law(library="control")
+    assert full.input_labels == ["force_N"] + [f"r{i}_N" for i in range(1, mpc.horizon + 1)]

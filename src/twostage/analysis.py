@@ -140,9 +140,8 @@ def feedback_part(law: Any) -> tuple[Array, Array, Array, Array]:
     law : scipy.signal.StateSpace
         The controller of :meth:`twostage.ControlLaw.linear_law` (measurement ``force``).
     """
-    sys = law.linear_law("force")
-    return (np.asarray(sys.A), np.asarray(sys.B)[:, :1], np.asarray(sys.C),
-            np.asarray(sys.D)[:, :1])
+    sys = law.linear_law("force", preview=False)
+    return (np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), np.asarray(sys.D))
 
 
 def closed_loop(plant: tuple[Array, ...], ctl: tuple[Array, ...]) -> Array:

@@ -4,14 +4,16 @@ State of eq. (8): ``x = [x, x']``, the stack displacement [m] and its rate
 [m/s] (``docs/model.md`` explains why the state is a displacement although
 the paper calls it force). Output: the clamping force in kN,
 ``y = C x + y_offset`` with ``C = [K_F / 1000, 0]`` and ``y_offset`` the
-preload in kN, so the cost of eq. (19) is in kN and V as in the paper.
+preload in kN, so the cost of eq. (19) is in kN and V as in the paper. The
+systems that leave (:meth:`ForceModel.to_statespace`, :meth:`ForceModel.to_control`)
+carry the force in N, the Python API's unit (``docs/units.md``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +22,14 @@ from ._version import install_hint
 from .errors import ParameterError
 from .params import RigParams
 
+if TYPE_CHECKING:
+    import control
+    import scipy.signal
+
 Array = NDArray[np.floating[Any]]
+
+#: The force units a system out or in may carry, in N.
+FORCE_UNITS = {"N": 1.0, "kN": 1e3}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,79 +81,140 @@ class ForceModel:
 
 
     # --- models out and in ------------------------------------------------------
-    def to_statespace(self, *, continuous: bool = False) -> Any:
+    # One unit convention for every system that leaves or enters (docs/units.md): the force
+    # in N, as everywhere else in the Python API. The model's own C is in kN (eq. 19's cost is
+    # in kN and V, as in the paper) and stays inside.
+    def _output_scale(self, force_unit: str) -> float:
+        if force_unit not in FORCE_UNITS:
+            raise ParameterError(f"force_unit = {force_unit!r}: accepted "
+                                 + ", ".join(repr(u) for u in FORCE_UNITS))
+        return 1e3 / FORCE_UNITS[force_unit]  # C is in kN
+
+    def to_statespace(self, *, continuous: bool = False, force_unit: str = "N"
+                      ) -> scipy.signal.StateSpace:
         """The model as :class:`scipy.signal.StateSpace` with 2-D matrices: discrete
         (``A``, ``B``, ``C``, 0, ``dt`` = T; eq. 9-10) or, with ``continuous``, eq. (8)
         (``Ac``, ``Bc``, ``C``, 0). Input U [V], state [m, m/s], output the force above
-        the preload [kN] (add :attr:`y_offset` for the clamp force).
+        the preload in ``force_unit`` (N; add :attr:`y_offset` [kN] for the clamp force).
 
         Parameters
         ----------
         continuous : bool
             Eq. (8) instead of the discrete model.
+        force_unit : str
+            ``"N"`` (the Python API's unit, the default) or ``"kN"`` (the model's own C).
+
+        Returns
+        -------
+        scipy.signal.StateSpace
+            One input, two states, one output.
         """
         import scipy.signal
 
+        scale = self._output_scale(force_unit)
         A, B = (self.Ac, self.Bc) if continuous else (self.A, self.B)
-        matrices = (A, B.reshape(-1, 1), self.C.reshape(1, -1), np.zeros((1, 1)))
+        matrices = (A, B.reshape(-1, 1), scale * self.C.reshape(1, -1), np.zeros((1, 1)))
         return scipy.signal.StateSpace(*matrices) if continuous else \
             scipy.signal.StateSpace(*matrices, dt=self.dt)
 
-    def to_control(self, *, continuous: bool = False) -> Any:
+    def to_control(self, *, continuous: bool = False, force_unit: str = "N"
+                   ) -> control.StateSpace:
         """The model as :class:`control.StateSpace` (python-control, the ``control``
-        extra), discrete with ``dt`` = T or, with ``continuous``, eq. (8); the same
-        matrices and units as :meth:`to_statespace`.
+        extra), discrete with ``dt`` = T or, with ``continuous``, eq. (8); the matrices of
+        :meth:`to_statespace`, with named signals that carry their units: input
+        ``voltage_V``, states ``x_m`` and ``xdot_m_per_s``, output ``force_N`` (the force
+        above the preload; ``force_kN`` with ``force_unit="kN"``). The force unit is the
+        one :meth:`MPC.linear_law <twostage.control.MPC.linear_law>` takes, so
+        ``control.margin(-K * P)`` is the loop's margin as ``twostage analyze`` prints it.
 
         Parameters
         ----------
         continuous : bool
             Eq. (8) instead of the discrete model.
+        force_unit : str
+            ``"N"`` (default) or ``"kN"``.
+
+        Returns
+        -------
+        control.StateSpace
+            Named ``plant``: one input, two states, one output.
         """
         try:
             import control
         except ImportError:
             raise ParameterError("ForceModel.to_control needs python-control: "
                                  + install_hint("control")) from None
-        A, B = (self.Ac, self.Bc) if continuous else (self.A, self.B)
-        sys = control.ss(A, B.reshape(-1, 1), self.C.reshape(1, -1), np.zeros((1, 1)))
-        return sys if continuous else control.ss(sys.A, sys.B, sys.C, sys.D, self.dt)
+        sys = self.to_statespace(continuous=continuous, force_unit=force_unit)
+        names = {"inputs": ["voltage_V"], "outputs": [f"force_{force_unit}"],
+                 "states": ["x_m", "xdot_m_per_s"], "name": "plant"}
+        if continuous:
+            return control.ss(sys.A, sys.B, sys.C, sys.D, **names)
+        return control.ss(sys.A, sys.B, sys.C, sys.D, self.dt, **names)
 
     @classmethod
-    def from_statespace(cls, sys: Any, *, y_offset: float = 0.0, dt: float | None = None
-                        ) -> ForceModel:
+    def from_statespace(cls, sys: Any, *, y_offset: float = 0.0, dt: float | None = None,
+                        force_unit: str | None = None) -> ForceModel:
         """A model from a user's state-space system: :class:`scipy.signal.StateSpace`
         (or ``dlti``/``lti`` in state-space form) or :class:`control.StateSpace`.
 
         Accepted: second order (the paper's eq. 8 is), one input (the voltage [V]), one
-        output (the force above the preload [kN]), no feed-through (D = 0: a stack's force
-        does not jump with its voltage). A discrete system keeps its sample time (``dt``,
-        if given, must equal it); its continuous matrices are the exact inverse of the
-        zero-order hold, the matrix logarithm of ``[[A, B], [0, 1]]`` divided by T (the
-        system must have no eigenvalue on the negative real axis, or none exists). A
-        continuous system is discretised at ``dt`` (required). ``y_offset``: the preload
-        [kN]. Anything else is refused with the reason.
+        output (the force above the preload, in ``force_unit``), no feed-through (D = 0:
+        a stack's force does not jump with its voltage). A discrete system keeps its
+        sample time (``dt``, if given, must equal it); its continuous matrices are the
+        exact inverse of the zero-order hold, the matrix logarithm of ``[[A, B], [0, 1]]``
+        divided by T (the system must have no eigenvalue on the negative real axis, or
+        none exists). A continuous system is discretised at ``dt`` (required). Anything
+        else is refused with the reason.
 
         Parameters
         ----------
         sys : scipy.signal.StateSpace or control.StateSpace
             The user's system, as above.
         y_offset : float
-            The preload [kN].
+            The preload, in ``force_unit``.
         dt : float, optional
             Sample time [s].
+        force_unit : str, optional
+            ``"N"`` or ``"kN"``, the unit of the system's output and of ``y_offset``. A
+            python-control system whose output is named ``force_N`` or ``force_kN`` (as
+            :meth:`to_control` names it) says it itself; any other system must be told:
+            a force unit guessed wrong is a model a thousand times off.
+
+        Returns
+        -------
+        ForceModel
+            The model, its output map in kN as :meth:`from_rig`'s.
         """
         import scipy.linalg
 
+        named = list(getattr(sys, "output_labels", []) or [])
+        said = named[0][len("force_"):] if len(named) == 1 and named[0] in (
+            "force_N", "force_kN") else None
+        if force_unit is None:
+            if said is None:
+                raise ParameterError(
+                    "from_statespace: force_unit is needed (accepted 'N', 'kN'): the "
+                    "system does not say the unit of its force output (a python-control "
+                    "output named force_N or force_kN does)")
+            force_unit = said
+        elif said is not None and said != force_unit:
+            raise ParameterError(f"from_statespace: force_unit = {force_unit!r}, but the "
+                                 f"system's output is named force_{said}")
+        if force_unit not in FORCE_UNITS:
+            raise ParameterError(f"force_unit = {force_unit!r}: accepted "
+                                 + ", ".join(repr(u) for u in FORCE_UNITS))
+        to_kN = FORCE_UNITS[force_unit] / 1e3
         try:
             A = np.atleast_2d(np.asarray(sys.A, dtype=float))
             B = np.atleast_2d(np.asarray(sys.B, dtype=float))
-            C = np.atleast_2d(np.asarray(sys.C, dtype=float))
+            C = np.atleast_2d(np.asarray(sys.C, dtype=float)) * to_kN
             D = np.atleast_2d(np.asarray(sys.D, dtype=float))
         except (AttributeError, TypeError, ValueError):
             raise ParameterError(f"from_statespace: {type(sys).__name__} is not a state-space "
                                  "system (scipy.signal.StateSpace or control.StateSpace; "
                                  "convert a transfer function with .to_ss() or control.ss)"
                                  ) from None
+        y_offset = float(y_offset) * to_kN
         shape = (A.shape, B.shape, C.shape, D.shape)
         if shape != ((2, 2), (2, 1), (1, 2), (1, 1)):
             raise ParameterError(

@@ -121,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
     _true_options(p)
     p.add_argument("--noise-N", type=float, dest="noise_N", metavar="N",
                    help="load-cell noise standard deviation [N]")
+    p.epilog = ("* a force level's default is the paper's (clutch) level, mapped to the rig's "
+                "class by its [experiments] table: under --preset brake 3.5 kN becomes "
+                "10.5 kN (3.5 kN + 2 F); --json's scenario block records the levels run.")
     for flags, dest, _, scenarios, text in SCENARIO_OPTIONS:
         p.add_argument(*flags, type=float, dest=dest, help=f"{text}; --scenario "
                                                            f"{'/'.join(scenarios)}")

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from .._version import install_hint
 from ..errors import ParameterError, Range, check_range
 from ..limits import MAX_HORIZON
 from ..linear import Array, ForceModel, augment, prediction_matrices
@@ -214,10 +215,11 @@ class ControlLaw:
         return np.linalg.solve(H.T @ H + lam * np.eye(self.horizon), rhs)
 
 
-    def linear_law(self, measurement: str = "force") -> Any:
+    def linear_law(self, measurement: str = "force", *, preview: bool = True,
+                   library: str = "scipy") -> Any:
         """The unconstrained law (eq. 21-23 folded, no saturation) as a discrete
-        :class:`scipy.signal.StateSpace` (``dt`` = T), from the measurement and the
-        reference preview to the voltage U_k [V].
+        state-space system (``dt`` = T), from the measurement and the reference preview to
+        the voltage U_k [V].
 
         The law is linear in (X_k, X_{k-1}, U_{k-1}, R): with the controller's state
         ``xi_k = [X_{k-1}; U_{k-1}]`` it is ``U_k = k_prev . X_{k-1} + (1 - k_u) U_{k-1}
@@ -240,36 +242,67 @@ class ControlLaw:
         ----------
         measurement : str
             ``"force"`` or ``"state"``, as above.
+        preview : bool
+            With the preview's inputs (default); ``False`` keeps the measurement's only,
+            the feedback part with the reference at zero: the ``K`` of the loop
+            ``L = -K P`` that ``twostage analyze`` evaluates.
+        library : str
+            ``"scipy"`` (a :class:`scipy.signal.StateSpace`, the default) or
+            ``"control"`` (a :class:`control.StateSpace` with named signals carrying their
+            units: inputs ``force_N`` (or ``x_m``, ``xdot_m_per_s``) and ``r1_N`` ..
+            ``rN_N``, output ``voltage_V``; with :meth:`ForceModel.to_control
+            <twostage.linear.ForceModel.to_control>` as ``P``, ``control.margin(-K * P)``
+            is the loop's margin).
+
+        Returns
+        -------
+        scipy.signal.StateSpace or control.StateSpace
+            Three states ``[x_{k-1}, x'_{k-1}, U_{k-1}]``, one output U_k [V].
         """
         import scipy.signal
 
         if measurement not in ("force", "state"):
             raise ParameterError(f"measurement = {measurement!r}: accepted 'force', 'state'")
+        if library not in ("scipy", "control"):
+            raise ParameterError(f"library = {library!r}: accepted 'scipy', 'control'")
         N = self.horizon
         kx, kp, ku = np.asarray(self.k_x, dtype=float), np.asarray(self.k_prev), self.k_u
         g = np.asarray(self.gain, dtype=float) * 1e-3  # V/kN -> V/N
+        T = self.dt
         if measurement == "state":
             A = np.zeros((3, 3))
             A[2, :] = [kp[0], kp[1], 1.0 - ku]
             B = np.zeros((3, 2 + N))
             B[0, 0] = B[1, 1] = 1.0
             B[2, :2], B[2, 2:] = -kx, g
-            C = A[2:3, :].copy()
-            D = B[2:3, :].copy()
-            return scipy.signal.StateSpace(A, B, C, D, dt=self.dt)
-        K = self.model.C[0] * 1e3  # the force per displacement [N/m]
-        T = self.dt
-        # xi = [x_{k-1}, x'_{k-1}, U_{k-1}]; x_k = y / K, x'_k = (y / K - xi_0) / T
-        cu = np.array([kp[0] + kx[1] / T, kp[1], 1.0 - ku])  # U_k on xi
-        dy = -(kx[0] + kx[1] / T) / K  # U_k on y_k
-        A = np.zeros((3, 3))
-        A[1, 0] = -1.0 / T
-        A[2, :] = cu
-        B = np.zeros((3, 1 + N))
-        B[0, 0] = 1.0 / K
-        B[1, 0] = 1.0 / (K * T)
-        B[2, 0], B[2, 1:] = dy, g
-        return scipy.signal.StateSpace(A, B, A[2:3, :].copy(), B[2:3, :].copy(), dt=T)
+            measured = ["x_m", "xdot_m_per_s"]
+        else:
+            K = self.model.C[0] * 1e3  # the force per displacement [N/m]
+            # xi = [x_{k-1}, x'_{k-1}, U_{k-1}]; x_k = y / K, x'_k = (y / K - xi_0) / T
+            cu = np.array([kp[0] + kx[1] / T, kp[1], 1.0 - ku])  # U_k on xi
+            dy = -(kx[0] + kx[1] / T) / K  # U_k on y_k
+            A = np.zeros((3, 3))
+            A[1, 0] = -1.0 / T
+            A[2, :] = cu
+            B = np.zeros((3, 1 + N))
+            B[0, 0] = 1.0 / K
+            B[1, 0] = 1.0 / (K * T)
+            B[2, 0], B[2, 1:] = dy, g
+            measured = ["force_N"]
+        if not preview:
+            B = B[:, :len(measured)]
+        C, D = A[2:3, :].copy(), B[2:3, :].copy()
+        if library == "scipy":
+            return scipy.signal.StateSpace(A, B, C, D, dt=T)
+        try:
+            import control
+        except ImportError:
+            raise ParameterError("linear_law(library='control') needs python-control: "
+                                 + install_hint("control")) from None
+        inputs = measured + ([f"r{i}_N" for i in range(1, N + 1)] if preview else [])
+        return control.ss(A, B, C, D, T, inputs=inputs, outputs=["voltage_V"],
+                          states=["x_prev_m", "xdot_prev_m_per_s", "U_prev_V"],
+                          name="mpc_law")
 
 
 #: The name of :class:`ControlLaw` in releases before 0.4 (still accepted).

@@ -167,7 +167,8 @@ class MPC:
         """
         return cls(ControlLaw.from_rig(rig, lam=lam, horizon=horizon), u_initial=u_initial)
 
-    def linear_law(self, measurement: str = "force") -> Any:
+    def linear_law(self, measurement: str = "force", *, preview: bool = True,
+                   library: str = "scipy") -> Any:
         """This controller's unconstrained law as a discrete state-space system
         (:meth:`ControlLaw.linear_law`: inputs the measured force and the preview, in N above
         the preload; output U [V]).
@@ -176,8 +177,17 @@ class MPC:
         ----------
         measurement : str
             ``"force"`` (the measured force in) or ``"state"`` (X_k in).
+        preview : bool
+            ``False``: the measurement's inputs only (the feedback part, the loop's ``K``).
+        library : str
+            ``"scipy"`` or ``"control"`` (named, unit-labelled signals).
+
+        Returns
+        -------
+        scipy.signal.StateSpace or control.StateSpace
+            The law, as :meth:`ControlLaw.linear_law` returns it.
         """
-        return self.law.linear_law(measurement)
+        return self.law.linear_law(measurement, preview=preview, library=library)
 
     def reset(self, *, u_prev: float | None = None,
               x_prev: tuple[float, float] | None = None) -> None:

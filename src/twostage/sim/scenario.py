@@ -252,6 +252,9 @@ def label(key: str, s: Mapping[str, Any]) -> str:
 
 #: The keys a sweep's or a set's table may hold (any kind's, ``kind`` and ``duration``).
 TABLE_KEYS = frozenset({"kind", "duration", *(k for kind in TABLE_KINDS for k in OPTIONS[kind])})
+#: The keys with their unit in the name (docs/units.md): each the same as the key it names,
+#: which is kept as the table's own name inside (and still accepted as written before).
+UNIT_KEYS = {"duration_s": "duration", "freq_Hz": "freq", "t_step_s": "t_step"}
 #: Keys that must be > 0.
 POSITIVE = ("duration", "freq", "target_kN", "hold_s", "speed_kmh", "ramp_s")
 #: ``twostage simulate``'s option of each table key.
@@ -290,11 +293,16 @@ def check_table(data: Any, where: str, *, roads: tuple[str, ...], extra: tuple[s
 
     if not isinstance(data, Mapping):
         raise ParameterError(f"{where}: expected a table with kind = ...")
-    allowed = TABLE_KEYS | set(extra)
+    allowed = TABLE_KEYS | set(extra) | set(UNIT_KEYS)
     unknown = set(data) - allowed
     if unknown:
         raise ParameterError(f"{where}: unknown keys {sorted(unknown)}; accepted "
                              + ", ".join(sorted(allowed)))
+    both = [k for k, old in UNIT_KEYS.items() if k in data and old in data]
+    if both:
+        raise ParameterError(f"{where}: {both[0]} and {UNIT_KEYS[both[0]]} are one key (the "
+                             "first with its unit in the name): give one")
+    data = {UNIT_KEYS.get(k, k): v for k, v in data.items()}
     kind = data.get("kind", default_kind)
     if kind not in TABLE_KINDS:
         raise ParameterError(f"{where} kind = {kind!r}: accepted " + ", ".join(TABLE_KINDS))

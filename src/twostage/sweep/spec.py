@@ -17,8 +17,8 @@ A specification is a TOML file::
 
     [scenario]
     kind = "sine"            # "step", "sine", "square", "engage", "abs", "clutch-launch"
-    freq = 10.0              # sine / square [Hz]
-    duration = 1.0           # [s]
+    freq_Hz = 10.0           # sine / square (also accepted as freq)
+    duration_s = 1.0         # (also accepted as duration)
     controller = "mpc"       # any --controller name, yours too (module:ClassOrFactory)
 
     [criteria]               # optional: what counts as meeting the specification
