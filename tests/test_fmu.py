@@ -59,9 +59,17 @@ class Slave:
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
 
-    def set(self, values: dict[str, float]) -> None:
-        self.fmu.setReal([self.vr[k] for k in values], list(values.values()))
+    def set(self, values: dict[str, float | bool]) -> None:
+        """Real variables by setReal, Boolean ones (the actuator's engage and release) by
+        setBoolean, as an importer must: FMI keeps a value-reference space per type."""
+        booleans = {k: bool(v) for k, v in values.items() if self.types[k] == "Boolean"}
+        reals = {k: float(v) for k, v in values.items() if k not in booleans}
+        if reals:
+            self.fmu.setReal([self.vr[k] for k in reals], list(reals.values()))
+        if booleans:
+            self.fmu.setBoolean([self.vr[k] for k in booleans], list(booleans.values()))
 
     def get(self, name: str) -> float:
         return float(self.fmu.getReal([self.vr[name]])[0])
@@ -207,8 +215,9 @@ def test_the_plant_fmu_refuses_a_step_that_is_not_whole_substeps(
 
 @pytest.mark.parametrize(("key", "inputs"), [
     ("plant", {"u_V": math.nan}), ("plant", {"u_V": math.inf}),
-    ("actuator", {"force_reference_kN": math.nan}), ("actuator", {"engage": math.nan}),
-    ("actuator", {"release": -math.inf})])
+    ("actuator", {"force_reference_kN": math.nan}),
+    ("actuator", {"approach_voltage_V": math.nan}),
+    ("actuator", {"kiss_margin_m": -math.inf})])
 def test_a_non_finite_input_is_refused_and_the_state_stays_finite(
         fmus: dict[str, Path], key: str, inputs: dict[str, float],
         capsys: pytest.CaptureFixture[str]) -> None:
@@ -342,19 +351,23 @@ FAULTS = ("", "no_contact", "stall", "current_sensor", "force_sensor", "unreacha
 
 
 def _engagement(path: Path, rig: ts.RigParams, target: float, *,
-                plant_rig: ts.RigParams | None = None, **options: Any) -> None:
+                plant_rig: ts.RigParams | None = None,
+                tunables: dict[str, float] | None = None, **options: Any) -> None:
     """The actuator FMU against ``twostage.simulate_engagement`` on the same rigs (the
     nominal, and the simulated ``plant_rig``), sample by sample: the same phase and step after
-    every supervisor sample, the same force (to 1e-6 N), the same fault."""
+    every supervisor sample, the same force (to 1e-6 N), the same fault. ``tunables``: the
+    FMU's parameters set before the first step (``rig`` then has them as its own)."""
     res = ts.simulate_engagement(rig, target, plant_rig=plant_rig, **options)
     slave = Slave(path)
+    if tunables:
+        slave.set(tunables)
     dt = rig.controller.dt
     k_cmd = int(round(res.command_time / dt))
     k_rel = None if res.release_command_time is None else int(round(res.release_command_time / dt))
     worst, phases = 0.0, []
     for k in range(len(res.t)):
-        slave.set({"force_reference_kN": target / 1e3, "engage": float(k >= k_cmd),
-                   "release": float(k_rel is not None and k >= k_rel)})
+        slave.set({"force_reference_kN": target / 1e3, "engage": k >= k_cmd,
+                   "release": k_rel is not None and k >= k_rel})
         worst = max(worst, abs(1e3 * slave.get("force_kN") - res.force[k]))  # at t_k
         slave.fmu.doStep(k * dt, dt)
         step = STEPS[slave.get_int("step")]
@@ -373,6 +386,60 @@ def _engagement(path: Path, rig: ts.RigParams, target: float, *,
 def test_the_actuator_fmu_reproduces_an_engagement_phase_by_phase(fmus: dict[str, Path]) -> None:
     _engagement(fmus["actuator"], QUIET, 3000.0, hold_time=0.1, release=True)
     _engagement(fmus["actuator"], QUIET, 3000.0, hold_time=0.2, release=False)
+
+
+def test_the_actuator_fmus_tunable_parameters_act_as_the_supervisors_own(
+        fmus: dict[str, Path]) -> None:
+    """The FMU exported from the default rig, its tunables set (a slower approach, a wider
+    preload tolerance, a shorter fast travel), runs phase by phase, sample by sample and to
+    1e-6 N as the Python supervisor built from a rig with those values -- an independent
+    export would be a second FMU; this is one FMU retuned. The modelDescription declares
+    them tunable parameters starting at the rig's values, and engage/release discrete
+    Booleans; a Real write to engage, and a tunable out of range, are refused."""
+    from fmpy.fmi1 import FMICallException
+
+    md_vars = {v.name: v for v in Slave(fmus["actuator"]).md.modelVariables}
+    for name in ("engage", "release"):
+        v = md_vars[name]
+        assert (v.type, v.causality, v.variability) == ("Boolean", "input", "discrete")
+    sp = QUIET.supervisor
+    for name, field in (("fast_travel_m", "fast_travel"), ("kiss_margin_m", "kiss_margin"),
+                        ("approach_voltage_V", "approach_voltage"),
+                        ("release_voltage_V", "release_voltage"),
+                        ("preload_tolerance", "preload_tolerance")):
+        v = md_vars[name]
+        assert (v.type, v.causality, v.variability) == ("Real", "parameter", "tunable")
+        assert float(v.start) == getattr(sp, field)
+    tuned = {"approach_voltage_V": 6.0, "preload_tolerance": 0.08, "fast_travel_m": 0.6e-3}
+    rig = QUIET.replace_dotted({"supervisor.approach_voltage": 6.0,
+                                "supervisor.preload_tolerance": 0.08,
+                                "supervisor.fast_travel": 0.6e-3})
+    _engagement(fmus["actuator"], rig, 3000.0, tunables=tuned, hold_time=0.1, release=True)
+    slave = Slave(fmus["actuator"])
+    with pytest.raises(FMICallException):
+        slave.fmu.setReal([slave.vr["engage"]], [1.0])  # a Boolean: no Real of that name
+    with pytest.raises(FMICallException):
+        slave.set({"preload_tolerance": 1.5})
+    assert slave.get("preload_tolerance") == sp.preload_tolerance
+    slave.close()
+
+
+def test_the_docs_actuator_script_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/fmi.md's second script, as a user copies it: Boolean commands, a tunable set in
+    initialisation. It holds the 3 kN target (within the supervisor's +-2 % engaged band,
+    as the Python engagement does) and ends RELEASED."""
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "fmi.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) == 2
+    monkeypatch.chdir(tmp_path)
+    scope: dict[str, Any] = {}
+    exec(compile(blocks[1], "docs/fmi.md", "exec"), scope)  # noqa: S102
+    assert "phase at the end 0 (0 = RELEASED)" in capsys.readouterr().out
+    assert scope["held_kN"] == pytest.approx(3.0, rel=0.02)
+    assert 2 in scope["phases"] and 4 in scope["phases"]  # FORCE, then RELEASE
 
 
 def test_the_actuator_fmu_learns_the_kiss_point_as_the_supervisor_does(
@@ -396,13 +463,13 @@ def test_the_actuator_fmu_learns_the_kiss_point_as_the_supervisor_does(
         assert res.release_command_time is not None
         k_rel = int(round(res.release_command_time / dt))
         for k in range(len(res.t)):
-            slave.set({"force_reference_kN": 3.0, "engage": float(k_cmd <= k < k_rel),
-                       "release": float(k >= k_rel)})
+            slave.set({"force_reference_kN": 3.0, "engage": k_cmd <= k < k_rel,
+                       "release": k >= k_rel})
             slave.fmu.doStep(n * dt, dt)
             n += 1
             steps[run].append(STEPS[slave.get_int("step")])
         assert PHASES[slave.get_int("phase")] == "RELEASED"
-        slave.set({"engage": 0.0, "release": 0.0})
+        slave.set({"engage": False, "release": False})
     slave.close()
     for run, res in enumerate((first, second)):
         assert steps[run].count("fast") == list(res.step).count("fast"), run

@@ -123,14 +123,62 @@ def _integer(name: str, vr: int, description: str) -> dict[str, object]:
             "description": description}
 
 
-#: The actuator FMU's variables (value references as ``fmu_actuator.c`` has them).
-ACTUATOR_VARIABLES = [
-    _real("force_reference_kN", 0, "input", "kN", "the clamp force to engage to; while "
-          "engaged, a new value moves the target (clipped to the stack's force range)",
-          start=0.0),
-    _real("engage", 1, "input", "1", "a rise through 0.5 commands the engagement (to "
-          "force_reference_kN)", start=0.0),
-    _real("release", 2, "input", "1", "a rise through 0.5 commands the release", start=0.0),
+def _boolean(name: str, vr: int, description: str) -> dict[str, object]:
+    return {"name": name, "vr": vr, "causality": "input", "type": "Boolean", "unit": None,
+            "variability": "discrete", "initial": None, "start": "false",
+            "description": description}
+
+
+#: The actuator FMU's tunable parameters: (name, value reference, unit, the supervisor's
+#: field, its accepted range as the C checks it, description). Each starts at the exported
+#: rig's value; set between communication steps, it acts from the next step.
+ACTUATOR_TUNABLES = (
+    ("fast_travel_m", 300, "m", "fast_travel", "the first engagement's fast travel at full "
+     "voltage (before a kiss point is learned) [m], >= 0"),
+    ("kiss_margin_m", 301, "m", "kiss_margin", "the slow point's distance before the learned "
+     "kiss point [m], >= 0"),
+    ("approach_voltage_V", 302, "V", "approach_voltage", "the motor's approach voltage [V], "
+     ">= 0"),
+    ("release_voltage_V", 303, "V", "release_voltage", "the motor's back-off voltage [V], "
+     ">= 0"),
+    ("preload_tolerance", 304, "1", "preload_tolerance", "the latched preload's relative "
+     "tolerance, in [0, 1)"),
+)
+
+
+def actuator_variables(rig: RigParams) -> list[dict[str, object]]:
+    """The actuator FMU's variables (value references as ``fmu_actuator.c`` has them): the
+    reference and the discrete Boolean commands in, the tunable parameters at ``rig``'s
+    supervisor values, the outputs.
+
+    Parameters
+    ----------
+    rig : RigParams
+        The exported rig (the parameters' start values).
+
+    Returns
+    -------
+    list of dict
+        One entry per variable, as :func:`model_description` writes them.
+    """
+    sp = rig.supervisor
+    head = [
+        _real("force_reference_kN", 0, "input", "kN", "the clamp force to engage to; while "
+              "engaged, a new value moves the target (clipped to the stack's force range)",
+              start=0.0),
+        _boolean("engage", 1, "a rise (false to true) commands the engagement (to "
+                 "force_reference_kN)"),
+        _boolean("release", 2, "a rise (false to true) commands the release"),
+    ]
+    tunables = [
+        _real(name, vr, "parameter", unit, description, start=float(getattr(sp, field)),
+              variability="tunable", initial="exact")
+        for name, vr, unit, field, description in ACTUATOR_TUNABLES]
+    return head + tunables + ACTUATOR_OUTPUTS
+
+
+#: The actuator FMU's outputs.
+ACTUATOR_OUTPUTS = [
     _real("force_kN", 100, "output", "kN", "the clamp force at the step's end",
           initial="exact", start=0.0),
     _real("motor_current_A", 101, "output", "A", "the motor current at the step's end",
@@ -152,6 +200,11 @@ ACTUATOR_VARIABLES = [
              "4 force_sensor, 5 unreachable_reference, 6 open_winding, 7 overtemperature, "
              "8 supply"),
 ]
+
+
+
+#: The actuator FMU's variables at the default rig (:func:`actuator_variables`).
+ACTUATOR_VARIABLES = actuator_variables(RigParams())
 
 
 def _num(v: float) -> str:
@@ -378,7 +431,9 @@ def _xml_variables(variables: list[dict[str, object]]) -> tuple[str, list[int]]:
         inner = f'<{v["type"]}'
         if v["unit"]:
             inner += f' unit="{v["unit"]}"'
-        if v["start"] is not None:
+        if isinstance(v["start"], str):  # a Boolean's "false"
+            inner += f' start="{v["start"]}"'
+        elif v["start"] is not None:
             inner += f' start="{v["start"]!r}"'
         rows.append(f"    <ScalarVariable {attrs}>\n      {inner}/>\n    </ScalarVariable>")
         if v["causality"] == "output":
@@ -514,7 +569,7 @@ def fmu_files(what: str, rig: RigParams, *, lam: float | None = None,
         for name in ("fmu_actuator.c", "actuator_plant.h", "actuator_supervisor.h",
                      "piezo_stack.h"):
             sources[f"sources/{name}"] = _source(f"fmu/{name}")
-        variables = ACTUATOR_VARIABLES
+        variables = actuator_variables(rig)
         dt = rig.controller.dt
         description = (f"the two-stage actuator (DC motor, self-locking screw, stack, pad) "
                        f"with its supervisor and the paper's MPC, {rig.load.preload / 1e3:g} "

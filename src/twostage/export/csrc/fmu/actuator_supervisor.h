@@ -115,6 +115,11 @@ typedef struct {
     tsmpc_state mpc;                                /* the force phase */
     double x_prev;
     int has_x_prev;
+    /* the tunable parameters (the FMU's parameters, value references 300-304): start at the
+     * exported rig's values (SUP_*), set between steps; read where the macros were */
+    struct {
+        double fast_travel, kiss_margin, approach_voltage, release_voltage, preload_tolerance;
+    } tun;
 } Supervisor;
 
 static double sup_within(double wanted, double bound)
@@ -168,10 +173,15 @@ static void sup_plan(Supervisor *s, double preload)
 static void sup_reset(Supervisor *s)
 {
     memset(s, 0, sizeof(*s));
+    s->tun.fast_travel = SUP_FAST_TRAVEL;
+    s->tun.kiss_margin = SUP_KISS_MARGIN;
+    s->tun.approach_voltage = SUP_APPROACH_VOLTAGE;
+    s->tun.release_voltage = SUP_RELEASE_VOLTAGE;
+    s->tun.preload_tolerance = SUP_PRELOAD_TOLERANCE;
     s->phase = PH_RELEASED;
     s->u_piezo = SUP_PIEZO_REST_V;
     s->travel_r = SUP_R;
-    s->approach_voltage = SUP_APPROACH_VOLTAGE;
+    s->approach_voltage = s->tun.approach_voltage;
     s->force_per_amp = SUP_NOMINAL_FORCE_PER_AMP;
     blank_start(&s->blanking, -HUGE_VAL, 1);
     blank_start(&s->settling, -HUGE_VAL, 1);
@@ -305,7 +315,7 @@ static void sup_approach(Supervisor *s, int standstill)
     if (standstill) {
         sup_start_motor(s, s->approach_voltage, 1);
     } else {
-        s->approach_voltage = s->u_motor = SUP_APPROACH_VOLTAGE;
+        s->approach_voltage = s->u_motor = s->tun.approach_voltage;
         blank_start(&s->settling, s->t, SUP_BLANKING_RATE > 0.0);
         s->settling_now = SUP_BLANKING_RATE > 0.0;
     }
@@ -356,14 +366,14 @@ static void sup_stroke_back_off(Supervisor *s)
     s->backed_off = 1;
     s->back_off_to = s->travel - SUP_RELATCH_BACK_OFF;
     sup_go(s, PH_STROKE, ST_BACK_OFF);
-    sup_start_motor(s, -SUP_RELEASE_VOLTAGE, 1);
+    sup_start_motor(s, -s->tun.release_voltage, 1);
 }
 
 /* _begin_force_squeeze: the current loop from the breakaway, half of it first (first: the
  * rotor held, the winding measured), then a ramp through the planned trip current */
 static void sup_begin_force_squeeze(Supervisor *s, double f, int first)
 {
-    const double over = (1.0 + SUP_PRELOAD_TOLERANCE) * s->planned_preload;
+    const double over = (1.0 + s->tun.preload_tolerance) * s->planned_preload;
     double breakaway, left, ramp, rate, ratio;
     if (first && f > over && !s->backed_off) {
         sup_stroke_back_off(s);
@@ -535,8 +545,9 @@ static void sup_learn_kiss(Supervisor *s)
 static double sup_slow_point(const Supervisor *s)
 {
     double margin, point;
-    if (!SUP_LEARNED || !s->has_next_kiss) return SUP_FAST_TRAVEL;
-    margin = SUP_KISS_MARGIN > 3.0 * s->kiss_spread ? SUP_KISS_MARGIN : 3.0 * s->kiss_spread;
+    if (!SUP_LEARNED || !s->has_next_kiss) return s->tun.fast_travel;
+    margin = s->tun.kiss_margin > 3.0 * s->kiss_spread ? s->tun.kiss_margin
+                                                       : 3.0 * s->kiss_spread;
     point = s->next_kiss - margin;
     return point > 0.0 ? point : 0.0;
 }
@@ -545,7 +556,7 @@ static double sup_slow_point(const Supervisor *s)
 static int sup_fast_done(const Supervisor *s)
 {
     double excess;
-    if (!SUP_LEARNED || !s->has_next_kiss) return s->travel >= SUP_FAST_TRAVEL;
+    if (!SUP_LEARNED || !s->has_next_kiss) return s->travel >= s->tun.fast_travel;
     excess = s->travel_speed - SUP_APPROACH_SPEED;
     if (excess < 0.0) excess = 0.0;
     return s->travel + excess * SUP_TAU_M * SUP_TRAVEL_PER_RAD >= s->slow_point;
@@ -563,7 +574,7 @@ static void sup_hand_over(Supervisor *s)
     if (SUP_FORCE_SQUEEZE && s->has_target) {
         /* a target the planned preload reaches, missed within the preload's tolerance, is
          * clipped to the stack's edge rather than refused */
-        const double slack = SUP_PRELOAD_TOLERANCE * s->planned_preload;
+        const double slack = s->tun.preload_tolerance * s->planned_preload;
         double lo, hi;
         sup_force_range(preload, &lo, &hi);
         if (hi < s->target && s->target <= hi + slack) s->target = hi;
@@ -594,12 +605,12 @@ static int sup_settled_force_squeeze(Supervisor *s)
         s->force_per_amp = fpa;
         sup_plan(s, s->planned_preload);
     }
-    if (preload < (1.0 - 0.8 * SUP_PRELOAD_TOLERANCE) * s->planned_preload
+    if (preload < (1.0 - 0.8 * s->tun.preload_tolerance) * s->planned_preload
         && s->trip_kind == TRIP_FORCE && s->squeezes <= SUP_RESQUEEZES) {
         sup_begin_force_squeeze(s, preload, 0);
         return 1;
     }
-    if (preload > (1.0 + SUP_PRELOAD_TOLERANCE) * s->planned_preload && !s->backed_off) {
+    if (preload > (1.0 + s->tun.preload_tolerance) * s->planned_preload && !s->backed_off) {
         sup_stroke_back_off(s);
         return 1;
     }
@@ -689,7 +700,7 @@ static void sup_stroke(Supervisor *s, int pending, double i, double f)
     const double elapsed = s->t - s->step_start;
     if (pending == CMD_RELEASE && (s->step == ST_FAST || s->step == ST_APPROACH)) {
         sup_go(s, PH_RELEASE, ST_BACK_OFF);
-        sup_start_motor(s, -SUP_RELEASE_VOLTAGE, 1);
+        sup_start_motor(s, -s->tun.release_voltage, 1);
         s->back_off_to = 0.0;
         return;
     }
@@ -740,7 +751,7 @@ static void sup_stroke(Supervisor *s, int pending, double i, double f)
                     /* the current's contact, which the load cell does not see */
                     s->false_contacts += 1;
                     if (s->false_contacts >= 2) {
-                        sup_trip_fault(s, s->travel < 0.1 * SUP_FAST_TRAVEL ? F_STALL
+                        sup_trip_fault(s, s->travel < 0.1 * s->tun.fast_travel ? F_STALL
                                                                              : F_FORCE_SENSOR);
                         return;
                     }
@@ -831,7 +842,7 @@ static void sup_release(Supervisor *s)
     if (s->step == ST_UNLOAD) {
         if (elapsed >= s->unload_time - SUP_T_EPS) {
             sup_go(s, PH_RELEASE, ST_BACK_OFF);
-            sup_start_motor(s, -SUP_RELEASE_VOLTAGE, 1);
+            sup_start_motor(s, -s->tun.release_voltage, 1);
         }
         return;
     }

@@ -8,6 +8,7 @@
  *   static int model_get_real(const Model *m, fmi2ValueReference vr, double *v);
  *   static int model_get_integer(const Model *m, fmi2ValueReference vr, int *v);
  *                                                     0, or -1 for a reference it has not
+ *   static int model_set_boolean / model_get_boolean   (only with MODEL_HAS_BOOLEAN)
  *   static const char *model_do_step(Model *m, double t, double h);
  *                                                     NULL, or why the step is refused
  *   MODEL_GUID                                        the modelDescription's guid
@@ -26,6 +27,10 @@
 /* model_set_real's answer for a value that is NaN or infinite (it is not stored) */
 #ifndef MODEL_NOT_FINITE
 #define MODEL_NOT_FINITE (-2)
+#endif
+/* model_set_real's answer for a parameter outside its accepted range (not stored) */
+#ifndef MODEL_OUT_OF_RANGE
+#define MODEL_OUT_OF_RANGE (-3)
 #endif
 
 #include "fmi2Functions.h"
@@ -153,9 +158,23 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[])
 {
+#ifdef MODEL_HAS_BOOLEAN
+    size_t i;
+    for (i = 0; i < nvr; ++i) {
+        int v;
+        if (model_get_boolean(&((Instance *)c)->model, vr[i], &v) != 0) {
+            log_error((Instance *)c, "fmi2GetBoolean: no Boolean variable with that value "
+                                     "reference");
+            return fmi2Error;
+        }
+        value[i] = v ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
+#else
     (void)vr;
     (void)value;
     return nvr == 0 ? fmi2OK : unsupported(c, "fmi2GetBoolean (no Boolean variables)");
+#endif
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -180,6 +199,13 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             log_error((Instance *)c, text);
             return fmi2Error;
         }
+        if (refused == MODEL_OUT_OF_RANGE) {
+            snprintf(text, sizeof(text), "fmi2SetReal: value reference %u = %g is outside "
+                     "the parameter's accepted range (modelDescription.xml gives it); it "
+                     "keeps its last value", (unsigned)vr[i], value[i]);
+            log_error((Instance *)c, text);
+            return fmi2Error;
+        }
         if (refused != 0) {
             log_error((Instance *)c, "fmi2SetReal: not an input of this FMU");
             return fmi2Error;
@@ -199,9 +225,19 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
+#ifdef MODEL_HAS_BOOLEAN
+    size_t i;
+    for (i = 0; i < nvr; ++i)
+        if (model_set_boolean(&((Instance *)c)->model, vr[i], value[i] != fmi2False) != 0) {
+            log_error((Instance *)c, "fmi2SetBoolean: not a Boolean input of this FMU");
+            return fmi2Error;
+        }
+    return fmi2OK;
+#else
     (void)vr;
     (void)value;
     return nvr == 0 ? fmi2OK : unsupported(c, "fmi2SetBoolean (no Boolean inputs)");
+#endif
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

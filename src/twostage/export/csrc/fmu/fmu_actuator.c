@@ -5,10 +5,17 @@
  * force, no noise).
  *
  * Value references (modelDescription.xml lists them with units and descriptions):
- *   0  force_reference_kN  input   the clamp force to engage to [kN]; while engaged, a new
- *                                  value moves the target (clipped to the force range)
- *   1  engage              input   a rise through 0.5 commands the engagement
- *   2  release             input   a rise through 0.5 commands the release
+ *   Real 0  force_reference_kN  input   the clamp force to engage to [kN]; while engaged, a
+ *                                  new value moves the target (clipped to the force range)
+ *   Boolean 1  engage          input   a rise (false to true) commands the engagement
+ *   Boolean 2  release         input   a rise (false to true) commands the release
+ *   Real 300 fast_travel_m     tunable parameter  the first engagement's fast travel [m]
+ *   Real 301 kiss_margin_m     tunable parameter  the slow point before the kiss point [m]
+ *   Real 302 approach_voltage_V tunable parameter the approach voltage [V]
+ *   Real 303 release_voltage_V tunable parameter  the back-off voltage [V]
+ *   Real 304 preload_tolerance tunable parameter  the preload's tolerance [1]
+ *                                  (each starts at the exported rig's supervisor value;
+ *                                  set between steps, it acts from the next step)
  *   100 force_kN           output  the clamp force at the step's end [kN]
  *   101 motor_current_A    output  the motor current at the step's end [A]
  *   102 motor_voltage_V    output  the motor voltage applied over the step [V] (in the
@@ -32,6 +39,7 @@
 #include "fmi2TypesPlatform.h"
 
 #define MODEL_NOT_FINITE (-2)  /* as fmi2_glue.h: model_set_real's answer for NaN */
+#define MODEL_OUT_OF_RANGE (-3)  /* as fmi2_glue.h: a parameter outside its range */
 #include "fmu_actuator_data.h"
 #include "actuator_plant.h"
 #include "actuator_supervisor.h"
@@ -39,7 +47,8 @@
 typedef struct {
     ActuatorPlant plant;
     Supervisor sup;
-    double reference_kN, engage, release, last_engage, last_release;
+    double reference_kN;
+    int engage, release, last_engage, last_release;  /* the Boolean commands */
     char message[200];
 } Model;
 
@@ -47,26 +56,63 @@ static void model_reset(Model *m)
 {
     plant_reset(&m->plant);
     sup_reset(&m->sup);
-    m->reference_kN = m->engage = m->release = m->last_engage = m->last_release = 0.0;
+    m->reference_kN = 0.0;
+    m->engage = m->release = m->last_engage = m->last_release = 0;
+}
+
+/* the tunable parameters: value reference 300 + i */
+static double *model_tunable(Model *m, fmi2ValueReference vr)
+{
+    switch (vr) {
+    case 300: return &m->sup.tun.fast_travel;
+    case 301: return &m->sup.tun.kiss_margin;
+    case 302: return &m->sup.tun.approach_voltage;
+    case 303: return &m->sup.tun.release_voltage;
+    case 304: return &m->sup.tun.preload_tolerance;
+    default: return NULL;
+    }
+}
+
+#define MODEL_HAS_BOOLEAN 1
+static int model_set_boolean(Model *m, fmi2ValueReference vr, int v)
+{
+    switch (vr) {
+    case 1: m->engage = v != 0; return 0;
+    case 2: m->release = v != 0; return 0;
+    default: return -1;
+    }
+}
+
+static int model_get_boolean(const Model *m, fmi2ValueReference vr, int *v)
+{
+    switch (vr) {
+    case 1: *v = m->engage; return 0;
+    case 2: *v = m->release; return 0;
+    default: return -1;
+    }
 }
 
 static int model_set_real(Model *m, fmi2ValueReference vr, double v)
 {
-    if (vr <= 2 && !isfinite(v)) return MODEL_NOT_FINITE;  /* kept as it was */
-    switch (vr) {
-    case 0: m->reference_kN = v; return 0;
-    case 1: m->engage = v; return 0;
-    case 2: m->release = v; return 0;
-    default: return -1;
+    double *tunable = model_tunable(m, vr);
+    if ((vr == 0 || tunable != NULL) && !isfinite(v)) return MODEL_NOT_FINITE;  /* kept */
+    if (vr == 0) {
+        m->reference_kN = v;
+        return 0;
     }
+    if (tunable == NULL) return -1;
+    if (v < 0.0 || (vr == 304 && v >= 1.0)) return MODEL_OUT_OF_RANGE;
+    *tunable = v;
+    return 0;
 }
 
 static int model_get_real(const Model *m, fmi2ValueReference vr, double *v)
 {
     switch (vr) {
     case 0: *v = m->reference_kN; return 0;
-    case 1: *v = m->engage; return 0;
-    case 2: *v = m->release; return 0;
+    case 300: case 301: case 302: case 303: case 304:
+        *v = *model_tunable((Model *)m, vr);
+        return 0;
     case 100: *v = m->plant.force / 1000.0; return 0;
     case 101: *v = m->plant.current; return 0;
     case 102: *v = m->sup.motor_mode ? m->plant.applied : m->sup.u_motor; return 0;
@@ -97,7 +143,7 @@ static const char *model_do_step(Model *m, double t, double h)
                  "every step must be T", h, (double)SUP_DT);
         return m->message;
     }
-    if (m->engage > 0.5 && m->last_engage <= 0.5) {
+    if (m->engage && !m->last_engage) {
         if (!(isfinite(target) && target > 0.0)) {
             snprintf(m->message, sizeof(m->message),
                      "engage with force_reference_kN = %.6g: accepted a force > 0 kN",
@@ -110,7 +156,7 @@ static const char *model_do_step(Model *m, double t, double h)
     } else if (m->sup.has_target && isfinite(target) && target != m->sup.target) {
         sup_track(&m->sup, target);
     }
-    if (m->release > 0.5 && m->last_release <= 0.5) m->sup.pending = CMD_RELEASE;
+    if (m->release && !m->last_release) m->sup.pending = CMD_RELEASE;
     m->last_engage = m->engage;
     m->last_release = m->release;
     t_k = nearbyint(t * 1e12) / 1e12;  /* the sample's time, as the Python loop rounds it */
