@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import twostage as ts
@@ -95,3 +96,60 @@ def test_an_unknown_plot_suffix_is_refused_before_the_run(
     err = capsys.readouterr().err
     assert "--plot" in err and ".png, .pdf, .svg" in err and "'.jpg'" in err
     assert not list(tmp_path.iterdir())
+
+
+def test_every_plot_function_and_method_takes_ax() -> None:
+    """Issue 33, point 7: every public plot function of twostage.plotting, and every
+    result's ``plot()``, takes ``ax=`` (a caller's axes to draw on)."""
+    import inspect
+
+    from twostage import plotting
+    from twostage.sim.engage import EngagementResult
+    from twostage.vehicle.abs import ABSResult
+    from twostage.vehicle.launch import LaunchResult
+
+    helpers = {"ResultFigure", "new_figure", "figure_bytes", "FIGURE_FORMATS", "to_png"}
+    functions = [getattr(plotting, n) for n in plotting.__all__ if n not in helpers]
+    assert len(functions) == 17  # the figures listed in twostage.plotting.__all__
+    methods = [ts.SimResult.plot, EngagementResult.plot, ABSResult.plot, LaunchResult.plot]
+    for f in functions + methods:
+        assert "ax" in inspect.signature(f).parameters, f.__qualname__
+
+
+def test_a_plot_draws_on_the_callers_axes(rig: ts.RigParams) -> None:
+    """A run's plot on the caller's two axes of their own figure: the lines land there (the
+    force line's data is the run's, in kN), the figure returned is theirs, and a wrong
+    number of axes is a ValueError naming ``ax`` and what it accepts."""
+    from matplotlib.figure import Figure
+
+    res = ts.simulate(rig, ts.MPC.from_rig(rig), Step(initial=1250.0, final=3500.0),
+                      duration=0.05)
+    mine = Figure()
+    axes = mine.subplots(1, 3)
+    assert res.plot(ax=axes[1:]) is mine
+    force = [ln for ln in axes[1].get_lines() if ln.get_label() == "force"][0]
+    np.testing.assert_array_equal(force.get_ydata(), res.force / 1e3)
+    assert axes[0].get_lines() == [] and len(axes[2].get_lines()) == 2
+    with pytest.raises(ValueError, match=r"ax: this plot draws 2 panels .* got 3"):
+        res.plot(ax=axes)
+
+
+def test_the_bode_plot_is_in_dB_over_the_loops_own_range() -> None:
+    """The Bode magnitude is 20 log10 |L| (checked against the analysis' own |L| at each
+    plotted frequency), from the decade below the gain crossover's decade (114 rad/s =
+    18.2 Hz on the paper's rig -> 1 Hz) to the Nyquist frequency 500 Hz, with 0 dB marked."""
+    from twostage.analysis import analyze
+    from twostage.plotting import loop_bode
+
+    a = analyze(ts.RigParams())
+    fig = loop_bode(a)
+    mag, phase = fig.axes[0], fig.axes[1]
+    assert mag.get_ylabel() == "magnitude [dB]"
+    assert mag.get_xlim() == pytest.approx((1.0, 500.0))
+    line = [ln for ln in mag.get_lines() if ln.get_label() == "|L|"][0]
+    f, db = line.get_xdata(), line.get_ydata()
+    c = a.columns()
+    keep = (c["freq_hz"] >= 1.0) & (c["freq_hz"] <= 500.0)
+    np.testing.assert_allclose(f, c["freq_hz"][keep])
+    np.testing.assert_allclose(db, 20 * np.log10(c["loop_mag"][keep]), rtol=1e-12)
+    assert f.min() >= 1.0 and phase.get_xlim() == mag.get_xlim()

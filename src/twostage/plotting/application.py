@@ -10,16 +10,18 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     pass
 
-from .base import _force_panel, _phase_band, new_figure
+from .base import _force_panel, _phase_band, figure_axes
 
 
-def abs_timeline(res: Any, *, title: str | None = None) -> Figure:
+def abs_timeline(res: Any, *, title: str | None = None, ax: Any = None) -> Figure:
     """An ABS stop: vehicle and wheel speed, slip against its target, clamp force and its
-    reference (the stroke phase shaded)."""
+    reference (the stroke phase shaded).
+
+    ``ax``: three matplotlib axes to draw on instead of a new figure.
+    """
     c = res.columns()
     t = c["t_s"]
-    fig = new_figure(8.0, 7.0)
-    ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
+    fig, (ax1, ax2, ax3) = figure_axes(ax, (3, 1), 8.0, 7.0, sharex=True)
     r = res.engagement
     for ax in (ax1, ax2, ax3):
         _phase_band(ax, t, r.phase)
@@ -41,12 +43,14 @@ def abs_timeline(res: Any, *, title: str | None = None) -> Figure:
     return fig
 
 
-def launch_timeline(res: Any, *, title: str | None = None) -> Figure:
-    """A clutch launch: engine and clutch speeds, torques, clamp force (stroke shaded)."""
+def launch_timeline(res: Any, *, title: str | None = None, ax: Any = None) -> Figure:
+    """A clutch launch: engine and clutch speeds, torques, clamp force (stroke shaded).
+
+    ``ax``: three matplotlib axes to draw on instead of a new figure.
+    """
     c = res.columns()
     t = c["t_s"]
-    fig = new_figure(8.0, 7.0)
-    ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
+    fig, (ax1, ax2, ax3) = figure_axes(ax, (3, 1), 8.0, 7.0, sharex=True)
     for ax in (ax1, ax2, ax3):
         _phase_band(ax, t, res.engagement.phase)
         ax.grid(True, alpha=0.3)
@@ -68,11 +72,14 @@ def launch_timeline(res: Any, *, title: str | None = None) -> Figure:
     return fig
 
 
-def application_overlay(results: Mapping[str, Any], *, kind: str, title: str) -> Figure:
+def application_overlay(results: Mapping[str, Any], *, kind: str, title: str,
+                        ax: Any = None) -> Figure:
     """Several controllers' ABS stops (slip and clamp force) or launches (slip speed and
-    clamp force) on the same axes."""
-    fig = new_figure(9.0, 5.6)
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    clamp force) on the same axes.
+
+    ``ax``: two matplotlib axes to draw on instead of a new figure.
+    """
+    fig, (ax1, ax2) = figure_axes(ax, (2, 1), 9.0, 5.6, sharex=True)
     for label, res in results.items():
         c = res.columns()
         if kind == "abs":

@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from matplotlib.figure import Figure
-
-if TYPE_CHECKING:
-    pass
-
 
 #: The shade of each supervisor phase in the engagement figures.
 PHASE_COLOURS = {"RELEASED": "#ffffff", "STROKE": "#dbe9f6", "FORCE": "#fde7c8",
@@ -27,6 +23,50 @@ class ResultFigure(Figure):
 def new_figure(width: float, height: float) -> ResultFigure:
     """A new figure [inches] with constrained layout, not registered with pyplot."""
     return ResultFigure(figsize=(width, height), layout="constrained")
+
+
+def figure_axes(ax: Any, shape: tuple[int, int], width: float, height: float,
+                **subplots: Any) -> tuple[Figure, list[Any]]:
+    """The figure and the ``rows x cols`` axes a plot function draws on, row by row: a new
+    figure of ``width`` x ``height`` inches (``subplots``: its layout, e.g. ``sharex``)
+    when ``ax`` is None; else the caller's -- one matplotlib Axes for a one-panel plot, or a
+    sequence (or array) of ``rows x cols`` of them -- and the figure they are on. A wrong
+    ``ax`` is a ValueError naming what the plot accepts.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes, sequence of Axes or None
+        The caller's axes, or None for a new figure.
+    shape : tuple of int
+        (rows, cols) of the plot's panels.
+    width, height : float
+        The new figure's size [inches].
+    **subplots
+        Passed to :meth:`matplotlib.figure.Figure.subplots` for a new figure.
+
+    Returns
+    -------
+    tuple
+        (the figure, the list of ``rows x cols`` axes).
+    """
+    import numpy as np
+    from matplotlib.axes import Axes
+
+    rows, cols = shape
+    count = rows * cols
+    if ax is None:
+        fig = new_figure(width, height)
+        made = fig.subplots(rows, cols, squeeze=False, **subplots)
+        return fig, list(np.asarray(made).ravel())
+    given = [ax] if isinstance(ax, Axes) else list(np.asarray(ax, dtype=object).ravel())
+    if len(given) != count or not all(isinstance(a, Axes) for a in given):
+        kinds = ", ".join(sorted({type(a).__name__ for a in given})) or "nothing"
+        raise ValueError(f"ax: this plot draws {count} panel{'s' if count > 1 else ''} "
+                         f"({rows} x {cols}); accepted None (a new figure) or "
+                         + ("one matplotlib Axes" if count == 1 else f"{count} matplotlib Axes")
+                         + f", got {len(given)} of {kinds}")
+    theirs: Any = given[0].get_figure()
+    return theirs, given
 
 
 def to_png(fig: Figure, dpi: int = 110) -> bytes:

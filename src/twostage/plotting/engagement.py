@@ -9,18 +9,19 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     from ..sim.engage import EngagementResult
 
-from .base import PHASE_COLOURS, _shade_phases, new_figure
+from .base import PHASE_COLOURS, _shade_phases, figure_axes
 
 
-def engagement_timeline(res: EngagementResult, *, title: str | None = None) -> Figure:
+def engagement_timeline(res: EngagementResult, *, title: str | None = None,
+                        ax: Any = None) -> Figure:
     """Gap, motor current, voltages and force of one engagement, phases shaded.
 
-    ``res`` is an :class:`~twostage.sim.engage.EngagementResult`.
+    ``res`` is an :class:`~twostage.sim.engage.EngagementResult`; ``ax``: four matplotlib
+    axes to draw on instead of a new figure.
     """
     from matplotlib.patches import Patch
 
-    fig = new_figure(8.0, 8.6)
-    axes = fig.subplots(4, 1, sharex=True)
+    fig, axes = figure_axes(ax, (4, 1), 8.0, 8.6, sharex=True)
     ax_g, ax_i, ax_u, ax_f = axes
     t = res.t
     ax_g.plot(t, res.gap * 1e3, lw=1.2, color="C0")
@@ -57,14 +58,15 @@ def engagement_timeline(res: EngagementResult, *, title: str | None = None) -> F
     return fig
 
 
-def engagement_grid(rows: Any, *, title: str) -> Figure:
+def engagement_grid(rows: Any, *, title: str, ax: Any = None) -> Figure:
     """Preload, detection delay and engagement time against the gap, one line per stiffness.
 
     ``rows`` : sequence of dicts with ``gap_mm``, ``stiffness_scale``, ``preload_kN``,
-    ``preload_target_kN``, ``detection_delay_s`` and ``engagement_time_s``.
+    ``preload_target_kN``, ``detection_delay_s`` and ``engagement_time_s``; ``ax``: three
+    matplotlib axes to draw on instead of a new figure.
     """
-    fig = new_figure(10.5, 3.4)
-    axes = fig.subplots(1, 3)
+    own = ax is None
+    fig, axes = figure_axes(ax, (1, 3), 10.5, 3.4)
     scales = sorted({r["stiffness_scale"] for r in rows})
     for i, scale in enumerate(scales):
         sel = sorted((r for r in rows if r["stiffness_scale"] == scale), key=lambda r: r["gap_mm"])
@@ -86,5 +88,6 @@ def engagement_grid(rows: Any, *, title: str) -> Figure:
     axes[0].legend(fontsize=7)
     axes[1].legend(fontsize=7)
     axes[1].set_ylim(bottom=0.0)
-    fig.suptitle(title, fontsize=10)
+    if own:  # a caller's figure keeps its own title
+        fig.suptitle(title, fontsize=10)
     return fig

@@ -2,24 +2,25 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from matplotlib.figure import Figure
 
 if TYPE_CHECKING:
     from ..ident.fit import HysteresisFit, LinearFit
 
-from .base import new_figure
+from .base import figure_axes
 
 
-def identification_step(fit: LinearFit) -> Figure:
+def identification_step(fit: LinearFit, *, ax: Any = None) -> Figure:
     """The step log against the fitted model (force, and displacement if logged), residuals.
 
-    ``fit`` is a :class:`~twostage.ident.fit.LinearFit`.
+    ``fit`` is a :class:`~twostage.ident.fit.LinearFit`; ``ax``: two matplotlib axes (the
+    fit, the residual) to draw on instead of a new figure.
     """
     log = fit.log
-    fig = new_figure(7.5, 5.2)
-    ax, ax_r = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    fig, (ax, ax_r) = figure_axes(ax, (2, 1), 7.5, 5.2, sharex=True,
+                                  gridspec_kw={"height_ratios": [3, 1]})
     ax.plot(log.t, log.force / 1e3, color="C7", lw=0.8, label="measured")
     ax.plot(log.t, fit.force_fit / 1e3, color="C3", lw=1.2, label="fitted model")
     ax.set_ylabel("force [kN]")
@@ -34,14 +35,17 @@ def identification_step(fit: LinearFit) -> Figure:
     return fig
 
 
-def identification_loops(fit: HysteresisFit) -> Figure:
+def identification_loops(fit: HysteresisFit, *, ax: Any = None) -> Figure:
     """Measured and fitted force against voltage for each sine log (a HysteresisFit), and
-    the residual against time below each."""
+    the residual against time below each.
+
+    ``ax``: 2 x (number of logs) matplotlib axes, row by row (the loops, then the
+    residuals), to draw on instead of a new figure.
+    """
     n = len(fit.logs)
-    fig = new_figure(4.8 * n, 6.0)
-    axes = fig.subplots(2, n, squeeze=False, gridspec_kw={"height_ratios": [3, 1]})
+    fig, flat = figure_axes(ax, (2, n), 4.8 * n, 6.0, gridspec_kw={"height_ratios": [3, 1]})
     for j, (log, model) in enumerate(zip(fit.logs, fit.force_fit)):
-        ax, ax_r = axes[0][j], axes[1][j]
+        ax, ax_r = flat[j], flat[n + j]
         ax.plot(log.voltage, log.force / 1e3, color="C7", lw=0.6, label="measured")
         ax.plot(log.voltage, model / 1e3, color="C3", lw=1.2, label=f"fitted {fit.model}")
         ax.set_xlabel("voltage on the stack [V]")

@@ -11,22 +11,21 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     from ..sim.result import SimResult
 
-from .base import new_figure
+from .base import figure_axes
 
 
 def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
                 reference: bool = True, t_max: float | None = None,
-                zoom: tuple[float, float] | None = None) -> Figure:
+                zoom: tuple[float, float] | None = None, ax: Any = None) -> Figure:
     """Force (``signal="force"``) or voltage (``"voltage"``) against time, one line per run.
 
-    With ``zoom = (t0, t1)`` a second panel shows that time window [s].
+    With ``zoom = (t0, t1)`` a second panel shows that time window [s]. ``ax``: one
+    matplotlib Axes (two with ``zoom``) to draw on instead of a new figure.
     """
     if zoom is None:
-        fig = new_figure(7.0, 3.6)
-        axes = [fig.subplots()]
+        fig, axes = figure_axes(ax, (1, 1), 7.0, 3.6)
     else:
-        fig = new_figure(10.0, 3.6)
-        axes = list(fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]}))
+        fig, axes = figure_axes(ax, (1, 2), 10.0, 3.6, gridspec_kw={"width_ratios": [2, 1]})
     first = next(iter(results.values()))
     for ax in axes:
         if signal == "force" and reference:
@@ -47,10 +46,13 @@ def time_series(results: Mapping[str, SimResult], *, signal: str, title: str,
     return fig
 
 
-def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1) -> Figure:
-    """Force against reference over the last ``periods`` periods, one loop per run."""
-    fig = new_figure(4.8, 4.4)
-    ax = fig.subplots()
+def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1,
+          ax: Any = None) -> Figure:
+    """Force against reference over the last ``periods`` periods, one loop per run.
+
+    ``ax``: a matplotlib Axes to draw on instead of a new figure.
+    """
+    fig, (ax,) = figure_axes(ax, (1, 1), 4.8, 4.4)
     lo, hi = float("inf"), float("-inf")
     for label, res in results.items():
         period = res.ref.period or (res.t[-1] - res.t[0])
@@ -68,10 +70,12 @@ def loops(results: Mapping[str, SimResult], *, title: str, periods: int = 1) -> 
     return fig
 
 
-def result_overview(res: SimResult) -> Figure:
-    """Force, reference and voltage of one run on two panels."""
-    fig = new_figure(7.0, 5.0)
-    ax_f, ax_u = fig.subplots(2, 1, sharex=True)
+def result_overview(res: SimResult, *, ax: Any = None) -> Figure:
+    """Force, reference and voltage of one run on two panels.
+
+    ``ax``: two matplotlib axes (force, voltage) to draw on instead of a new figure.
+    """
+    fig, (ax_f, ax_u) = figure_axes(ax, (2, 1), 7.0, 5.0, sharex=True)
     ax_f.plot(res.t, res.reference / 1e3, "k--", lw=1.2, label="reference")
     ax_f.plot(res.t, res.force / 1e3, lw=1.2, label="force")
     ax_f.set_ylabel("force [kN]")
@@ -89,10 +93,14 @@ def result_overview(res: SimResult) -> Figure:
 
 
 
-def class_tracking(results: Mapping[str, SimResult], *, title: str) -> Figure:
-    """One panel per actuator class: reference and force [kN] against time (last 0.3 s)."""
-    fig = new_figure(10.0, 3.4)
-    axes = fig.subplots(1, max(1, len(results)), squeeze=False)[0]
+def class_tracking(results: Mapping[str, SimResult], *, title: str,
+                   ax: Any = None) -> Figure:
+    """One panel per actuator class: reference and force [kN] against time (last 0.3 s).
+
+    ``ax``: one matplotlib Axes per class to draw on instead of a new figure.
+    """
+    own = ax is None
+    fig, axes = figure_axes(ax, (1, max(1, len(results))), 10.0, 3.4)
     for ax, (label, res) in zip(axes, results.items()):
         ax.plot(res.t, res.reference / 1e3, "k--", lw=1.2, label="reference")
         ax.plot(res.t, res.force / 1e3, lw=1.2, label="force")
@@ -102,21 +110,22 @@ def class_tracking(results: Mapping[str, SimResult], *, title: str) -> Figure:
         ax.set_ylabel("force [kN]")
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(title, fontsize=10)
+    if own:
+        fig.suptitle(title, fontsize=10)
     return fig
 
 
 def comparison_bars(rows: Any, *, scenarios: Any, controllers: Any, noise: str,
-                    title: str) -> Figure:
+                    title: str, ax: Any = None) -> Figure:
     """RMS tracking error [%] per scenario, one bar per controller (log scale).
 
     ``rows``: the comparison table (dicts with ``controller``, ``scenario``, ``noise``,
-    ``rms_error_pct``); ``scenarios``: (key, label) pairs.
+    ``rms_error_pct``); ``scenarios``: (key, label) pairs; ``ax``: a matplotlib Axes to
+    draw on instead of a new figure.
     """
     import numpy as np
 
-    fig = new_figure(10.5, 4.8)
-    ax = fig.subplots()
+    fig, (ax,) = figure_axes(ax, (1, 1), 10.5, 4.8)
     n = len(controllers)
     width = 0.8 / n
     for i, name in enumerate(controllers):

@@ -9,11 +9,15 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     pass
 
-from .base import new_figure
+from .base import figure_axes
 
 
-def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str) -> Figure:
-    """Mean ``metric`` over the two swept parameters (binned when not on a grid)."""
+def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str, *,
+                  ax: Any = None) -> Figure:
+    """Mean ``metric`` over the two swept parameters (binned when not on a grid).
+
+    ``ax``: a matplotlib Axes to draw on instead of a new figure.
+    """
     import numpy as np
 
     x = np.asarray(table.column(x_key).to_pylist(), dtype=float)
@@ -32,8 +36,7 @@ def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str) -> Figure:
             sel = (iy == i) & (ix == j) & np.isfinite(z)
             if sel.any():
                 grid[i, j] = z[sel].mean()
-    fig = new_figure(6.4, 4.8)
-    ax = fig.subplots()
+    fig, (ax,) = figure_axes(ax, (1, 1), 6.4, 4.8)
     im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
     ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=45, fontsize=7)
     ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys], fontsize=7)
@@ -44,14 +47,17 @@ def sweep_heatmap(table: Any, x_key: str, y_key: str, metric: str) -> Figure:
     return fig
 
 
-def sweep_histograms(table: Any, keys: Any) -> Figure:
-    """A histogram per metric of a sweep's results."""
+def sweep_histograms(table: Any, keys: Any, *, ax: Any = None) -> Figure:
+    """A histogram per metric of a sweep's results.
+
+    ``ax``: one matplotlib Axes per metric of ``keys`` the table has, to draw on instead of
+    a new figure.
+    """
     import numpy as np
 
     keys = [k for k in keys if k in table.column_names]
-    fig = new_figure(4.6 * len(keys), 3.6)
-    axes = fig.subplots(1, len(keys), squeeze=False)
-    for ax, key in zip(axes[0], keys):
+    fig, axes = figure_axes(ax, (1, len(keys)), 4.6 * len(keys), 3.6)
+    for ax, key in zip(axes, keys):
         v = np.asarray(table.column(key).to_pylist(), dtype=float)
         v = v[np.isfinite(v)]
         try:
@@ -66,17 +72,18 @@ def sweep_histograms(table: Any, keys: Any) -> Figure:
     return fig
 
 
-def robustness_boxes(rows: Any, *, controllers: Any, panels: Any, labels: Any) -> Figure:
+def robustness_boxes(rows: Any, *, controllers: Any, panels: Any, labels: Any,
+                     ax: Any = None) -> Figure:
     """Box plots of a robustness study: one panel per (scenario, metric) of ``panels``, one
     box per controller (whiskers 5-95 %, the samples beyond drawn as points); ``labels``:
     controller name -> label. Missing values (never settled, faults) are left out and
-    counted in the panel's title."""
+    counted in the panel's title. ``ax``: 3 x ceil(panels / 3) matplotlib axes, row by row,
+    to draw on instead of a new figure."""
     import numpy as np
 
     cols = 3
     nrows = (len(panels) + cols - 1) // cols
-    fig = new_figure(4.4 * cols, 3.4 * nrows)
-    axes = fig.subplots(nrows, cols, squeeze=False).ravel()
+    fig, axes = figure_axes(ax, (nrows, cols), 4.4 * cols, 3.4 * nrows)
     for ax, (scenario, metric) in zip(axes, panels):
         data, names, missing = [], [], 0
         for c in controllers:

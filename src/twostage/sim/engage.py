@@ -320,11 +320,23 @@ class EngagementResult:
                     and abs(self.motor_current[-1]) <= current_tol
                     and abs(self.voltage_applied[-1] - rest) <= voltage_tol)
 
-    def plot(self) -> Figure:
-        """The engagement timeline (a matplotlib Figure), phases shaded."""
+    def plot(self, *, ax: Any = None) -> Figure:
+        """The engagement timeline (a matplotlib Figure), phases shaded.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes or sequence of them, optional
+            Draw on these instead of a new figure (as
+            :func:`twostage.plotting.engagement_timeline`).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (the axes' own when ``ax`` is given).
+        """
         from ..plotting import engagement_timeline
 
-        return engagement_timeline(self)
+        return engagement_timeline(self, ax=ax)
 
 
 #: Faults :func:`inject` can simulate, and what each changes.

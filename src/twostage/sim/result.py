@@ -117,8 +117,19 @@ class SimResult:
                  **self.info_plain()}
         return html_summary("SimResult", facts, self.metrics())
 
-    def plot(self) -> Figure:
-        """Force, reference and voltage against time (a matplotlib Figure)."""
+    def plot(self, *, ax: Any = None) -> Figure:
+        """Force, reference and voltage against time (a matplotlib Figure).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes or sequence of them, optional
+            Draw on these instead of a new figure (as :func:`twostage.plotting.result_overview`).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (the axes' own when ``ax`` is given).
+        """
         from ..plotting import result_overview
 
-        return result_overview(self)
+        return result_overview(self, ax=ax)

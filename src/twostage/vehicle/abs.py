@@ -608,11 +608,22 @@ class ABSResult:
                 "clamp_force_measured_kN": eng.force_measured / 1e3,
                 "motor_current_A": eng.motor_current, "voltage_V": eng.voltage}
 
-    def plot(self) -> Any:
-        """Speeds, slip and clamp force against time (:func:`twostage.plotting.abs_timeline`)."""
+    def plot(self, *, ax: Any = None) -> Any:
+        """Speeds, slip and clamp force against time (:func:`twostage.plotting.abs_timeline`).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes or sequence of them, optional
+            Draw on these instead of a new figure (as :func:`twostage.plotting.abs_timeline`).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (the axes' own when ``ax`` is given).
+        """
         from ..plotting import abs_timeline
 
-        return abs_timeline(self)
+        return abs_timeline(self, ax=ax)
 
 
 def simulate_abs(rig: RigParams, *, road: str = "dry", speed: float = 100.0 / 3.6,

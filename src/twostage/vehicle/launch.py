@@ -327,11 +327,22 @@ class LaunchResult:
                 "locked": c["locked"], "motor_current_A": eng.motor_current,
                 "voltage_V": eng.voltage}
 
-    def plot(self) -> Any:
-        """Speeds, torques and clamp force (:func:`twostage.plotting.launch_timeline`)."""
+    def plot(self, *, ax: Any = None) -> Any:
+        """Speeds, torques and clamp force (:func:`twostage.plotting.launch_timeline`).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes or sequence of them, optional
+            Draw on these instead of a new figure (as :func:`twostage.plotting.launch_timeline`).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (the axes' own when ``ax`` is given).
+        """
         from ..plotting import launch_timeline
 
-        return launch_timeline(self)
+        return launch_timeline(self, ax=ax)
 
 
 def simulate_launch(rig: RigParams, *, truth: RigParams | None = None,
