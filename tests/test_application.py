@@ -216,7 +216,7 @@ def test_sweeps_and_studies_run_the_application_kinds(tmp_path: Path) -> None:
     from twostage.sweep.spec import iter_scenarios
 
     rows = [run_scenario(spec, sc) for sc in iter_scenarios(spec, range(spec.size))]
-    assert [r["fault"] for r in rows] == ["", ""]
+    assert [r["fault"] for r in rows] == [None, None]
     # more pad friction: the same slip with less force, the same stop within the slip loop's
     # precision; both between the ideal and the locked stops
     for r in rows:

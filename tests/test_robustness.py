@@ -294,7 +294,7 @@ def test_a_replayed_row_through_twostage_simulate_gives_its_metrics(
     for key in keys:
         assert _same(row[key], metrics[key], rel=1e-9, abs_=1e-12), (key, row[key], metrics[key])
     if pick[1] == "engage":
-        assert (metrics["fault"] or "") == row["fault"]
+        assert metrics["fault"] == row["fault"]  # None (missing) when none, as in the JSON
 
 
 def test_the_worst_case_search_is_checked_by_simulating_it_again(tmp_path: Path) -> None:

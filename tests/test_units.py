@@ -65,3 +65,26 @@ def test_the_units_table_names_every_surface() -> None:
     header = (ROOT / "src/twostage/export/csrc/twostage_mpc.h").read_text()
     assert "r_preview_kN" in header
     assert "`force_N`" in text and "`voltage_V`" in text and "`duration_s`" in text
+
+
+def test_a_dataframe_has_missing_faults_and_a_categorical_phase() -> None:
+    """Issue 33, point 9, as a pandas user meets it: an engagement's ``phase`` is an ordered
+    categorical in the supervisor's order (RELEASED < STROKE < ... < FAULT, so a groupby or
+    a sort follows the engagement), ``step`` a categorical; a row without a fault has a
+    missing ``fault`` (None), not the empty string, in rows and in a sweep's Parquet."""
+    pd = pytest.importorskip("pandas")
+    from twostage.rows import row
+
+    eng = ts.simulate_engagement(ts.RigParams(), 3000.0, hold_time=0.05)
+    df = eng.to_dataframe()
+    assert isinstance(df.dtypes["phase"], pd.CategoricalDtype) and df["phase"].cat.ordered
+    assert list(df["phase"].cat.categories) == ["RELEASED", "STROKE", "FORCE", "HOLD",
+                                                "RELEASE", "FAULT"]
+    assert isinstance(df.dtypes["step"], pd.CategoricalDtype)
+    # the first sample in each phase, in time order, is in the categories' order
+    firsts = df.reset_index().groupby("phase", observed=True)["t_s"].min().sort_values()
+    assert list(firsts.index) == list(firsts.index.sort_values())  # sorted as the phases run
+    assert df.attrs["fault"] is None
+    nominal = ts.RigParams()
+    r = row({"kind": "step", "duration": 0.1}, "mpc", nominal, nominal, 0)
+    assert r["fault"] is None

@@ -12,9 +12,10 @@ command). The two rigs:
   model of ``mpc-inverse-pi``, :func:`bench_model`).
 
 A row is a dict of the kind's metric keys (:func:`twostage.sim.scenario.keys_of`),
-``fault`` ("" when none; ``"error: ..."`` for a combination of values that is not a valid
-rig, from :func:`row`) and ``stable`` (every force finite and within 10x the range of the
-reference, :func:`stable`).
+``fault`` (None when none -- a missing value in the Parquet tables and in pandas;
+``"error: ..."`` for a combination of values that is not a valid rig, from :func:`row`)
+and ``stable`` (every force finite and within 10x the range of the reference,
+:func:`stable`).
 
 The batch engine (:func:`batch_rows`) is a backend of the same rows for the controllers
 whose entry is ``batchable``, checked equal to :func:`row` (to 1e-9 N in force).
@@ -136,7 +137,7 @@ def run(s: Mapping[str, Any], controller: str, nominal: RigParams, truth: RigPar
                                   max_duration=5.0 if max_duration is None else max_duration)
         m = eng.metrics()
         out: dict[str, Any] = {k: m[k] for k in scn.ENGAGE_KEYS}
-        out["fault"] = m["fault"] or ""
+        out["fault"] = m["fault"]
         out["stable"] = stable(eng.force, eng.target)
         return Outcome(result=eng, row=out)
     if model is None:
@@ -157,7 +158,7 @@ def force_row(res: SimResult) -> dict[str, Any]:
     """
     m = res.metrics()
     out: dict[str, Any] = {k: m[k] for k in scn.METRIC_KEYS}
-    out["fault"] = ""
+    out["fault"] = None
     out["stable"] = stable(res.force, span(res.reference))
     return out
 
@@ -175,14 +176,14 @@ def _application(s: Mapping[str, Any], kind: str, nominal: RigParams, truth: Rig
                            speed=float(scn.option(s, "speed_kmh")) / 3.6, truth=truth,
                            controller_factory=factory, seed=seed, max_duration=max_duration)
         m = res.metrics()
-        fault = m["fault"] or ""
+        fault = m["fault"]
     else:
         from .vehicle.launch import simulate_launch
 
         res = simulate_launch(nominal, truth=truth, controller_factory=factory, seed=seed,
                               max_duration=10.0 if max_duration is None else max_duration)
         m = res.metrics()
-        fault = m["fault"] or ("engine_stalled" if m["engine_stalled"] else "")
+        fault = m["fault"] or ("engine_stalled" if m["engine_stalled"] else None)
     out: dict[str, Any] = {k: m[k] for k in scn.keys_of(kind)}
     out["fault"] = fault
     out["stable"] = not fault

@@ -42,7 +42,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -52,6 +52,10 @@ from ..limits import MAX_HORIZON
 from ..linear import Array, ForceModel, augment, prediction_matrices
 from ..params import RigParams
 from .inputs import check_limits
+
+if TYPE_CHECKING:
+    import control
+    import scipy.signal
 
 
 def move_gains(H: Array, lam: float) -> Array:
@@ -216,7 +220,7 @@ class ControlLaw:
 
 
     def linear_law(self, measurement: str = "force", *, preview: bool = True,
-                   library: str = "scipy") -> Any:
+                   library: str = "scipy") -> scipy.signal.StateSpace | control.StateSpace:
         """The unconstrained law (eq. 21-23 folded, no saturation) as a discrete
         state-space system (``dt`` = T), from the measurement and the reference preview to
         the voltage U_k [V].

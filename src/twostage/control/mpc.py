@@ -13,12 +13,16 @@ stateful controller whose step is a few multiply-adds on Python floats:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import ParameterError, shown
 from ..params import RigParams
 from .inputs import INPUT_MAX, NonFiniteInput
 from .law import ControlLaw, MPCDesign, design_mpc
+
+if TYPE_CHECKING:
+    import control
+    import scipy.signal
 
 __all__ = ["MPC", "ControlLaw", "MPCDesign", "NonFiniteInput", "design_mpc"]
 
@@ -168,7 +172,7 @@ class MPC:
         return cls(ControlLaw.from_rig(rig, lam=lam, horizon=horizon), u_initial=u_initial)
 
     def linear_law(self, measurement: str = "force", *, preview: bool = True,
-                   library: str = "scipy") -> Any:
+                   library: str = "scipy") -> scipy.signal.StateSpace | control.StateSpace:
         """This controller's unconstrained law as a discrete state-space system
         (:meth:`ControlLaw.linear_law`: inputs the measured force and the preview, in N above
         the preload; output U [V]).

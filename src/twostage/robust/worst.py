@@ -116,7 +116,7 @@ def worst_case(uset: UncertaintySet, controller: str, scenario: str, metric: str
             "found": found, "resimulated": resimulated,
             "agrees": bool(abs(found - resimulated) <= 1e-9 * max(1.0, abs(found))),
             "values": values, "searched": keys, "seed": seed, "evaluations": evaluations,
-            "fault": again.get("fault", "")}
+            "fault": again.get("fault")}
 
 
 def worst_cases(uset: UncertaintySet, *, popsize: int = 4, maxiter: int = 5,

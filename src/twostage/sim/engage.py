@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.figure import Figure
 
 from ..control.monitors import Phase
@@ -274,17 +275,26 @@ class EngagementResult:
             "voltage_applied_V": self.voltage_applied,
         }
 
-    def to_dataframe(self) -> Any:
+    def to_dataframe(self) -> pd.DataFrame:
         """The time series as a ``pandas.DataFrame`` indexed by ``t_s``, with the CSV's
-        column names (units in the names); the target, the fault, the transitions and the
-        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage-actuator[pandas]'``)."""
+        column names (units in the names); ``phase`` an ordered categorical (RELEASED,
+        STROKE, FORCE, HOLD, RELEASE, FAULT) and ``step`` a categorical; the target, the
+        fault (None when none), the transitions and the metrics in ``df.attrs``. Needs
+        pandas (``pip install 'twostage-actuator[pandas]'``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per sample.
+        """
         from .tables import dataframe
 
         return dataframe(self.columns(), {"target_kN": self.target / 1e3,
                                           "fault": None if self.fault is None
                                           else self.fault.name,
                                           "transitions": self.transition_log(),
-                                          "metrics": self.metrics()})
+                                          "metrics": self.metrics()},
+                         categories={"phase": [p.value for p in Phase], "step": None})
 
     def _repr_html_(self) -> str:
         """The notebook summary: target, final phase, fault and the metrics."""

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.figure import Figure
 
 from ..linear import Array
@@ -93,10 +94,16 @@ class SimResult:
             **({} if self.displacement is None else {"displacement_m": self.displacement}),
         }
 
-    def to_dataframe(self) -> Any:
+    def to_dataframe(self) -> pd.DataFrame:
         """The time series as a ``pandas.DataFrame`` indexed by ``t_s``, with the CSV's
         column names (units in the names); the controller, the reference's kind and the
-        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage-actuator[pandas]'``)."""
+        metrics in ``df.attrs``. Needs pandas (``pip install 'twostage-actuator[pandas]'``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per sample.
+        """
         from .tables import dataframe
 
         return dataframe(self.columns(), {"controller": self.controller,

@@ -9,24 +9,48 @@ from __future__ import annotations
 
 import html
 import io
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._version import install_hint
 from ..linear import Array
 
+if TYPE_CHECKING:
+    import pandas as pd
 
-def dataframe(columns: Mapping[str, Array], attrs: Mapping[str, Any]) -> Any:
+
+def dataframe(columns: Mapping[str, Array], attrs: Mapping[str, Any],
+              categories: Mapping[str, Sequence[str] | None] | None = None) -> pd.DataFrame:
     """A ``pandas.DataFrame`` of ``columns`` indexed by ``t_s``, ``attrs`` in ``df.attrs``
-    (pandas is an optional extra: ``pip install 'twostage-actuator[pandas]'``)."""
+    (pandas is an optional extra: ``pip install 'twostage-actuator[pandas]'``).
+
+    Parameters
+    ----------
+    columns : mapping of str to array
+        The CSV's columns (units in the names), ``t_s`` among them.
+    attrs : mapping
+        What goes into ``df.attrs``.
+    categories : mapping, optional
+        Text columns to make :class:`pandas.CategoricalDtype` columns: their categories in
+        order (an ordered categorical, e.g. the supervisor's phases RELEASED .. FAULT), or
+        None for the values seen (unordered).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The frame.
+    """
     try:
         import pandas as pd
     except ImportError:
         raise ModuleNotFoundError(f"to_dataframe() needs pandas: {install_hint('pandas')}",
                                   name="pandas") from None
     frame = pd.DataFrame({k: np.asarray(v) for k, v in columns.items()})
+    for name, cats in (categories or {}).items():
+        if name in frame:
+            frame[name] = pd.Categorical(frame[name], categories=cats, ordered=cats is not None)
     frame = frame.set_index("t_s")
     frame.attrs.update(attrs)
     return frame
