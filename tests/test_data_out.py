@@ -48,7 +48,7 @@ def test_dataframes_hold_the_csv_columns_exactly(run: ts.SimResult,
 def test_without_pandas_the_error_names_the_extra(run: ts.SimResult,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "pandas", None)  # import pandas now fails
-    with pytest.raises(ModuleNotFoundError, match=r"pip install 'twostage\[pandas\]'"):
+    with pytest.raises(ModuleNotFoundError, match=r"pip install 'twostage-actuator\[pandas\]'"):
         run.to_dataframe()
 
 
@@ -190,7 +190,7 @@ def test_bad_mat_and_mdf_files_are_named(tmp_path: Path,
         io.read_log(tmp_path / "missing.mf4")
     monkeypatch.setitem(sys.modules, "asammdf", None)
     (tmp_path / "x.mf4").write_bytes(b"MDF     4.10    ")
-    with pytest.raises(DataError, match=r"needs asammdf: pip install 'twostage\[mdf\]'"):
+    with pytest.raises(DataError, match=r"needs asammdf: pip install 'twostage-actuator\[mdf\]'"):
         io.read_log(tmp_path / "x.mf4")
 
 

@@ -130,13 +130,13 @@ def test_every_command_gives_the_same_row(name: str, kind: str, tmp_path: Path) 
         {**TRUE_VALUES, "simulation.seed": seed}), seed)
     simulated = _simulate_metrics(name, table, seed, tmp_path)
     keys = scn.keys_of(kind)
-    assert not direct["fault"].startswith("error"), direct["fault"]
+    assert not (direct["fault"] or "").startswith("error"), direct["fault"]
     for key in (*keys, "fault", "stable"):
         _same(swept[key], direct[key], f"sweep {key}")
         _same(studied[key], direct[key], f"robustness {key}")
     for key in keys:
         _same(simulated[key], direct[key], f"simulate {key}")
-    _same(simulated.get("fault") or "", direct["fault"], "simulate fault")
+    _same(simulated.get("fault"), direct["fault"], "simulate fault")  # None: no fault
     if kind in COMPARE_KEY:
         compared = _compare_row(name, kind, seed)
         for key in keys:

@@ -213,7 +213,7 @@ def test_an_engagement_sweep_runs_on_the_single_engine(tmp_path: Path) -> None:
                        "scenario": {"kind": "engage", "target_kN": 4.0},
                        "criteria": {"preload_error_pct": 10.0}})
     table = pq.read_table(run_sweep(spec, tmp_path / "o", progress=False))
-    assert table.column("fault").to_pylist() == ["", ""]
+    assert table.column("fault").to_pylist() == [None, None]  # no fault: a missing value
     preloads = table.column("preload_kN").to_pylist()
     assert all(abs(p - 1.25) < 0.125 for p in preloads)
     assert table.column("meets_spec").to_pylist() == [True, True]

@@ -8,7 +8,7 @@ into files without simulating anything.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from functools import partial
@@ -108,6 +108,38 @@ def run_part(part: Part, draw: bool) -> tuple[Any, Any]:
 REPORT_ORDER = ("paper", "engagement", "comparison", "classes", "application")
 
 
+#: Seconds between the lines that name the parts still running (no silence longer).
+HEARTBEAT_S = 5.0
+
+
+def _await_parts(jobs: Mapping[Any, Any], finished: dict[str, tuple[str, Any, Any]],
+                 say: Callable[[str], None]) -> None:
+    """Wait for the report's parts in the workers, as each finishes: ``[k/n parts] LABEL
+    done at T s, ETA ~E s`` (the ETA: the mean time per finished part times the parts
+    left), and every :data:`HEARTBEAT_S` seconds the parts still running."""
+    import time
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    t0 = time.perf_counter()
+    total, pending = len(jobs), set(jobs)
+    say(f"[0/{total} parts] running in worker processes: "
+        + ", ".join(jobs[j].label for j in jobs))
+    while pending:
+        done, pending = wait(pending, timeout=HEARTBEAT_S, return_when=FIRST_COMPLETED)
+        elapsed = time.perf_counter() - t0
+        if not done:
+            say(f"[{total - len(pending)}/{total} parts] {elapsed:.0f} s: still running "
+                + ", ".join(sorted(jobs[j].label for j in pending)))
+            continue
+        for job in done:
+            p = jobs[job]
+            runs, drawn_part = job.result()
+            finished[p.key + p.label] = (p.key, runs, drawn_part)
+            n = len(finished)
+            eta = f", ETA ~{elapsed / n * (total - n):.0f} s" if n < total else ""
+            say(f"[{n}/{total} parts] {p.label} done at {elapsed:.1f} s{eta}")
+
+
 def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
                true_rig: RigParams | None = None, executor: Executor | None, draw: bool,
                **switches: bool) -> tuple[Reproduction, dict[str, Any]]:
@@ -126,16 +158,16 @@ def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
             shown = paper_progress if p.key == "paper" else tagged(p.tag)
             results.append((p.key, p.run(progress=shown), None))
     else:
-        jobs = [executor.submit(run_part, p, draw and p.key != "application") for p in parts]
+        jobs = {executor.submit(run_part, p, draw and p.key != "application"): p
+                for p in parts}
+        finished: dict[str, tuple[str, Any, Any]] = {}
         try:
-            for p, job in zip(parts, jobs):
-                runs, drawn_part = job.result()
-                say(f"[{p.label}] done (in a worker)")
-                results.append((p.key, runs, drawn_part))
+            _await_parts(jobs, finished, say)
         except BaseException:  # a part failed (or Ctrl-C): the queued parts never start
             for job in jobs:
                 job.cancel()
             raise
+        results = [finished[p.key + p.label] for p in parts]
     found: dict[str, Any] = {}
     drawn: dict[str, Any] = {}
     for key, runs, drawn_part in results:

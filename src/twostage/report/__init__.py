@@ -123,7 +123,8 @@ def render_report(rep: Reproduction, executor: Executor | None = None,
             ("load-cell noise", f"{rig.sensor.noise_std:g} N RMS, seed "
                                 f"{rig.simulation.seed}"),
         ))
-    files["report.html"] = page("twostage: reproduction of the paper's force phase", (
+    files["report.html"] = page("twostage: reproduction of the paper's force phase", toc=True,
+                                body=(
         "<h1>Force phase of the two-stage actuator: the paper's MPC on the simulated rig</h1>"
         f"{links}<p>twostage {__version__}. Every figure below is a simulation of the rig "
         "described in <code>docs/parameters.md</code>; beside each is the paper's claim and, "
@@ -136,10 +137,7 @@ def render_report(rep: Reproduction, executor: Executor | None = None,
         "rig</i>: the same nominal controllers, simulated with one sample of I/O delay, a "
         "500 Hz load cell, a 16-bit ADC, 1.5 %/decade creep and the stiffening pad "
         "(<code>--true-preset realistic</code>, <code>docs/parameters.md</code>).</p>"
-        "<table><tr><th class='l'>figure</th>"
-        "<th class='l'>verdict</th><th class='l'>what was compared</th>"
-        "<th class='l'>realistic rig</th><th class='l'>its numbers</th></tr>"
-        f"{paper.claims_table(rep.paper)}</table>{body}"
+        f"<table>{paper.claims_table(rep.paper)}</table>{body}"
         f"<h2>All runs</h2>{paper.all_runs_table(rep.paper)}"
         "<p>Controllers: <code>*_lamX</code> runs use the paper's MPC with lambda = X and "
         f"N = {rig.controller.horizon}; <code>fig08</code>/<code>fig09</code> are open loop "

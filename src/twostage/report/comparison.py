@@ -165,5 +165,5 @@ def render_comparison(runs: ComparisonRuns, applied: Any = None) -> dict[str, by
         "true_rig_differences": {k: {"nominal": v[0], "true": v[1]}
                                  for k, v in differences(runs.rig, runs.true_rig).items()},
     }).encode("utf-8")
-    files["compare.html"] = page("twostage: controllers compared", html)
+    files["compare.html"] = page("twostage: controllers compared", html, toc=True)
     return files

@@ -81,11 +81,16 @@ def _word(ok: bool | None) -> str:
 
 
 def claims_table(runs: PaperRuns) -> str:
-    """The summary table of every checkable claim: on the rig, and on the realistic rig."""
-    return "".join(
-        f"<tr><td class='l'>Fig. {c.figure}</td>{_word(c.agrees)}"
-        f"<td class='l'>{esc(c.check)}</td>{_word(c.realistic_agrees)}"
-        f"<td class='l'>{esc(c.realistic_check)}</td></tr>"
+    """The summary table of every checkable claim, one row each: the claim (its figure), what
+    the paper says, what was measured (the check's numbers), the verdict in one word; then
+    the same check on the realistic rig."""
+    head = ("<tr><th class='l'>claim</th><th class='l'>paper</th><th class='l'>measured</th>"
+            "<th class='l'>verdict</th><th class='l'>realistic rig</th>"
+            "<th class='l'>measured there</th></tr>")
+    return head + "".join(
+        f"<tr><td class='l'>Fig. {c.figure}</td><td class='l'>{esc(c.claim)}</td>"
+        f"<td class='l'>{esc(c.check)}</td>{_word(c.agrees)}"
+        f"{_word(c.realistic_agrees)}<td class='l'>{esc(c.realistic_check)}</td></tr>"
         for c in runs.claims if c.agrees is not None)
 
 

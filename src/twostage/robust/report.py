@@ -174,7 +174,7 @@ def report_files(data: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> 
           f"</th><th>low</th><th>high</th></tr>{params}</table>"
         "<p>Every row: <code>robustness.parquet</code>; every number: "
         "<code>summary.json</code>.</p>")
-    return {"report.html": page(f"twostage robustness {data['name']}", body),
+    return {"report.html": page(f"twostage robustness {data['name']}", body, toc=True),
             "figures/boxes.png": png}
 
 

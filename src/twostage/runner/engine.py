@@ -70,30 +70,27 @@ def finished_ids(out: Path) -> set[int]:
 
 
 class Progress:
-    """A one-line progress report on stderr: done / total, rate, ETA."""
+    """A progress bar on stderr (tqdm): done / total, the rate, elapsed time and the ETA;
+    a resumed run starts at the ids already done. The bar appears with the first finished
+    chunk, so a run refused before any (a scheduler that does not answer) prints its error
+    alone."""
 
     def __init__(self, total: int, done: int, stream: Any = None, label: str = "sweep") -> None:
-        self.total, self.done, self.start_done = total, done, done
-        self.label = label
-        self.t0 = time.perf_counter()
+        self.total, self.done, self.label = total, done, label
         self.stream = stream if stream is not None else sys.stderr
-        self._last = 0.0
+        self.bar: Any = None
 
     def update(self, n: int) -> None:
         """``n`` more scenarios done."""
-        self.done += n
-        now = time.perf_counter()
-        if now - self._last < 0.5 and self.done < self.total:
-            return
-        self._last = now
-        rate = (self.done - self.start_done) / max(now - self.t0, 1e-9)
-        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
-        bar = "#" * int(30 * self.done / self.total)
-        self.stream.write(f"\r[{self.label}] [{bar:<30s}] {self.done}/{self.total} "
-                          f"{rate:7.1f} runs/s, ETA {eta:6.1f} s")
-        if self.done >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, initial=self.done, desc=f"[{self.label}]",
+                            unit=" runs", file=self.stream, mininterval=0.5,
+                            dynamic_ncols=True, leave=True)
+        self.bar.update(n)
+        if self.bar.n >= self.total:
+            self.bar.close()
 
 
 def windowed(chunks: Iterator[list[Any]], submit: Callable[[list[Any]], Any],
