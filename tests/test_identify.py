@@ -207,3 +207,42 @@ def test_cli_identify_smoke(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert isinstance(ts.load_toml(tmp_path / "idn" / "rig.toml"), ts.RigParams)
     assert (tmp_path / "idn" / "identify.html").stat().st_size > 1000
+
+
+def test_identify_keeps_the_users_config_and_its_comments(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 33, point 10: identify over a user's ``--config`` writes that file back with
+    the identified keys updated in place -- the user's comments, their order and a value
+    written with a unit (``"2.5 mm"``, a key identify does not touch) kept -- and it reads
+    back as the rig :func:`twostage.ident.identify` returns on the same log and base (the
+    API, not the writer, is the reference)."""
+    from twostage.ident import identify
+
+    monkeypatch.chdir(tmp_path)
+    mine = ("# my bench, rig 7 (calibrated 2026-11-02)\n"
+            "[sensor]\n"
+            "noise_std = 5.0  # the load cell's datasheet\n"
+            "\n"
+            "[piezo]\n"
+            "# from the stack's datasheet, before identification\n"
+            "wn = 1000.0\n"
+            "[load]\n"
+            "gap = \"2.5 mm\"  # measured with feeler gauges\n")
+    (tmp_path / "mine.toml").write_text(mine)
+    base = ts.load_toml(tmp_path / "mine.toml")
+    res = ts.simulate(ts.RigParams(), ts.OpenLoop.from_rig(ts.RigParams()),
+                      Step(initial=1250.0, final=3500.0, t_step=0.05), duration=0.3)
+    io.write_csv(tmp_path / "step.csv", res.columns())
+    assert main(["identify", "-q", "--config", "mine.toml", "--step", "step.csv",
+                 "--out", "idn"]) == 0
+    text = (tmp_path / "idn" / "rig.toml").read_text()
+    for line in ("# my bench, rig 7 (calibrated 2026-11-02)",
+                 "# the load cell's datasheet",
+                 "# from the stack's datasheet, before identification",
+                 "gap = \"2.5 mm\"  # measured with feeler gauges"):
+        assert line in text, line
+    assert text.index("[sensor]") < text.index("[piezo]") < text.index("[load]")
+    rig = ts.loads_toml(text)
+    expected = identify(io.read_log("step.csv", {}), [], base=base).rig
+    assert rig == expected and rig.piezo.wn != base.piezo.wn
+    assert "twostage rig parameters." not in text  # the user's file, not the whole set

@@ -137,6 +137,29 @@ def cmd_tune(args: argparse.Namespace) -> int:
     return 0 if result.feasible else 1
 
 
+def _identified_toml(args: argparse.Namespace, base: RigParams, rig: RigParams) -> str:
+    """identify's rig.toml. With ``--config`` (and no ``--preset``) it is the user's file
+    with the identified keys updated in place -- their comments and layout kept
+    (:func:`twostage.config.rig.update_toml`) -- when that file reads back as the identified
+    rig; otherwise the whole parameter set, commented."""
+    from ..config.rig import update_toml
+    from ..presets import flatten
+    from ..textfiles import read_text
+
+    sources = ", ".join([args.step, *(args.sine or [])])
+    if getattr(args, "config", None) and not getattr(args, "preset", None):
+        before, after = flatten(to_dict(base)), flatten(to_dict(rig))
+        changed = {k: v for k, v in after.items() if before.get(k) != v}
+        user = read_text(Path(args.config), OptionError)
+        head = f"# {len(changed)} keys identified by 'twostage identify' from {sources}\n"
+        text = head + update_toml(user, changed)
+        from ..params import loads_toml
+
+        if loads_toml(text) == rig:
+            return text
+    return (f"# identified by 'twostage identify' from {sources}\n" + dumps_toml(rig))
+
+
 def cmd_identify(args: argparse.Namespace) -> int:
     """``twostage identify``: fit the rig's model to bench logs, write a rig config."""
     import warnings
@@ -165,8 +188,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     legacy = str(args.out).endswith(".toml")  # the earlier form: --out names the config file
     toml_path = Path(args.out) if legacy else Path(args.out) / "rig.toml"
     report = Path(args.report) if args.report else (None if legacy else Path(args.out))
-    text = ("# identified by 'twostage identify' from " + ", ".join([args.step, *(args.sine or [])])
-            + "\n" + dumps_toml(idn.rig))
+    text = _identified_toml(args, base, idn.rig)
     write_file(toml_path, text, protect=input_paths(args))
     if report is not None:
         from ..report import render_identification

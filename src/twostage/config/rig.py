@@ -339,6 +339,39 @@ def dumps_toml(rig: RigParams) -> str:
     return "\n".join(lines) + "\n"
 
 
+def update_toml(text: str, values: Mapping[str, Any]) -> str:
+    """A user's TOML ``text`` with the dotted ``values`` set (``"piezo.wn"`` in its
+    ``[piezo]`` table, a table added where the file has none), everything else -- their
+    comments, order, layout, units written as text and keys not named -- as it was. By
+    tomlkit, a round-trip TOML library (the standard library's tomllib only reads).
+
+    Parameters
+    ----------
+    text : str
+        The user's file.
+    values : mapping of str to value
+        Dotted keys and their new values (SI).
+
+    Returns
+    -------
+    str
+        The updated file.
+    """
+    import tomlkit
+
+    doc = tomlkit.parse(text)
+    for key, value in values.items():
+        *tables, name = key.split(".")
+        node: Any = doc
+        for t in tables:
+            if t not in node:
+                node[t] = tomlkit.table()
+            node = node[t]
+        node[name] = value
+    out = tomlkit.dumps(doc)
+    return out if out.endswith("\n") else out + "\n"
+
+
 def inert_reason(rig: RigParams, key: str) -> tuple[str, tuple[str, ...]] | None:
     """Why the dotted ``key`` cannot change any output of ``rig``, and the keys that would
     let it act (empty: nothing does); None when it can act.

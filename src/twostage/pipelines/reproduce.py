@@ -128,8 +128,11 @@ def _await_parts(jobs: Mapping[Any, Any], finished: dict[str, tuple[str, Any, An
         done, pending = wait(pending, timeout=HEARTBEAT_S, return_when=FIRST_COMPLETED)
         elapsed = time.perf_counter() - t0
         if not done:
-            say(f"[{total - len(pending)}/{total} parts] {elapsed:.0f} s: still running "
-                + ", ".join(sorted(jobs[j].label for j in pending)))
+            names = sorted(jobs[j].label for j in pending)
+            shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4
+                                            else "")
+            say(f"[{total - len(pending)}/{total} parts] {elapsed:.0f} s: {len(names)} to "
+                f"finish ({shown})")
             continue
         for job in done:
             p = jobs[job]
