@@ -165,3 +165,21 @@ def test_the_naive_python_control_margin_is_the_margin_analyze_prints(
     # the preview's inputs are named with their unit too
     full = mpc.linear_law(library="control")
     assert full.input_labels == ["force_N"] + [f"r{i}_N" for i in range(1, mpc.horizon + 1)]
+
+
+def test_the_docs_python_control_snippet_runs_as_written(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/analysis.md's snippet, as a user copies it: it prints python-control's margin
+    tuple, whose gain and phase margins are the ones its comment quotes (18.1, 86.8 deg)
+    and analyze's."""
+    import re
+
+    pytest.importorskip("control")
+    text = (Path(__file__).resolve().parents[1] / "docs" / "analysis.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S)
+    assert code is not None
+    exec(compile(code.group(1), "docs/analysis.md", "exec"), {})  # noqa: S102
+    gm, pm = (float(v) for v in re.findall(r"[-+0-9.e]+", capsys.readouterr().out)[:2])
+    a = analyze(ts.RigParams())
+    assert gm == pytest.approx(a.gain_margin, rel=1e-6) and round(gm, 1) == 18.1
+    assert pm == pytest.approx(a.phase_margin_deg, abs=0.05) and round(pm, 1) == 86.8

@@ -81,3 +81,21 @@ def test_progress_never_enters_piped_json(tmp_path: Path,
     out, err = capsys.readouterr()
     assert json.loads(out)["scenario"]["name"] == "abs"
     assert "twostage simulate: ABS stop" in err
+
+
+def test_the_sweep_bar_counts_and_gives_an_eta() -> None:
+    """The sweep's and the study's bar (tqdm): nothing before the first finished chunk (an
+    error before any stays alone on its line), then done/total from the resumed count, the
+    rate, and elapsed<remaining (tqdm's ETA), ending in a newline."""
+    import io
+
+    from twostage.runner.engine import Progress
+
+    stream = io.StringIO()
+    bar = Progress(10, 4, stream=stream, label="sweep")
+    assert stream.getvalue() == ""
+    bar.update(3)
+    bar.update(3)
+    text = stream.getvalue()
+    assert "[sweep]" in text and "10/10" in text and "runs/s" in text
+    assert "<" in text.splitlines()[-1] and text.endswith("\n")
