@@ -179,7 +179,8 @@ def test_the_docs_python_control_snippet_runs_as_written(
     code = re.search(r"```python\n(.*?)```", text, re.S)
     assert code is not None
     exec(compile(code.group(1), "docs/analysis.md", "exec"), {})  # noqa: S102
-    gm, pm = (float(v) for v in re.findall(r"[-+0-9.e]+", capsys.readouterr().out)[:2])
+    printed = re.findall(r"float64\(([^)]+)\)|([-+]?\d[\d.e+-]*)", capsys.readouterr().out)
+    gm, pm = (float(a or b) for a, b in printed[:2])
     a = analyze(ts.RigParams())
     assert gm == pytest.approx(a.gain_margin, rel=1e-6) and round(gm, 1) == 18.1
     assert pm == pytest.approx(a.phase_margin_deg, abs=0.05) and round(pm, 1) == 86.8
