@@ -20,6 +20,7 @@ def _cell(value: Any, digits: int = 4) -> str:
 def section(runs: ApplicationRuns) -> tuple[str, dict[str, bytes], dict[str, Any]]:
     """The section's HTML, its figures and its JSON block."""
     from ..experiments.application import ABS_COLUMNS, LAUNCH_COLUMNS
+    from ..vehicle.tyre import ROLLING_SLIP
 
     abs_head = "".join(f"<th>{esc(k)}</th>" for k in ABS_COLUMNS)
     abs_rows = "".join(
@@ -31,7 +32,9 @@ def section(runs: ApplicationRuns) -> tuple[str, dict[str, bytes], dict[str, Any
         f"<tr><td class='l'>{esc(r['controller'])}</td>"
         + "".join(f"<td>{_cell(r[k])}</td>" for k in LAUNCH_COLUMNS) + "</tr>"
         for r in runs.launch_rows)
-    notes = "".join(f"<li>{esc(n)}</li>" for ns in runs.notes.values() for n in ns)
+    # one note per road (mu-jump's second half is ice: its note is ice's, said once)
+    notes = "".join(f"<li>{esc(n)}</li>" for n in dict.fromkeys(
+        n for ns in runs.notes.values() for n in ns))
     abs_png = plotting.to_png(plotting.application_overlay(
         runs.abs_kept, kind="abs", title="ABS stop on dry asphalt from 100 km/h, brake preset"))
     launch_png = plotting.to_png(plotting.application_overlay(
@@ -45,8 +48,9 @@ def section(runs: ApplicationRuns) -> tuple[str, dict[str, bytes], dict[str, Any
         "launch from rest on the clutch preset (<code>twostage simulate --scenario "
         "clutch-launch</code>); <code>docs/application.md</code> derives both models. The "
         "stopping distance counts from the brake command, so it includes the stroke "
-        "phase's dead time; the ideal one is every braked wheel at its road's friction peak "
-        "from the first instant. Snow and mu-jump (20-30 s of braking each) run with the "
+        "phase's dead time; the ideal one brakes every wheel at its road's rolling limit "
+        f"(the largest friction at slips up to {ROLLING_SLIP:g}: the peak, or ice's value "
+        f"there) from the first instant. Snow and mu-jump (20-30 s of braking each) run with the "
         "paper's MPC only.</p>"
         f"<table class='small'><tr><th class='l'>controller</th><th class='l'>road</th>"
         f"{abs_head}</tr>{abs_rows}</table>"
