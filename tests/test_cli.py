@@ -256,10 +256,17 @@ def test_interrupted_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Mo
 @pytest.mark.heavy
 def test_reproduce_writes_complete_report(reproduction: tuple[Path, str]) -> None:
     out, stderr = reproduction
-    # progress is shown: every paper run in one process, every part done in a pool
+    # progress is shown: every paper run in one process; in a pool, each part as it
+    # finishes with the count of parts (k/n) and an ETA until the last
     one = os.cpu_count() == 1
-    assert ("[14/14]" if one else "[paper] done (in a worker)") in stderr
-    assert one or stderr.count("done (in a worker)") == 4 + len(APPLIED)
+    parts = 4 + len(APPLIED)
+    assert ("[14/14]" if one else f"[0/{parts} parts] running in worker processes") in stderr
+    if not one:
+        done = [line for line in stderr.splitlines() if " done at " in line]
+        assert [line.split("]")[0] + "]" for line in done] == [
+            f"[{k}/{parts} parts]" for k in range(1, parts + 1)]
+        assert all(", ETA ~" in line for line in done[:-1]) and "ETA" not in done[-1]
+        assert any(" paper done at " in line for line in done)
     html = (out / "report.html").read_text()
     for number in range(8, 17):
         assert f"Fig. {number}:" in html
