@@ -153,3 +153,26 @@ def test_the_bode_plot_is_in_dB_over_the_loops_own_range() -> None:
     np.testing.assert_allclose(f, c["freq_hz"][keep])
     np.testing.assert_allclose(db, 20 * np.log10(c["loop_mag"][keep]), rtol=1e-12)
     assert f.min() >= 1.0 and phase.get_xlim() == mag.get_xlim()
+
+
+def test_the_class_panels_end_at_the_run_and_coinciding_lines_stay_visible() -> None:
+    """The class panels end at the run's end (the last sample plus its step: 0.1 s here, so
+    the end has its tick) and their force axis fits the window drawn; lines that coincide
+    (two stiffnesses giving the same detection delay) differ in line style and marker."""
+    from twostage.plotting import class_tracking, engagement_grid
+
+    rig = ts.RigParams()
+    res = ts.simulate(rig, ts.MPC.from_rig(rig), Step(initial=1250.0, final=3500.0,
+                                                      t_step=0.05), duration=0.4)
+    fig = class_tracking({"clutch": res}, title="t")
+    ax = fig.axes[0]
+    assert ax.get_xlim() == pytest.approx((0.1, 0.4))
+    shown = res.force[res.t >= 0.1 - 1e-12] / 1e3
+    lo, hi = ax.get_ylim()
+    assert lo >= min(shown.min(), 1.25) - 0.2 and hi <= max(shown.max(), 3.5) + 0.2
+    rows = [{"gap_mm": g, "stiffness_scale": s, "preload_kN": 1.25, "preload_target_kN": 1.25,
+             "detection_delay_s": 2e-3, "engagement_time_s": 0.2}
+            for s in (0.7, 1.0, 1.3) for g in (2.0, 3.0)]
+    lines = engagement_grid(rows, title="t").axes[1].get_lines()[:3]
+    assert len({ln.get_linestyle() for ln in lines}) == 3
+    assert len({ln.get_markersize() for ln in lines}) == 3

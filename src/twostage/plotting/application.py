@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     pass
 
-from .base import _force_panel, _phase_band, figure_axes
+from .base import LINE_STYLES, _force_panel, _phase_band, figure_axes
 
 
 def abs_timeline(res: Any, *, title: str | None = None, ax: Any = None) -> Figure:
@@ -80,14 +80,15 @@ def application_overlay(results: Mapping[str, Any], *, kind: str, title: str,
     ``ax``: two matplotlib axes to draw on instead of a new figure.
     """
     fig, (ax1, ax2) = figure_axes(ax, (2, 1), 9.0, 5.6, sharex=True)
-    for label, res in results.items():
+    for i, (label, res) in enumerate(results.items()):
         c = res.columns()
+        ls = LINE_STYLES[i % len(LINE_STYLES)]  # controllers whose runs coincide stay visible
         if kind == "abs":
-            ax1.plot(c["t_s"], c["slip"], lw=1, label=label)
+            ax1.plot(c["t_s"], c["slip"], lw=1, ls=ls, label=label)
         else:
-            ax1.plot(c["t_s"], c["engine_speed_rad_s"] - c["clutch_speed_rad_s"], lw=1,
+            ax1.plot(c["t_s"], c["engine_speed_rad_s"] - c["clutch_speed_rad_s"], lw=1, ls=ls,
                      label=label)
-        ax2.plot(c["t_s"], c["clamp_force_kN"], lw=1, label=label)
+        ax2.plot(c["t_s"], c["clamp_force_kN"], lw=1, ls=ls, label=label)
     ax1.set_ylabel("slip" if kind == "abs" else "slip speed [rad/s]")
     if kind == "abs":
         ax1.set_ylim(-0.05, 1.05)

@@ -8,6 +8,11 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
+#: Line styles and marker sizes cycled over the lines of one panel, so that lines which
+#: coincide (controllers or stiffnesses that give the same result) stay visible.
+LINE_STYLES = ("-", "--", ":", "-.")
+MARKER_SIZES = (7.0, 5.0, 3.5, 2.5)
+
 #: The shade of each supervisor phase in the engagement figures.
 PHASE_COLOURS = {"RELEASED": "#ffffff", "STROKE": "#dbe9f6", "FORCE": "#fde7c8",
                   "HOLD": "#d8f0d2", "RELEASE": "#eadcf2", "FAULT": "#f6caca"}

@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 if TYPE_CHECKING:
     from ..sim.engage import EngagementResult
 
-from .base import PHASE_COLOURS, _shade_phases, figure_axes
+from .base import LINE_STYLES, MARKER_SIZES, PHASE_COLOURS, _shade_phases, figure_axes
 
 
 def engagement_timeline(res: EngagementResult, *, title: str | None = None,
@@ -72,9 +72,11 @@ def engagement_grid(rows: Any, *, title: str, ax: Any = None) -> Figure:
         sel = sorted((r for r in rows if r["stiffness_scale"] == scale), key=lambda r: r["gap_mm"])
         gaps = [r["gap_mm"] for r in sel]
         label = f"stiffness {100 * (scale - 1):+.0f} %"
-        axes[0].plot(gaps, [r["preload_kN"] for r in sel], "o-", color=f"C{i}", label=label)
-        axes[1].plot(gaps, [1e3 * r["detection_delay_s"] for r in sel], "o-", color=f"C{i}")
-        axes[2].plot(gaps, [r["engagement_time_s"] for r in sel], "o-", color=f"C{i}")
+        style = {"color": f"C{i}", "marker": "o", "ls": LINE_STYLES[i % len(LINE_STYLES)],
+                 "ms": MARKER_SIZES[i % len(MARKER_SIZES)]}  # coinciding lines stay visible
+        axes[0].plot(gaps, [r["preload_kN"] for r in sel], label=label, **style)
+        axes[1].plot(gaps, [1e3 * r["detection_delay_s"] for r in sel], **style)
+        axes[2].plot(gaps, [r["engagement_time_s"] for r in sel], **style)
     target = rows[0]["preload_target_kN"]
     axes[0].axhspan(0.9 * target, 1.1 * target, color="#d8f0d2", zorder=0, label="target +-10 %")
     axes[0].axhline(target, color="k", lw=0.8)

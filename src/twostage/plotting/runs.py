@@ -102,9 +102,13 @@ def class_tracking(results: Mapping[str, SimResult], *, title: str,
     own = ax is None
     fig, axes = figure_axes(ax, (1, max(1, len(results))), 10.0, 3.4)
     for ax, (label, res) in zip(axes, results.items()):
-        ax.plot(res.t, res.reference / 1e3, "k--", lw=1.2, label="reference")
-        ax.plot(res.t, res.force / 1e3, lw=1.2, label="force")
-        ax.set_xlim(res.t[-1] - 0.3, res.t[-1])
+        # the last 0.3 s, up to the run's end (the last sample's step), drawn alone so the
+        # force axis fits it and the end's tick is labelled
+        end = res.t[-1] + (res.t[-1] - res.t[-2] if len(res.t) > 1 else 0.0)
+        win = res.t >= end - 0.3 - 1e-12
+        ax.plot(res.t[win], res.reference[win] / 1e3, "k--", lw=1.2, label="reference")
+        ax.plot(res.t[win], res.force[win] / 1e3, lw=1.2, label="force")
+        ax.set_xlim(end - 0.3, end)
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("force [kN]")
