@@ -11,7 +11,8 @@ The layers, lowest first (a module may import its own layer and those below):
 =====  ==========================================================================
 layer  modules
 =====  ==========================================================================
-0      ``_version``, ``errors``, ``units``, ``limits``, ``textfiles``
+0      ``_version``, ``errors``, ``units``, ``limits``, ``textfiles``, ``progress`` (counted
+       progress lines)
 1      ``params`` and ``config`` (the rig's parameters), ``presets``, ``files`` (the atomic
        writers)
 2      ``linear``, ``hysteresis``, ``plant``
@@ -35,7 +36,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "twostage"
-LAYERS = [("_version", "errors", "units", "limits", "textfiles"),
+LAYERS = [("_version", "errors", "units", "limits", "textfiles", "progress"),
           ("params", "config", "presets", "files"), ("linear", "hysteresis", "plant"), ("control",),
           ("sim", "runner", "plotting", "htmlpage"), ("vehicle",), ("rows",),
           ("sweep", "robust", "experiments", "ident", "sizing", "export", "analysis", "io"),

@@ -99,3 +99,18 @@ def test_the_sweep_bar_counts_and_gives_an_eta() -> None:
     text = stream.getvalue()
     assert "[sweep]" in text and "10/10" in text and "runs/s" in text
     assert "<" in text.splitlines()[-1] and text.endswith("\n")
+
+
+def test_counted_steps_say_k_of_n_and_an_eta(monkeypatch: pytest.MonkeyPatch) -> None:
+    """compare's, size's and tune's lines: ``[k/n] text (elapsed, ETA ~mean x left)``, the
+    ETA from the second step on; checked against a clock that advances 10 s per step."""
+    import twostage.progress as prog
+
+    clock = iter([0.0, 0.0, 10.0, 20.0])
+    monkeypatch.setattr(prog.time, "perf_counter", lambda: next(clock))
+    lines: list[str] = []
+    c = prog.Counted(lines.append, 3)
+    for text in ("a", "b", "c"):
+        c.step(text)
+    assert lines == ["[1/3] a (0.0 s)", "[2/3] b (10.0 s, ETA ~20 s)",
+                     "[3/3] c (20.0 s, ETA ~10 s)"]

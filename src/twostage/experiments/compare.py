@@ -35,6 +35,7 @@ from ..control.catalog import CATALOG, entry, make_controller
 from ..control.compensation import PIModel
 from ..errors import ParameterError
 from ..params import RigParams
+from ..progress import Counted
 from ..rows import bench_model, run
 from ..sim import SimResult
 from ..sim import scenario as scn
@@ -165,10 +166,11 @@ def run_comparison(rig: RigParams, progress: Callable[[str], None] | None = None
     if model is None and any(entry(n).bench_model for n in names):
         model = pi_model_from_bench(rig, truth)
     seed = rig.simulation.seed
+    counted = Counted(progress, len(names)) if progress is not None else None
     for name in names:
         label = entry(name).label
-        if progress is not None:
-            progress(label)
+        if counted is not None:
+            counted.step(label)
         for noise_label, noise in NOISE:
             t = truth if noise is None else truth.replace_dotted({"sensor.noise_std": noise})
             for sc in chosen:

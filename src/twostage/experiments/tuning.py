@@ -26,6 +26,7 @@ import numpy as np
 from ..errors import ParameterError, Range, check_range
 from ..limits import MAX_HORIZON
 from ..params import RigParams
+from ..progress import Counted
 from ..sim import simulate
 from ..sim.references import Step
 
@@ -155,10 +156,11 @@ def tune_lambda(rig: RigParams, *, settling_time: float, overshoot_pct: float,
     lams = np.logspace(-7, -1, grid)
     best: tuple[float, int, float | None, float | None] | None = None
     closest: tuple[float, float, int, float | None, float | None] | None = None
-    for n_done, horizon in enumerate(horizons):
-        if progress is not None:
-            progress(f"horizon N = {horizon} ({n_done + 1} of {len(horizons)}): {grid} lambdas "
-                     f"on [1e-7, 1e-1], then {refine} bisections")
+    counted = Counted(progress, len(horizons)) if progress is not None else None
+    for horizon in horizons:
+        if counted is not None:
+            counted.step(f"horizon N = {horizon}: {grid} lambdas on [1e-7, 1e-1], then "
+                         f"{refine} bisections")
         results = []
         for lam in lams:
             ts, os_ = training_response(rig, kind, float(lam), int(horizon))

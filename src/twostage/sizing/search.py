@@ -43,6 +43,7 @@ from typing import Any
 from ..errors import ParameterError, Range, check_range
 from ..params import RigParams
 from ..plant.stroke import ContactLoad, MotorModel, ScrewModel
+from ..progress import Counted
 from .catalogue import (
     AMPLIFIERS,
     GEARS,
@@ -573,9 +574,10 @@ def size(spec: SizingSpec, base: RigParams, *, max_verify: int = 24,
                   key=lambda i: estimated[i])
     chosen = (front + rest)[:max_verify]
     verified = []
+    counted = Counted(say, len(chosen))
     for n, i in enumerate(chosen):
         d = good[i]
-        say(f"[{n + 1}/{len(chosen)}] verifying {d.name}")
+        counted.step(f"verifying {d.name}")
         v = verify(d, spec)
         if not v["ok"] and all(": apply time " in p for p in v["problems"]):
             fast = replace(d, rig=d.rig.replace_dotted(
