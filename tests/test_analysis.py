@@ -132,7 +132,7 @@ def test_analyze_command_writes_its_files(tmp_path: Path) -> None:
         assert (out / name).stat().st_size > 1000
 
 
-@pytest.mark.parametrize("preset", [None, "brake"])
+@pytest.mark.parametrize("preset", [None, pytest.param("brake", marks=pytest.mark.heavy)])
 def test_the_naive_python_control_margin_is_the_margin_analyze_prints(
         preset: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Issue 33's done-when, doing exactly what a python-control user does: P from

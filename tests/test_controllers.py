@@ -264,6 +264,7 @@ def test_pid_feedforward_and_anti_windup() -> None:
     assert recovery(False) > 4 * recovery(True)
 
 
+@pytest.mark.heavy
 def test_tuner_answer_meets_the_specification() -> None:
     rig = ts.RigParams()
     result = tune_lambda(rig, settling_time=0.03, overshoot_pct=2.0, horizons=(10, 20))
@@ -296,6 +297,7 @@ def test_tuner_says_when_no_lambda_meets_the_specification() -> None:
     assert "no lambda" in result.summary()
 
 
+@pytest.mark.heavy
 def test_cli_tune(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     import json
 

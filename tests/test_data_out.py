@@ -130,6 +130,7 @@ def _write_mdf(path: Path, res: ts.SimResult) -> None:
     mdf.close()
 
 
+@pytest.mark.heavy
 def test_identify_reads_mat_and_mdf4_logs_as_it_reads_csv(tmp_path: Path,
                                                          capsys: pytest.CaptureFixture[str]
                                                          ) -> None:

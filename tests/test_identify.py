@@ -55,6 +55,7 @@ def _loop_width(rig: ts.RigParams) -> float:
     return float(res.metrics()["hysteresis_width_pct"])
 
 
+@pytest.mark.heavy
 def test_parameters_are_recovered_within_the_issue_bounds(identified) -> None:  # type: ignore[no-untyped-def]
     true, idn = identified
     got = idn.rig
@@ -89,6 +90,7 @@ def test_without_displacement_beta_comes_from_the_configuration() -> None:
     assert fit.beta == pytest.approx(rig.static_gain * fit.wn ** 2, rel=1e-12)
 
 
+@pytest.mark.heavy
 def test_round_trip_identify_design_simulate_on_the_true_plant(identified) -> None:  # type: ignore[no-untyped-def]
     # The MPC designed from the identified config, run on the true rig (its plant, the
     # identified rig's measurement conversion), tracks as well as the MPC designed with the

@@ -192,6 +192,7 @@ def _run(controller: Any) -> np.ndarray:
                        duration=0.1, seed=5).voltage
 
 
+@pytest.mark.heavy
 def test_controllers_cross_process_boundaries_with_multiprocessing_and_dask(
         in_repo: Path) -> None:
     rig = ts.RigParams()
@@ -305,6 +306,7 @@ duration = 0.2
     assert "controller" in capsys.readouterr().err
 
 
+@pytest.mark.heavy
 def test_robustness_scores_the_example_beside_the_paper_mpc(in_repo: Path,
                                                             tmp_path: Path) -> None:
     path = tmp_path / "set.toml"

@@ -233,6 +233,7 @@ def test_minor_loops_close(make) -> None:  # type: ignore[no-untyped-def]
     np.testing.assert_allclose(out[3], out[1], atol=1e-9)  # the branch itself repeats
 
 
+@pytest.mark.heavy
 def test_rate_dependence_vanishes_at_low_rate() -> None:
     # Thresholds r (1 + c |dv/dt|): the change against the rate-independent operator is
     # linear in the rate for small rates, so a 10x slower triangle changes it 10x less.

@@ -97,6 +97,7 @@ duration = {duration}
     return path
 
 
+@pytest.mark.heavy
 def test_a_killed_sweep_resumes_with_every_scenario_exactly_once(tmp_path: Path) -> None:
     spec_path = _write_spec(tmp_path / "spec.toml", duration=0.3, points=40)
     out = tmp_path / "out"
@@ -300,6 +301,7 @@ def _tagged_processes(tag: str) -> list[int]:
 
 @pytest.mark.skipif(not Path("/proc/self/environ").exists(),
                     reason="needs /proc to find the workers (Linux)")
+@pytest.mark.heavy
 def test_a_killed_sweep_leaves_no_worker_running(tmp_path: Path) -> None:
     """SIGKILL the sweep with two workers: the workers and the resource tracker exit too."""
     import uuid
