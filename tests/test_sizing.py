@@ -145,7 +145,12 @@ def test_size_returns_designs_that_engage_through_simulate_config(tmp_path: Path
     assert f"to {d[-1]['apply_time_s']:.3f} s" in text
     assert sorted(p.name for p in out.glob("design-*.toml")) == sorted(
         r["config"] for r in doc["designs"])
-    assert (out / "report.html").read_text().count("<img") == 1
+    html = (out / "report.html").read_text()
+    assert html.count("<img") == 1
+    # the template (size.html.j2) lists every design, its config and its per-gap times
+    for r in doc["designs"]:
+        assert f"<code>{r['config']}</code>" in html
+        assert ", ".join(f"{x['apply_time_s']:.3g}" for x in r["runs"]) in html
     corners = {c["name"] for c in doc["corners"]}
     for r in doc["designs"]:  # three gaps at 25 degC and every corner of the envelope
         assert r["apply_time_s"] <= 0.2 and len(r["runs"]) == 3 + len(corners)

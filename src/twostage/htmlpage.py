@@ -1,9 +1,17 @@
-"""What every page of the report shares: the style, number formatting, images, verdicts."""
+"""What every page of the report shares: the style, number formatting, images, verdicts,
+and the Jinja2 environment of the templates in ``twostage/templates`` (autoescaped: a value
+a user or a file set is escaped unless the template says ``| safe`` of markup built here).
+
+The page shell (:func:`page`, with its table of contents) and the sizing report
+(``size.html.j2``) are templates; the other reports still assemble their sections with
+these helpers (``docs/developing.md``, "HTML").
+"""
 
 from __future__ import annotations
 
 import base64
 import html
+from typing import Any
 
 CSS = """
 body{font-family:system-ui,sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222}
@@ -41,10 +49,55 @@ def verdict(ok: bool, text: str) -> str:
     return f"<p class='{'ok' if ok else 'no'}'>{'Agrees' if ok else 'Differs'}: {esc(text)}</p>"
 
 
-def with_toc(body: str) -> str:
-    """``body`` with a table of contents after its first ``<h1>``: every ``<h2>`` gets an
-    id (its own, or ``s1``, ``s2`` ...) and a link in the list, in order; a body without
-    two ``<h2>`` is left as it is."""
+def environment() -> Any:
+    """The Jinja2 environment of ``twostage/templates`` (autoescape on; ``num`` formats a
+    number as :func:`fmt`), made once."""
+    global _ENV
+    if _ENV is None:
+        import jinja2
+
+        _ENV = jinja2.Environment(loader=jinja2.PackageLoader("twostage", "templates"),
+                                  autoescape=True, keep_trailing_newline=True,
+                                  undefined=jinja2.StrictUndefined)
+        _ENV.filters["num"] = fmt
+    return _ENV
+
+
+_ENV: Any = None
+
+
+def render(template: str, **values: Any) -> str:
+    """``template`` of ``twostage/templates`` rendered with ``values``.
+
+    Parameters
+    ----------
+    template : str
+        The file name (``page.html.j2``).
+    **values
+        What the template reads.
+
+    Returns
+    -------
+    str
+        The rendered text.
+    """
+    return str(environment().get_template(template).render(**values))
+
+
+def sections(body: str) -> tuple[str, list[tuple[str, str]]]:
+    """``body`` with an id on every ``<h2>`` (its own, or ``s1``, ``s2`` ...) and the list
+    of (id, heading text) in order: the table of contents' entries.
+
+    Parameters
+    ----------
+    body : str
+        The page's HTML.
+
+    Returns
+    -------
+    tuple
+        (the body with ids, the entries).
+    """
     import re
 
     heads: list[tuple[str, str]] = []
@@ -53,22 +106,35 @@ def with_toc(body: str) -> str:
         attrs, text = m.group(1) or "", m.group(2)
         found = re.search(r"id=['\"]([^'\"]+)['\"]", attrs)
         ident = found.group(1) if found else f"s{len(heads) + 1}"
-        heads.append((ident, re.sub(r"<[^>]+>", "", text)))
+        heads.append((ident, html.unescape(re.sub(r"<[^>]+>", "", text))))
         return m.group(0) if found else f"<h2 id='{ident}'{attrs}>{text}</h2>"
 
-    body = re.sub(r"<h2(\s[^>]*)?>(.*?)</h2>", anchor, body, flags=re.S)
-    if len(heads) < 2:
-        return body
-    items = "".join(f"<li><a href='#{i}'>{t}</a></li>" for i, t in heads)
-    toc = f"<nav class='toc'><strong>Contents</strong><ol>{items}</ol></nav>"
-    end = body.find("</h1>")
-    return body[:end + 5] + toc + body[end + 5:] if end >= 0 else toc + body
+    return re.sub(r"<h2(\s[^>]*)?>(.*?)</h2>", anchor, body, flags=re.S), heads
 
 
 def page(title: str, body: str, *, toc: bool = False) -> bytes:
-    """A whole HTML page, UTF-8; with ``toc``, a table of contents of its sections
-    (:func:`with_toc`)."""
+    """A whole HTML page, UTF-8 (``page.html.j2``); with ``toc``, a table of contents of its
+    sections after the first ``<h1>`` (:func:`sections`; none for fewer than two).
+
+    Parameters
+    ----------
+    title : str
+        The page's title (escaped).
+    body : str
+        Its HTML, built with :func:`esc` around every value.
+    toc : bool
+        With a table of contents.
+
+    Returns
+    -------
+    bytes
+        The page.
+    """
+    entries: list[tuple[str, str]] = []
+    head, rest = "", body
     if toc:
-        body = with_toc(body)
-    return (f"<!doctype html><html><head><meta charset='utf-8'><title>{esc(title)}</title>"
-            f"<style>{CSS}</style></head><body>{body}</body></html>\n").encode()
+        body, entries = sections(body)
+        end = body.find("</h1>")
+        head, rest = (body[:end + 5], body[end + 5:]) if end >= 0 else ("", body)
+    return (render("page.html.j2", title=title, css=CSS, body=body, head=head, rest=rest,
+                   toc=entries if len(entries) >= 2 else None)).encode()

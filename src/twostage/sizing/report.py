@@ -89,7 +89,8 @@ def pareto_figure(res: SizingResult) -> Any:
 
 def render(res: SizingResult) -> dict[str, bytes | str]:
     """Every file of ``twostage size --out DIR``."""
-    from ..htmlpage import esc, fmt, img, page
+    from ..htmlpage import img, page
+    from ..htmlpage import render as render_template
     from ..plotting import to_png
 
     doc = summary(res)
@@ -97,32 +98,11 @@ def render(res: SizingResult) -> dict[str, bytes | str]:
     for k, (d, _) in enumerate(res.designs, start=1):
         files[f"design-{k}.toml"] = design_toml(k, d, res)
     s = res.spec
-    rows = "".join(
-        f"<tr><td>{r['k']}</td><td class='l'>{esc(r['name'])}</td>"
-        f"<td>{fmt(r['parts']['preload_kN'])}</td><td>{fmt(r['apply_time_s'], 3)}</td>"
-        f"<td>{fmt(r['mass_kg'], 3)}</td><td>{fmt(r['energy_J'], 3)}</td>"
-        f"<td class='l'>{', '.join(fmt(x['apply_time_s'], 3) for x in r['runs'])}</td>"
-        f"<td class='l'><code>{r['config']}</code></td></tr>" for r in doc["designs"])
-    cons = "".join(
-        f"<tr><td class='l'>{esc(k)}</td><td class='l'>{esc(text)}</td>"
-        f"<td>{res.passes.get(k, 0)}</td></tr>" for k, text in CONSTRAINTS)
     gaps = sorted({s.gaps[0] * 1e3, sum(s.gaps) * 500, s.gaps[1] * 1e3})
-    verdict = (f"<p class='ok'>{len(res.designs)} Pareto-optimal designs, each verified by "
-               f"full simulated engagements at gaps {', '.join(f'{x:g}' for x in gaps)} "
-               "mm.</p>"
-               if res.feasible else
-               "<p class='no'>Impossible with this catalogue. Binding: "
-               + "; ".join(esc(r) for r in res.reasons) + "</p>")
-    png = to_png(pareto_figure(res)) if res.verified else b""
-    files["report.html"] = page("twostage size", (
-        f"<h1>Sizing: {s.clamp / 1e3:g} kN within {s.apply_time:g} s, gaps "
-        f"{s.gaps[0] * 1e3:g}-{s.gaps[1] * 1e3:g} mm, {s.supply:g} V supply</h1>{verdict}"
-        + (img(png, "Pareto plot") if png else "")
-        + "<h2>Pareto set</h2><table><tr><th>k</th><th class='l'>parts</th>"
-          "<th>preload [kN]</th><th>apply time [s]</th><th>mass [kg]</th><th>energy [J]</th>"
-          f"<th class='l'>apply time per gap [s]</th><th class='l'>config</th></tr>{rows}"
-          "</table><h2>Constraints</h2><p>Combinations of the catalogue that meet each "
-          f"constraint alone, of {res.searched}:</p><table><tr><th class='l'>constraint</th>"
-          f"<th class='l'>bound</th><th>pass</th></tr>{cons}</table>"
-          "<p>Every rule and catalogue value: <code>docs/sizing.md</code>.</p>"))
+    png = img(to_png(pareto_figure(res)), "Pareto plot") if res.verified else ""
+    files["report.html"] = page("twostage size", render_template(
+        "size.html.j2", spec=s, feasible=res.feasible, designs=doc["designs"],
+        gaps=[f"{x:g}" for x in gaps], reasons=list(res.reasons), pareto_png=png,
+        searched=res.searched,
+        constraints=[(k, text, res.passes.get(k, 0)) for k, text in CONSTRAINTS]))
     return files
