@@ -66,114 +66,38 @@ def summary(uset: UncertaintySet, job: StudyJob, rows: Sequence[Mapping[str, Any
     }
 
 
-def _claims_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    from ..htmlpage import esc
-
-    ctl = data["controllers"]
-    head = "".join(f"<th>{esc(labels.get(c, c))}</th>" for c in ctl)
-    body = []
-    for claim, (kind, text, _) in CLAIMS.items():
-        cells = []
-        for c in ctl:
-            v = data["claims"].get(c, {}).get(claim)
-            if v is None:
-                cells.append("<td>-</td>")
-                continue
-            lo, hi = v["wilson95"]
-            cells.append(f"<td>{v['holds']}/{v['of']} = {100 * v['fraction']:.0f} %<br>"
-                         f"<small>[{100 * lo:.0f}, {100 * hi:.0f}] %</small></td>")
-        body.append(f"<tr><td class='l'><b>{esc(claim)}</b> ({esc(kind)})<br><small>"
-                    f"{esc(text)}</small></td>{''.join(cells)}</tr>")
-    return (f"<table><tr><th class='l'>claim</th>{head}</tr>{''.join(body)}</table>"
-            "<p>Fraction of the samples on which the claim holds, with its Wilson 95 % "
-            "interval.</p>")
-
-
-def _attribution_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    """One line per failing claim: its driving parameter, and the worst sample's replay."""
-    from ..htmlpage import esc
-
-    items = []
-    for c in data["controllers"]:
-        for a in data.get("attribution", {}).get(c, {}).values():
-            items.append(f"<li><b>{esc(labels.get(c, c))}</b>: {esc(a['line'])} "
-                         f"({a['fails']}/{a['of']} fail; worst: <code>"
-                         f"{esc(a['worst']['replay'])}</code>)</li>")
-    if not items:
-        return "<p>Every claim holds on every sample, or on none (nothing to attribute).</p>"
-    return ("<ul>" + "".join(items) + "</ul><p>The parameter whose rank correlation with "
-            "failing is the strongest (Spearman's rho), and the cut on it that best separates "
-            "the failing samples (<code>summary.json</code>, <code>attribution</code>: the "
-            "next drivers and p-values).</p>")
-
-
-def _percentile_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    from ..htmlpage import esc, fmt
-
-    out = ["<table class='small'><tr><th class='l'>controller</th><th class='l'>scenario</th>"
-           "<th class='l'>metric</th><th>p5</th><th>p50</th><th>p95</th><th>worst</th>"
-           "<th>missing</th></tr>"]
-    for scenario, metric in panels_of(data):
-        for c in data["controllers"]:
-            m = data["metrics"].get(c, {}).get(scenario, {}).get(metric)
-            if m is None:
-                continue
-            out.append(f"<tr><td class='l'>{esc(labels.get(c, c))}</td><td class='l'>"
-                       f"{esc(scenario)}</td><td class='l'>{esc(metric)}</td>"
-                       + "".join(f"<td>{fmt(m[k])}</td>" for k in ("p5", "p50", "p95",
-                                                                    "worst"))
-                       + f"<td>{m['missing']}</td></tr>")
-    return "".join(out) + "</table>"
-
-
-def _worst_html(data: Mapping[str, Any], labels: Mapping[str, str]) -> str:
-    from ..htmlpage import esc, fmt
-
-    worst = data.get("worst_case")
-    if not worst:
-        return "<p>Not searched (--no-worst-case).</p>"
-    out = ["<table class='small'><tr><th class='l'>controller</th><th class='l'>objective</th>"
-           "<th>found</th><th>re-simulated</th><th class='l'>combination</th></tr>"]
-    for c, per in worst.items():
-        for obj, w in per.items():
-            combo = ", ".join(f"{k} = {fmt(w['values'][k])}" for k in w["searched"])
-            out.append(f"<tr><td class='l'>{esc(labels.get(c, c))}</td><td class='l'>"
-                       f"{esc(obj)}</td><td>{fmt(w['found'])}</td><td>{fmt(w['resimulated'])}"
-                       f"</td><td class='l'><small>{esc(combo)}</small></td></tr>")
-    return "".join(out) + "</table>"
-
-
 def report_files(data: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> dict[str, bytes]:
-    """``report.html`` and ``figures/boxes.png``."""
+    """``report.html`` (the template ``robustness.html.j2``) and ``figures/boxes.png``."""
     from .. import plotting
     from ..control.catalog import entry
-    from ..htmlpage import esc, img, page
+    from ..htmlpage import fmt, img, page, render
 
     labels = {c: entry(c).label for c in data["controllers"]}
+    ctl = data["controllers"]
     panels = panels_of(data)
-    png = plotting.to_png(plotting.robustness_boxes(rows, controllers=data["controllers"],
+    png = plotting.to_png(plotting.robustness_boxes(rows, controllers=ctl,
                                                      panels=panels, labels=labels))
-    params = "".join(f"<tr><td class='l'>{esc(k)}</td><td class='l'>{esc(v['dist'])}</td>"
-                     f"<td>{v['bounds'][0]:.4g}</td><td>{v['bounds'][1]:.4g}</td></tr>"
-                     for k, v in data["parameters"].items())
+    claims = [(claim, kind, text, [data["claims"].get(c, {}).get(claim) for c in ctl])
+              for claim, (kind, text, _) in CLAIMS.items()]
+    attribution = [(labels.get(c, c), a) for c in ctl
+                   for a in data.get("attribution", {}).get(c, {}).values()]
+    found = data.get("worst_case")
+    worst = None if not found else [
+        (labels.get(c, c), obj, w, ", ".join(f"{k} = {fmt(w['values'][k])}"
+                                             for k in w["searched"]))
+        for c, per in found.items() for obj, w in per.items()]
+    percentiles = [(labels.get(c, c), scenario, metric, m) for scenario, metric in panels
+                   for c in ctl
+                   if (m := data["metrics"].get(c, {}).get(scenario, {}).get(metric))
+                   is not None]
     best = data.get("best_controller")
-    body = (
-        f"<h1>Robustness: {esc(data['name'])}</h1>"
-        f"<p>{data['samples']} samples ({esc(data['sampling'])}, seed {data['seed']}) x "
-        f"{len(data['scenarios'])} scenarios x {len(data['controllers'])} controllers = "
-        f"{data['rows']} rows (with the open-loop reference runs). Every controller is "
-        "designed from the nominal rig; each sample is a true rig. Best controller (claims "
-        f"held most often): <b>{esc(labels.get(best, str(best)))}</b>.</p>"
-        "<h2>Distributions</h2>" + img(png, "box plots per controller")
-        + "<p>Boxes: quartiles and median; whiskers: 5th and 95th percentiles.</p>"
-        "<h2>Claims</h2>" + _claims_html(data, labels)
-        + "<h2>Why claims fail</h2>" + _attribution_html(data, labels)
-        + "<h2>Worst cases</h2>" + _worst_html(data, labels)
-        + "<h2>Percentiles</h2>" + _percentile_html(data, labels)
-        + "<h2>The set</h2><table><tr><th class='l'>parameter</th><th class='l'>distribution"
-          f"</th><th>low</th><th>high</th></tr>{params}</table>"
-        "<p>Every row: <code>robustness.parquet</code>; every number: "
-        "<code>summary.json</code>.</p>")
+    body = render("robustness.html.j2", name=data["name"], samples=data["samples"],
+                  sampling=data["sampling"], seed=data["seed"],
+                  n_scenarios=len(data["scenarios"]), n_rows=data["rows"],
+                  controllers=[labels.get(c, c) for c in ctl],
+                  best=labels.get(best, str(best)), boxes=img(png, "box plots per controller"),
+                  claims=claims, attribution=attribution, worst=worst,
+                  percentiles=percentiles, parameters=list(data["parameters"].items()))
     return {"report.html": page(f"twostage robustness {data['name']}", body, toc=True),
             "figures/boxes.png": png}
 
