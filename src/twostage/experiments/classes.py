@@ -69,6 +69,10 @@ def run_classes(progress: Callable[[str], None] | None = None) -> ClassRuns:
             "force_per_volt_N_per_V": rig.force_per_volt,
             "force_range_kN": [(rig.load.preload + lo) / 1e3, (rig.load.preload + hi) / 1e3],
             "supply_V": rig.motor.supply_voltage, "lam": rig.controller.lam,
+            "gear_ratio": rig.screw.gear_ratio,
+            "screw": f"Tr{1e3 * rig.screw.mean_diameter + 1e3 * rig.screw.lead / 2:g}"
+                     f"x{1e3 * rig.screw.lead:g}",
+            "force_scale": ex.force_scale,
             "sine_mean_kN": ex.force(3000.0) / 1e3, "sine_amplitude_kN": ex.span(1000.0) / 1e3,
             "engage_target_kN": ex.engage_target / 1e3,
         }

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .. import plotting
-from ..htmlpage import esc, fmt, img
+from ..htmlpage import fmt, img, render
 
 if TYPE_CHECKING:
     from ..experiments.classes import ClassRuns
@@ -34,26 +34,12 @@ ROWS = (("preload_kN", "preload [kN]", 4), ("force_per_volt_N_per_V", "force per
 def section(runs: ClassRuns) -> tuple[str, dict[str, bytes], dict[str, Any]]:
     """The section's HTML, its figure and its ``metrics.json`` block."""
     names = [r["preset"] for r in runs.rows]
-    head = "".join(f"<th>{esc(n)}</th>" for n in names)
-    body = "".join(
-        f"<tr><td class='l'>{esc(label)}</td>" + "".join(
-            f"<td>{esc(str(r[key])) if digits == 0 else fmt(r[key], digits)}</td>"
-            for r in runs.rows) + "</tr>" for key, label, digits in ROWS)
+    table = [(label, [str(r[key]) if digits == 0 else fmt(r[key], digits) for r in runs.rows])
+             for key, label, digits in ROWS]
     png = plotting.to_png(plotting.class_tracking(
         runs.kept, title="10 Hz tracking of each preset at its own levels (paper MPC)"))
-    html = (
-        "<h1 id='classes'>Actuator classes: the clutch and the brake side by side</h1>"
-        "<p>Each shipped preset (<code>--preset clutch</code>, <code>--preset brake</code>; "
-        "<code>docs/parameters.md</code>) with the paper's MPC at its own lambda. The sines "
-        "are the paper's 3 +- 1 kN mapped onto each preset's force range by its "
-        "<code>[experiments]</code> map, so each uses the same share of its stack; the "
-        "engagement is one full engagement to the preset's target on its nominal gap, "
-        "released. These rows are the shipped designs whatever <code>--preset</code> or "
-        "<code>--config</code> the report was run with. The brake's force phase is the "
-        "clutch's scaled by two (two stacks' area, twice the pad stiffness, a load cell of "
-        "twice the range and noise, lambda x 4), so the same voltages give twice the force "
-        "and its tracking errors in per cent equal the clutch's: the two differ in the "
-        "stroke phase (48 V motor, 10:1 gear, Tr16x4 screw) and in newtons.</p>"
-        f"<table><tr><th class='l'>figure</th>{head}</tr>{body}</table>"
-        f"<div class='fig'>{img(png, 'tracking per preset')}</div>")
+    base = runs.rows[0]  # the clutch, the paper's scale
+    scaled = [r for r in runs.rows[1:] if r.get("force_scale", 1.0) != base.get("force_scale")]
+    html = render("classes.html.j2", names=names, rows=runs.rows, scaled=scaled,
+                  base=base, table=table, png=img(png, "tracking per preset"))
     return html, {"figures/classes_sine10.png": png}, runs.summary()
