@@ -16,7 +16,8 @@ from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
 from .._version import __version__
-from ..htmlpage import esc, page
+from ..experiments.paper import METRIC_NAMES
+from ..htmlpage import esc, page, render
 from ..io import json_text
 from ..params import to_dict
 from . import application, classes, comparison, engagement, paper
@@ -42,8 +43,8 @@ def _truth_note(rep: Reproduction) -> str:
                 for k, v in diff.items()) + ".</p>")
 
 
-#: What draws each part of the report from its runs: the paper's figures give
-#: ``(html, files)``, the other parts ``(html, files, metrics block)``.
+#: What draws each part of the report from its runs: the paper's figures give what
+#: ``paper.html.j2`` draws and the files, the other parts ``(html, files, metrics block)``.
 DRAW: dict[str, Callable[[Any], Any]] = {
     "paper": paper.figures, "engagement": engagement.section,
     "comparison": comparison.section, "classes": classes.section,
@@ -91,56 +92,42 @@ def render_report(rep: Reproduction, executor: Executor | None = None,
 
     summary = {"twostage_version": __version__, **paper.summary(rep.paper), "model": rep.model,
                "rig": to_dict(rig)}
-    extra, links = "", ""
-    body, paper_files = part("paper")
-    files = dict(paper_files)
+    extra, links = "", []
+    body = part("paper")
+    files = dict(body[1])
     for key, runs, link in parts:
         if runs is not None:
             html, more, summary[key] = part(key)
             files.update(more)
             extra += html
-            links += f"<p>{link}</p>"
+            links.append(link)
     files["metrics.json"] = json_text(summary).encode("utf-8")
     checked = [c for c in rep.paper.claims if c.agrees is not None]
-    agree = sum(1 for c in checked if c.agrees)
-    rig_rows = "".join(
-        f"<tr><td class='l'>{esc(name)}</td><td>{esc(value)}</td></tr>"
-        for name, value in (
-            ("wn, zeta, beta", f"{rig.piezo.wn:g} rad/s, {rig.piezo.zeta:g}, "
-                               f"{rig.piezo.beta:g} m/(V s^2)"),
-            ("sample time, horizon", f"{rig.controller.dt:g} s, N = {rig.controller.horizon}"),
-            ("force levels", "the paper's" if rig.experiments.force_scale == 1.0
-             and rig.experiments.force_offset == 0.0 else
-             f"the paper's F as {rig.experiments.force_offset / 1e3:g} kN + "
-             f"{rig.experiments.force_scale:g} F; each lambda below runs as "
-             f"{rig.experiments.force_scale ** 2:g} x lambda (the same loop in volts)"),
-            ("voltage range", f"[{rig.piezo.u_min:g}, {rig.piezo.u_max:g}] V"),
-            ("preload", f"{rig.load.preload / 1e3:g} kN"),
-            ("force per volt", f"{rig.force_per_volt:.4g} N/V ({rig.load.output_map} map)"),
-            ("hysteresis", rig.hysteresis.model),
-            ("amplifier slew limit", f"{rig.slew_rate:.3g} V/s"
-                                     + ("" if rig.amplifier.enabled else " (off)")),
-            ("load-cell noise", f"{rig.sensor.noise_std:g} N RMS, seed "
-                                f"{rig.simulation.seed}"),
-        ))
+    rig_rows = (
+        ("wn, zeta, beta", f"{rig.piezo.wn:g} rad/s, {rig.piezo.zeta:g}, "
+                           f"{rig.piezo.beta:g} m/(V s^2)"),
+        ("sample time, horizon", f"{rig.controller.dt:g} s, N = {rig.controller.horizon}"),
+        ("force levels", "the paper's" if rig.experiments.force_scale == 1.0
+         and rig.experiments.force_offset == 0.0 else
+         f"the paper's F as {rig.experiments.force_offset / 1e3:g} kN + "
+         f"{rig.experiments.force_scale:g} F; each lambda below runs as "
+         f"{rig.experiments.force_scale ** 2:g} x lambda (the same loop in volts)"),
+        ("voltage range", f"[{rig.piezo.u_min:g}, {rig.piezo.u_max:g}] V"),
+        ("preload", f"{rig.load.preload / 1e3:g} kN"),
+        ("force per volt", f"{rig.force_per_volt:.4g} N/V ({rig.load.output_map} map)"),
+        ("hysteresis", rig.hysteresis.model),
+        ("amplifier slew limit", f"{rig.slew_rate:.3g} V/s"
+                                 + ("" if rig.amplifier.enabled else " (off)")),
+        ("load-cell noise", f"{rig.sensor.noise_std:g} N RMS, seed {rig.simulation.seed}"),
+    )
+    drawn_paper, _ = body
     files["report.html"] = page("twostage: reproduction of the paper's force phase", toc=True,
-                                body=(
-        "<h1>Force phase of the two-stage actuator: the paper's MPC on the simulated rig</h1>"
-        f"{links}<p>twostage {__version__}. Every figure below is a simulation of the rig "
-        "described in <code>docs/parameters.md</code>; beside each is the paper's claim and, "
-        "where it can be checked, whether the simulation agrees "
-        f"({agree} of {len(checked)} checked claims agree). The CSV of every run is in "
-        "<code>runs/</code>, every metric in <code>metrics.json</code>.</p>"
-        f"<h2>Rig</h2><table>{rig_rows}</table>{_truth_note(rep)}"
-        "<h2>The paper's claims</h2><p>Each claim is judged at the figure's own condition "
-        "(frequency, lambda, metric), on the rig of the runs and again on the <i>realistic "
-        "rig</i>: the same nominal controllers, simulated with one sample of I/O delay, a "
-        "500 Hz load cell, a 16-bit ADC, 1.5 %/decade creep and the stiffening pad "
-        "(<code>--true-preset realistic</code>, <code>docs/parameters.md</code>).</p>"
-        f"<table>{paper.claims_table(rep.paper)}</table>{body}"
-        f"<h2>All runs</h2>{paper.all_runs_table(rep.paper)}"
-        "<p>Controllers: <code>*_lamX</code> runs use the paper's MPC with lambda = X and "
-        f"N = {rig.controller.horizon}; <code>fig08</code>/<code>fig09</code> are open loop "
-        "(static inverse of the nominal gain); <code>*_linear</code> runs use the exact "
-        "linear plant.</p>" + extra))
+                                body=render(
+        "paper.html.j2", links=links, version=__version__,
+        agree=sum(1 for c in checked if c.agrees), checked=len(checked), rig_rows=rig_rows,
+        truth_note=_truth_note(rep), claims=checked,
+        realistic=any(c.realistic_agrees is not None for c in checked),
+        figures=drawn_paper["figures"], scan=drawn_paper["scan"],
+        metric_names=METRIC_NAMES, all_runs=paper.all_runs(rep.paper),
+        horizon=rig.controller.horizon, extra=extra))
     return files
