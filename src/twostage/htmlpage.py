@@ -2,9 +2,8 @@
 and the Jinja2 environment of the templates in ``twostage/templates`` (autoescaped: a value
 a user or a file set is escaped unless the template says ``| safe`` of markup built here).
 
-The page shell (:func:`page`, with its table of contents) and the sizing, identification
-and robustness reports are templates; the sections of ``reproduce``'s and ``compare``'s
-reports are still assembled with these helpers (``docs/developing.md``, "HTML").
+Every page is a template: the shell (:func:`page`, with its table of contents) and each
+report's parts; the helpers here format what they show (``docs/developing.md``, "HTML").
 """
 
 from __future__ import annotations
