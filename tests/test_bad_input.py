@@ -4,6 +4,7 @@ wrong, never a traceback, never a silently wrong result."""
 from __future__ import annotations
 
 import contextlib
+import html
 import math
 from pathlib import Path
 
@@ -424,7 +425,7 @@ def test_identify_refuses_logs_it_cannot_fit_and_warns_of_what_it_may_miss(
     assert code == code_wanted and text in err, err
     assert (out / "rig.toml").exists() == (code == 0)  # a refused log writes no config
     if code == 0:
-        assert text in (out / "identify.html").read_text().replace("&#x27;", "'")
+        assert text in html.unescape((out / "identify.html").read_text())  # an escaped page
 
 
 def test_a_step_through_an_ideal_amplifier_identifies_wn_exactly(tmp_path: Path) -> None:

@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import html
 from typing import Any
 
 import numpy as np
@@ -54,15 +53,9 @@ def summary_files(spec: SweepSpec, table: Any) -> dict[str, bytes]:
     png = plotting.to_png(plotting.sweep_histograms(table, [metric, second]))
     files["figures/histograms.png"] = png
     imgs.append(("histograms", png))
-    import base64
+    from ..htmlpage import img, page, render
 
-    rows = "".join(f"<tr><td class='l'>{html.escape(k)}</td><td>{html.escape(str(v))}</td></tr>"
-                   for k, v in head.items())
-    body = "".join(f"<img alt='{n}' src='data:image/png;base64,"
-                   f"{base64.b64encode(p).decode('ascii')}'>" for n, p in imgs)
-    files["summary.html"] = (
-        "<!doctype html><html><head><meta charset='utf-8'><title>twostage sweep "
-        f"{html.escape(spec.name)}</title></head><body><h1>Sweep {html.escape(spec.name)}</h1>"
-        f"<table>{rows}</table>{body}<p>Every row: <code>results.parquet</code>.</p>"
-        "</body></html>\n").encode()
+    files["summary.html"] = page(f"twostage sweep {spec.name}", render(
+        "sweep.html.j2", name=spec.name, head=[(k, str(v)) for k, v in head.items()],
+        images=[img(p, n) for n, p in imgs]))
     return files
