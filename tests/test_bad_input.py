@@ -175,6 +175,7 @@ def _spec(parameters: dict, **sections: dict) -> dict:  # type: ignore[type-arg]
     return spec
 
 
+@pytest.mark.heavy
 def test_invalid_combinations_are_fault_rows_and_the_sweep_finishes(tmp_path: Path) -> None:
     import pyarrow.parquet as pq
 

@@ -271,6 +271,7 @@ def test_compare_puts_the_example_in_every_table_and_plot(
     assert LABEL in text
 
 
+@pytest.mark.heavy
 def test_sweep_runs_the_example_on_every_scenario_and_workers(
         in_repo: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     spec = tmp_path / "spec.toml"

@@ -139,6 +139,7 @@ def test_dask_local_cluster_gives_identical_parquet(tmp_path: Path) -> None:
             assert a == b, name
 
 
+@pytest.mark.heavy
 def test_cli_sweep_writes_results_and_summary(tmp_path: Path) -> None:
     spec = tmp_path / "spec.toml"
     import tomllib  # noqa: F401  (the spec is TOML; written by hand here)
