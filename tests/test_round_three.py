@@ -551,7 +551,7 @@ def test_a_lost_dask_scheduler_is_one_line_and_the_rows_written_are_kept(
 
     dask = shutil.which("dask", path=str(Path(sys.executable).parent))
     if dask is None:
-        pytest.skip("no dask command (the sweep extra)")
+        pytest.skip("no dask command (the dask extra)")
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]

@@ -1,4 +1,4 @@
-"""What every page of the report shares: the style, number formatting, images, verdicts,
+"""What every page of the report shares: the style, number formatting, images,
 and the Jinja2 environment of the templates in ``twostage/templates`` (autoescaped: a value
 a user or a file set is escaped unless the template says ``| safe`` of markup built here).
 
@@ -41,11 +41,6 @@ def img(png: bytes, alt: str) -> str:
     """An ``<img>`` with the PNG embedded (the report is one self-contained file)."""
     b64 = base64.b64encode(png).decode("ascii")
     return f"<img alt='{esc(alt)}' src='data:image/png;base64,{b64}'>"
-
-
-def verdict(ok: bool, text: str) -> str:
-    """``Agrees: ...`` or ``Differs: ...``, coloured."""
-    return f"<p class='{'ok' if ok else 'no'}'>{'Agrees' if ok else 'Differs'}: {esc(text)}</p>"
 
 
 def environment() -> Any:

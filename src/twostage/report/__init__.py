@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Any
 
 from .._version import __version__
 from ..experiments.paper import METRIC_NAMES
-from ..htmlpage import esc, page, render
+from ..htmlpage import page, render
 from ..io import json_text
 from ..params import to_dict
+from ..presets import differences
 from . import application, classes, comparison, engagement, paper
 from .comparison import render_comparison
 from .identification import render_identification
@@ -28,19 +29,6 @@ if TYPE_CHECKING:
     from ..experiments.reproduction import Reproduction
 
 __all__ = ["DRAW", "draw_part", "render_comparison", "render_identification", "render_report"]
-
-
-def _truth_note(rep: Reproduction) -> str:
-    """What the simulated rig changes of the nominal one (``--true-config``), if anything."""
-    from ..presets import differences
-
-    diff = differences(rep.paper.rig, rep.paper.true_rig)
-    if not diff:
-        return ""
-    return ("<p><b>Nominal versus true.</b> The controllers and the supervisor are designed "
-            "from the rig above; the simulated rig differs in: " + ", ".join(
-                f"<code>{esc(k)}</code> {esc(str(v[0]))} -> {esc(str(v[1]))}"
-                for k, v in diff.items()) + ".</p>")
 
 
 #: What draws each part of the report from its runs: the paper's figures give what
@@ -125,7 +113,7 @@ def render_report(rep: Reproduction, executor: Executor | None = None,
                                 body=render(
         "paper.html.j2", links=links, version=__version__,
         agree=sum(1 for c in checked if c.agrees), checked=len(checked), rig_rows=rig_rows,
-        truth_note=_truth_note(rep), claims=checked,
+        truth=differences(rep.paper.rig, rep.paper.true_rig), claims=checked,
         realistic=any(c.realistic_agrees is not None for c in checked),
         figures=drawn_paper["figures"], scan=drawn_paper["scan"],
         metric_names=METRIC_NAMES, all_runs=paper.all_runs(rep.paper),

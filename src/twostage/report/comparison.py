@@ -65,10 +65,9 @@ def section(runs: ComparisonRuns) -> tuple[str, dict[str, bytes], dict[str, Any]
     t, v = runs.tune, runs.verdict
     html = render(
         "comparison.html.j2",
-        differences=[(k, str(a), str(b)) for k, (a, b) in
-                     differences(runs.rig, runs.true_rig).items()],
+        truth=differences(runs.rig, runs.true_rig),
         hysteresis=rig.hysteresis.model, seed=seed, reference_lam=f"{runs.reference_lam:g}",
-        verdict=v, headline=headline, headline_noise=HEADLINE[1],
+        result=v, headline=headline, headline_noise=HEADLINE[1],
         ratio_target=f"{RATIO_TARGET:g}", tune=t,
         tune_settling_ms=None if t is None else f"{1e3 * t.spec['settling_time']:g}",
         tune_overshoot_pct=None if t is None else f"{t.spec['overshoot_pct']:g}",

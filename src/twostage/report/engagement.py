@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from .. import plotting
-from ..htmlpage import fmt, img, render, verdict
+from ..htmlpage import fmt, img, render
 from ..io import csv_text
 
 if TYPE_CHECKING:
@@ -58,6 +58,6 @@ def section(runs: EngagementRuns) -> tuple[str, dict[str, bytes], dict[str, Any]
         gap_lo=f"{min(gaps):.1f}", gap_hi=f"{max(gaps):.1f}",
         spread=f"{100 * max(abs(s - 1.0) for s in runs.stiffness):.0f}",
         preload_tol=f"{100 * runs.preload_tol:g}", delay_max=f"{1e3 * runs.delay_max:g}",
-        grid_verdict=verdict(runs.grid_check.ok, runs.grid_check.text), grid=grid,
+        grid_ok=runs.grid_check.ok, grid_check=runs.grid_check.text, grid=grid,
         fault_png=img(fault_png, "fault case"), faults=list(runs.faults.items()))
     return html, files, runs.summary()
