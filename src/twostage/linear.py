@@ -32,6 +32,26 @@ Array = NDArray[np.floating[Any]]
 FORCE_UNITS = {"N": 1.0, "kN": 1e3}
 
 
+def kN_per(force_unit: str) -> float:
+    """kN in one ``force_unit`` (:data:`FORCE_UNITS`); a ParameterError naming the accepted
+    units otherwise.
+
+    Parameters
+    ----------
+    force_unit : str
+        ``"N"`` or ``"kN"``.
+
+    Returns
+    -------
+    float
+        1e-3 for N, 1 for kN.
+    """
+    if force_unit not in FORCE_UNITS:
+        raise ParameterError(f"force_unit = {force_unit!r}: accepted "
+                             + ", ".join(repr(u) for u in FORCE_UNITS))
+    return FORCE_UNITS[force_unit] / 1e3
+
+
 @dataclass(frozen=True, kw_only=True)
 class ForceModel:
     """Discrete force-phase model of eq. (9)-(10) with its output map.
@@ -84,12 +104,6 @@ class ForceModel:
     # One unit convention for every system that leaves or enters (docs/units.md): the force
     # in N, as everywhere else in the Python API. The model's own C is in kN (eq. 19's cost is
     # in kN and V, as in the paper) and stays inside.
-    def _output_scale(self, force_unit: str) -> float:
-        if force_unit not in FORCE_UNITS:
-            raise ParameterError(f"force_unit = {force_unit!r}: accepted "
-                                 + ", ".join(repr(u) for u in FORCE_UNITS))
-        return 1e3 / FORCE_UNITS[force_unit]  # C is in kN
-
     def to_statespace(self, *, continuous: bool = False, force_unit: str = "N"
                       ) -> scipy.signal.StateSpace:
         """The model as :class:`scipy.signal.StateSpace` with 2-D matrices: discrete
@@ -111,7 +125,7 @@ class ForceModel:
         """
         import scipy.signal
 
-        scale = self._output_scale(force_unit)
+        scale = 1.0 / kN_per(force_unit)  # the model's C is in kN
         A, B = (self.Ac, self.Bc) if continuous else (self.A, self.B)
         matrices = (A, B.reshape(-1, 1), scale * self.C.reshape(1, -1), np.zeros((1, 1)))
         return scipy.signal.StateSpace(*matrices) if continuous else \
@@ -200,10 +214,7 @@ class ForceModel:
         elif said is not None and said != force_unit:
             raise ParameterError(f"from_statespace: force_unit = {force_unit!r}, but the "
                                  f"system's output is named force_{said}")
-        if force_unit not in FORCE_UNITS:
-            raise ParameterError(f"force_unit = {force_unit!r}: accepted "
-                                 + ", ".join(repr(u) for u in FORCE_UNITS))
-        to_kN = FORCE_UNITS[force_unit] / 1e3
+        to_kN = kN_per(force_unit)
         try:
             A = np.atleast_2d(np.asarray(sys.A, dtype=float))
             B = np.atleast_2d(np.asarray(sys.B, dtype=float))

@@ -143,6 +143,7 @@ def _identified_toml(args: argparse.Namespace, base: RigParams, rig: RigParams) 
     (:func:`twostage.config.rig.update_toml`) -- when that file reads back as the identified
     rig; otherwise the whole parameter set, commented."""
     from ..config.rig import update_toml
+    from ..params import loads_toml
     from ..presets import flatten
     from ..textfiles import read_text
 
@@ -153,8 +154,6 @@ def _identified_toml(args: argparse.Namespace, base: RigParams, rig: RigParams) 
         user = read_text(Path(args.config), OptionError)
         head = f"# {len(changed)} keys identified by 'twostage identify' from {sources}\n"
         text = head + update_toml(user, changed)
-        from ..params import loads_toml
-
         if loads_toml(text) == rig:
             return text
     return (f"# identified by 'twostage identify' from {sources}\n" + dumps_toml(rig))

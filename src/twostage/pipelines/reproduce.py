@@ -112,11 +112,12 @@ REPORT_ORDER = ("paper", "engagement", "comparison", "classes", "application")
 HEARTBEAT_S = 5.0
 
 
-def _await_parts(jobs: Mapping[Any, Any], finished: dict[str, tuple[str, Any, Any]],
+def _await_parts(jobs: Mapping[Any, Any], finished: dict[Any, tuple[str, Any, Any]],
                  say: Callable[[str], None]) -> None:
     """Wait for the report's parts in the workers, as each finishes: ``[k/n parts] LABEL
     done at T s, ETA ~E s`` (the ETA: the mean time per finished part times the parts
-    left), and every :data:`HEARTBEAT_S` seconds the parts still running."""
+    left), and every :data:`HEARTBEAT_S` seconds the parts still running; each part's
+    ``(key, runs, drawn)`` into ``finished`` under its job."""
     import time
     from concurrent.futures import FIRST_COMPLETED, wait
 
@@ -137,7 +138,7 @@ def _await_parts(jobs: Mapping[Any, Any], finished: dict[str, tuple[str, Any, An
         for job in done:
             p = jobs[job]
             runs, drawn_part = job.result()
-            finished[p.key + p.label] = (p.key, runs, drawn_part)
+            finished[job] = (p.key, runs, drawn_part)
             n = len(finished)
             eta = f", ETA ~{elapsed / n * (total - n):.0f} s" if n < total else ""
             say(f"[{n}/{total} parts] {p.label} done at {elapsed:.1f} s{eta}")
@@ -163,14 +164,14 @@ def _reproduce(rig: RigParams, progress: Callable[[str], None] | None, *,
     else:
         jobs = {executor.submit(run_part, p, draw and p.key != "application"): p
                 for p in parts}
-        finished: dict[str, tuple[str, Any, Any]] = {}
+        finished: dict[Any, tuple[str, Any, Any]] = {}
         try:
             _await_parts(jobs, finished, say)
         except BaseException:  # a part failed (or Ctrl-C): the queued parts never start
             for job in jobs:
                 job.cancel()
             raise
-        results = [finished[p.key + p.label] for p in parts]
+        results = [finished[job] for job in jobs]  # in the parts' order
     found: dict[str, Any] = {}
     drawn: dict[str, Any] = {}
     for key, runs, drawn_part in results:
