@@ -421,6 +421,24 @@ def test_the_actuator_fmus_tunable_parameters_act_as_the_supervisors_own(
     with pytest.raises(FMICallException):
         slave.set({"preload_tolerance": 1.5})
     assert slave.get("preload_tolerance") == sp.preload_tolerance
+    # each tunable accepts exactly what its Python parameter accepts (the reference:
+    # RigParams.replace_dotted's own check), at both ends of the range and just beyond
+    for name, field in (("fast_travel_m", "fast_travel"), ("kiss_margin_m", "kiss_margin"),
+                        ("approach_voltage_V", "approach_voltage"),
+                        ("release_voltage_V", "release_voltage"),
+                        ("preload_tolerance", "preload_tolerance")):
+        v = md_vars[name]
+        lo, hi = float(v.min), float(v.max)
+        for value in (lo, hi):
+            QUIET.replace_dotted({f"supervisor.{field}": value})  # Python accepts it
+            slave.set({name: value})
+            assert slave.get(name) == value
+        for value in (lo - 1e-3 * max(abs(lo), 1.0), hi * (1 + 1e-3)):
+            with pytest.raises(ts.ParameterError):
+                QUIET.replace_dotted({f"supervisor.{field}": value})
+            with pytest.raises(FMICallException):
+                slave.set({name: value})
+            assert slave.get(name) == hi  # the last accepted value is kept
     slave.close()
 
 

@@ -130,20 +130,51 @@ def _boolean(name: str, vr: int, description: str) -> dict[str, object]:
 
 
 #: The actuator FMU's tunable parameters: (name, value reference, unit, the supervisor's
-#: field, its accepted range as the C checks it, description). Each starts at the exported
-#: rig's value; set between communication steps, it acts from the next step.
+#: field, description). Each starts at the exported rig's value and accepts the field's own
+#: range (:func:`tunable_range`: the modelDescription's min/max, the C's check); set between
+#: communication steps, it acts from the next step.
 ACTUATOR_TUNABLES = (
     ("fast_travel_m", 300, "m", "fast_travel", "the first engagement's fast travel at full "
-     "voltage (before a kiss point is learned) [m], >= 0"),
+     "voltage (before a kiss point is learned)"),
     ("kiss_margin_m", 301, "m", "kiss_margin", "the slow point's distance before the learned "
-     "kiss point [m], >= 0"),
-    ("approach_voltage_V", 302, "V", "approach_voltage", "the motor's approach voltage [V], "
-     ">= 0"),
-    ("release_voltage_V", 303, "V", "release_voltage", "the motor's back-off voltage [V], "
-     ">= 0"),
+     "kiss point"),
+    ("approach_voltage_V", 302, "V", "approach_voltage", "the motor's approach voltage"),
+    ("release_voltage_V", 303, "V", "release_voltage", "the motor's back-off voltage"),
     ("preload_tolerance", 304, "1", "preload_tolerance", "the latched preload's relative "
-     "tolerance, in [0, 1)"),
+     "tolerance"),
 )
+
+
+def tunable_range(field: str, rig: RigParams) -> tuple[float, float]:
+    """The closed range ``supervisor.<field>`` accepts on ``rig`` -- its parameter spec, and
+    the one cross-field rule on a tunable (``fast_travel`` below ``max_travel``, so at most
+    the float just below it) -- which the FMU's tunable of that field accepts too.
+
+    Parameters
+    ----------
+    field : str
+        The supervisor's field.
+    rig : RigParams
+        The exported rig (its ``max_travel``).
+
+    Returns
+    -------
+    tuple of float
+        (lowest, highest).
+    """
+    import dataclasses
+    import math
+
+    from ..config.design import SupervisorParams
+
+    accepted = next(f for f in dataclasses.fields(SupervisorParams)
+                    if f.name == field).metadata["range"]
+    if accepted.lo is None or accepted.hi is None or accepted.lo_open or accepted.hi_open:
+        raise ParameterError(f"supervisor.{field}: an FMU tunable needs a closed range")
+    hi = float(accepted.hi)
+    if field == "fast_travel":  # SupervisorParams' rule: fast_travel < max_travel
+        hi = min(hi, math.nextafter(rig.supervisor.max_travel, 0.0))
+    return float(accepted.lo), hi
 
 
 def actuator_variables(rig: RigParams) -> list[dict[str, object]]:
@@ -170,10 +201,12 @@ def actuator_variables(rig: RigParams) -> list[dict[str, object]]:
                  "force_reference_kN)"),
         _boolean("release", 2, "a rise (false to true) commands the release"),
     ]
-    tunables = [
-        _real(name, vr, "parameter", unit, description, start=float(getattr(sp, field)),
-              variability="tunable", initial="exact")
-        for name, vr, unit, field, description in ACTUATOR_TUNABLES]
+    tunables = []
+    for name, vr, unit, field, description in ACTUATOR_TUNABLES:
+        lo, hi = tunable_range(field, rig)
+        tunables.append({**_real(name, vr, "parameter", unit, f"{description}, in "
+                                 f"[{lo:g}, {hi:g}]", start=float(getattr(sp, field)),
+                                 variability="tunable", initial="exact"), "min": lo, "max": hi})
     return head + tunables + ACTUATOR_OUTPUTS
 
 
@@ -416,6 +449,10 @@ def actuator_data(rig: RigParams, guid: str, plant_rig: RigParams | None = None)
         f"#define SUP_TARE {1 if sp.tare else 0}",
         f"#define SUP_LEARNED {1 if sp.approach == 'learned' else 0}",
         *[f"#define SUP_{k} {_num(v)}" for k, v in values.items()],
+        "/* the tunables' accepted ranges (value references 300 ..), as their parameters' */",
+        "static const double TUNABLE_RANGE[][2] = {" + ", ".join(
+            "{" + ", ".join(_num(x) for x in tunable_range(t[3], rig)) + "}"
+            for t in ACTUATOR_TUNABLES) + "};",
         "", "#endif", ""]
     return "\n".join(lines)
 
@@ -431,6 +468,9 @@ def _xml_variables(variables: list[dict[str, object]]) -> tuple[str, list[int]]:
         inner = f'<{v["type"]}'
         if v["unit"]:
             inner += f' unit="{v["unit"]}"'
+        for bound in ("min", "max"):
+            if v.get(bound) is not None:
+                inner += f' {bound}="{v[bound]!r}"'
         if isinstance(v["start"], str):  # a Boolean's "false"
             inner += f' start="{v["start"]}"'
         elif v["start"] is not None:

@@ -14,8 +14,9 @@
  *   Real 302 approach_voltage_V tunable parameter the approach voltage [V]
  *   Real 303 release_voltage_V tunable parameter  the back-off voltage [V]
  *   Real 304 preload_tolerance tunable parameter  the preload's tolerance [1]
- *                                  (each starts at the exported rig's supervisor value;
- *                                  set between steps, it acts from the next step)
+ *                                  (each starts at the exported rig's supervisor value and
+ *                                  accepts its parameter's range, TUNABLE_RANGE; set
+ *                                  between steps, it acts from the next step)
  *   100 force_kN           output  the clamp force at the step's end [kN]
  *   101 motor_current_A    output  the motor current at the step's end [A]
  *   102 motor_voltage_V    output  the motor voltage applied over the step [V] (in the
@@ -101,7 +102,8 @@ static int model_set_real(Model *m, fmi2ValueReference vr, double v)
         return 0;
     }
     if (tunable == NULL) return -1;
-    if (v < 0.0 || (vr == 304 && v >= 1.0)) return MODEL_OUT_OF_RANGE;
+    if (v < TUNABLE_RANGE[vr - 300][0] || v > TUNABLE_RANGE[vr - 300][1])
+        return MODEL_OUT_OF_RANGE;  /* the parameter's own range (modelDescription min/max) */
     *tunable = v;
     return 0;
 }
